@@ -1,0 +1,57 @@
+"""The smoothing kernels: normalisation, derivative, continuity, support."""
+
+from math import pi
+
+import numpy as np
+import pytest
+
+from toystar.kernels import CUBIC_SPLINE, KERNELS, kernel_dwdr, kernel_w
+
+H = 0.2
+
+
+def w(r, kernel):
+    return np.array([kernel_w(ri, H, kernel) for ri in np.atleast_1d(r)])
+
+
+def dwdr(r, kernel):
+    return np.array([kernel_dwdr(ri, H, kernel) for ri in np.atleast_1d(r)])
+
+
+@pytest.mark.parametrize("name", KERNELS)
+def test_kernel_integrates_to_one(name):
+    # integral of W over its support, 4 pi r^2 W(r) dr, by Gauss-Legendre on the pieces
+    nodes, weights = np.polynomial.legendre.leggauss(40)
+    total = 0.0
+    for a, b in ((0.0, 0.5 * H), (0.5 * H, H)):
+        r = 0.5 * (b - a) * nodes + 0.5 * (a + b)
+        total += 0.5 * (b - a) * np.sum(weights * 4 * pi * r ** 2 * w(r, KERNELS[name]))
+    assert total == pytest.approx(1.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", KERNELS)
+def test_derivative_matches_finite_difference(name):
+    r = np.linspace(0.003, 0.997, 157) * H
+    eps = 1e-7
+    fd = (w(r + eps, KERNELS[name]) - w(r - eps, KERNELS[name])) / (2 * eps)
+    scale = np.max(np.abs(dwdr(r, KERNELS[name])))
+    assert np.max(np.abs(fd - dwdr(r, KERNELS[name]))) < 1e-6 * scale
+
+
+@pytest.mark.parametrize("name", KERNELS)
+def test_continuous_at_half_and_at_support(name):
+    k = KERNELS[name]
+    e = 1e-12
+    for q in (0.5, 1.0):
+        assert w(q * H - e, k)[0] == pytest.approx(w(q * H + e, k)[0], abs=1e-8)
+        assert dwdr(q * H - e, k)[0] == pytest.approx(dwdr(q * H + e, k)[0], abs=1e-6)
+    assert w(H, k)[0] == 0.0 and dwdr(H, k)[0] == 0.0
+    assert w(1.5 * H, k)[0] == 0.0
+
+
+def test_cubic_spline_matches_the_design_formula():
+    sigma = 8 / (pi * H ** 3)
+    q = np.array([0.0, 0.25, 0.5, 0.75, 0.99])
+    expected = np.where(q <= 0.5, sigma * (6 * q ** 3 - 6 * q ** 2 + 1), 2 * sigma * (1 - q) ** 3)
+    assert np.allclose(w(q * H, CUBIC_SPLINE), expected, rtol=1e-14)
+    assert w(0.0, CUBIC_SPLINE)[0] == pytest.approx(8 / (pi * H ** 3))

@@ -1,0 +1,76 @@
+"""Whole runs: a gravity-only orbit, the production run's density profile, the CLI."""
+
+import json
+import subprocess
+import sys
+from math import sqrt
+
+import h5py
+import numpy as np
+import pytest
+
+from scenes import ROOT_PARAMS, scene
+from toystar.driver import run_scene
+from toystar.particles import read_particles
+from toystar.polytrope import linear_gravity_constant
+from toystar.snapshots import load_snapshot
+
+
+def test_gravity_only_particle_follows_the_cosine(in_tmp):
+    """x'' = -lambda x from rest at x0: x(t) = x0 cos(sqrt(lambda) t). Leapfrog with
+    dt = 0.01 has a phase error of about omega^3 dt^2 t / 24 ~ 5e-5 rad by t = 3, so
+    the position matches to ~1e-4 of the amplitude."""
+    (in_tmp / "one.dat").write_text("0.5 0 0 0 0 0 1.0\n")
+    s = scene(initial={"file": "one.dat", "N": None, "seed": None},
+              effects={"linear_gravity": {"lambda": "auto"}},
+              time={"t_end": 3.0}, output={"snapshot_interval": 0.0})
+    result = run_scene(s)
+    lam = linear_gravity_constant(2.0, 0.75, 0.1, 1.0)
+    assert result.state.x[0, 0] == pytest.approx(0.5 * np.cos(sqrt(lam) * 3.0), abs=1e-4 * 0.5)
+    assert np.all(result.state.x[0, 1:] == 0.0)
+
+
+def test_production_run_relaxes_onto_the_analytic_profile(in_tmp):
+    """The sheet's production run (seed 42). Measured: interior (r < 0.6) rms error
+    3.86 % of the central density (DESIGN.md's independent reference: about 4 %);
+    the bound leaves room for round-off differences between machines, not for a bug."""
+    result = run_scene(scene())
+    assert result.summary["steps"] == 2000
+    assert result.summary["density_rms_error"] < 0.045
+    assert 0.6 < result.summary["outer_radius"] < 0.8
+    assert result.summary["central_density"] == pytest.approx(2.83, rel=0.1)
+
+
+def test_cli_run_writes_every_output(in_tmp):
+    (in_tmp / "params.toml").write_text(ROOT_PARAMS.read_text())
+    done = subprocess.run([sys.executable, "-m", "toystar", "run", "params.toml"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "created random_distribution.dat" in done.stderr
+    assert "interior density error" in done.stdout
+    out = in_tmp / "output"
+    x, v, m = read_particles(in_tmp / "random_distribution.dat")
+    assert len(m) == 1000 and m.sum() == pytest.approx(2.0)
+    snaps = sorted(out.glob("snapshot_*.hdf5"))
+    assert [p.name for p in snaps] == [f"snapshot_{k:04d}.hdf5" for k in range(21)]
+    for path in (snaps[0], snaps[-1], out / "final.hdf5"):
+        snap = load_snapshot(path)
+        for name in ("Coordinates", "Velocities", "Masses", "ParticleIDs", "Density", "Pressure",
+                     "SoundSpeed", "Acceleration", "SmoothingLength", "InternalEnergy"):
+            assert snap[name].shape[0] == 1000
+        assert snap.params["lambda"] == pytest.approx(2.01203286081606)
+    final = load_snapshot(out / "final.hdf5")
+    assert final.time == pytest.approx(20.0) and final.step == 2000
+    with h5py.File(out / "final.hdf5") as f:
+        assert f["Header"].attrs["NumPart_Total"][0] == 1000
+    table = np.loadtxt(out / "final.dat")
+    assert table.shape == (1000, 9)
+    assert np.allclose(table[:, :3], final["Coordinates"]) and np.allclose(table[:, 7], final["Density"])
+    xf, _, _ = read_particles(out / "final.dat")  # the final file seeds a new run
+    assert np.allclose(xf, final["Coordinates"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["density_rms_error"] < 0.045
+    png = (out / "radial_density.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10000
+    diag = np.genfromtxt(out / "diagnostics.csv", delimiter=",", names=True)
+    assert diag["t"][0] == 0.0 and diag["t"][-1] == pytest.approx(20.0)

@@ -1,0 +1,5 @@
+import sys
+
+from toystar.cli import main
+
+sys.exit(main())

@@ -1,0 +1,57 @@
+"""Diagnostics of a state: energies (DESIGN.md section 1), centre of mass, momentum,
+radii, and the density error against the analytic polytrope."""
+
+import numpy as np
+from numba import njit, prange
+
+from toystar.polytrope import analytic_density
+
+
+@njit(parallel=True, cache=True)
+def first_non_finite(x, v, a):
+    """Index of the first particle with a NaN or Inf in x, v or a, or -1 if none."""
+    n = x.shape[0]
+    bad = np.full(n, False)
+    for i in prange(n):
+        s = 0.0
+        for d in range(3):
+            s += x[i, d] * 0.0 + v[i, d] * 0.0 + a[i, d] * 0.0  # NaN/Inf survive * 0
+        bad[i] = s != 0.0
+    for i in range(n):
+        if bad[i]:
+            return i
+    return -1
+
+
+def energies(state, effects):
+    """{'kinetic', 'internal', 'potential', 'total'}: E = sum m v^2/2 + sum m u + sum m lambda r^2/2."""
+    e = {"kinetic": float(0.5 * np.sum(state.m * np.sum(state.v ** 2, axis=1))),
+         "internal": 0.0, "potential": 0.0}
+    for effect in effects:
+        for key, value in effect.energies(state).items():
+            e[key] += value
+    e["total"] = e["kinetic"] + e["internal"] + e["potential"]
+    return e
+
+
+def moments(state):
+    """Centre of mass (3,), total momentum (3,), outer radius (the largest distance of a
+    particle from the centre of mass)."""
+    mass = np.sum(state.m)
+    com = np.sum(state.m[:, None] * state.x, axis=0) / mass
+    momentum = np.sum(state.m[:, None] * state.v, axis=0)
+    outer = float(np.sqrt(np.max(np.sum((state.x - com) ** 2, axis=1))))
+    return com, momentum, outer
+
+
+def density_error(x, rho, star, lam, r_max):
+    """rms and max of (rho_i - rho_analytic(r_i)) / rho_analytic(0) over particles with
+    r_i < r_max (r from the origin, the centre of the linear gravity)."""
+    r = np.sqrt(np.sum(x ** 2, axis=1))
+    inside = r < r_max
+    if not np.any(inside):
+        return float("nan"), float("nan")
+    args = (star["M"], star["R"], star["K"], star["n"], lam)
+    rho_c = float(analytic_density(0.0, *args))
+    err = (rho[inside] - analytic_density(r[inside], *args)) / rho_c
+    return float(np.sqrt(np.mean(err ** 2))), float(np.max(np.abs(err)))

@@ -1,0 +1,368 @@
+"""The run: build the scene's effects, set up the particles, step the integrator to
+t_end, and write snapshots, the final files, the plot and the summary.
+
+Safety: every step is checked for NaN/Inf (the watchdog); on detection the run
+stops, writes the last good state and raises NumericalError. SIGINT/SIGTERM finish
+the current step, write ``interrupted.hdf5`` and raise Interrupted (exit 130); the
+run continues with ``toystar run --resume OUTDIR``, bit for bit.
+"""
+
+import json
+import logging
+import math
+import signal
+import time as wallclock
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from toystar.config import dump_toml, load_scene, parse_scene, resolve_scene
+from toystar.diagnostics import density_error, energies, first_non_finite, moments
+from toystar.effects import build_effects
+from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
+from toystar.integrators import INTEGRATORS
+from toystar.particles import atomic_write, read_particles, write_particles
+from toystar.polytrope import sample_ball
+from toystar.snapshots import load_snapshot, write_snapshot
+from toystar.state import State
+
+log = logging.getLogger("toystar")
+
+SCENE_COPY = "scene.toml"
+
+
+class Interrupted(ToystarError):
+    """SIGINT or SIGTERM: the current state was saved."""
+
+    exit_code = 130
+
+
+class System:
+    """The effects a scene names, as the integrators see them."""
+
+    def __init__(self, effects):
+        self.effects = effects
+        self.drag_rate = sum(e.drag_rate for e in effects)
+        self.force_passes = 0
+
+    def accelerate(self, state):
+        state.a.fill(0.0)
+        for effect in self.effects:
+            effect.accelerate(state, state.a)
+        self.force_passes += 1
+
+    def find(self, name):
+        return next((e for e in self.effects if e.name == name), None)
+
+
+@dataclass
+class RunResult:
+    state: State
+    outdir: Path
+    summary: dict
+
+
+def make_initial_state(scene):
+    """The particles of [initial]: a particle file (created with the mk_ini logic if
+    it does not exist) or generated bodies."""
+    if scene.initial["file"] is not None:
+        path = Path(scene.initial["file"])
+        if not path.exists():
+            x, v, m = sample_ball(scene.initial["N"], scene.star["R"], scene.star["M"],
+                                  scene.initial["seed"])
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_particles(path, x, v, m)
+            log.info("created %s: N = %d uniform in a ball of R = %g, M = %g, seed %d "
+                     "(as mk_ini.py does)", path, len(m), scene.star["R"], scene.star["M"],
+                     scene.initial["seed"])
+        x, v, m = read_particles(path)
+        if not math.isclose(m.sum(), scene.star["M"], rel_tol=1e-6):
+            log.warning("%s: total particle mass %.6g differs from [star] M = %g", path,
+                        m.sum(), scene.star["M"])
+    else:
+        parts = []
+        for body in scene.bodies:
+            xb, vb, mb = sample_ball(body.N, body.R, body.M, body.seed)
+            parts.append((xb + np.array(body.offset), vb + np.array(body.velocity), mb))
+        x, v, m = (np.concatenate(p) for p in zip(*parts))
+    return State(x=x, v=v, m=m, ids=np.arange(1, len(m) + 1))
+
+
+def time_scales(effects, state):
+    scales = {}
+    for effect in effects:
+        scales.update(effect.time_scales(state))
+    return scales
+
+
+def choose_dt(scene, effects, state):
+    """The scene's fixed dt, or C times the shortest time scale of the effects."""
+    if scene.time["dt"] != "auto":
+        return scene.time["dt"]
+    scales = time_scales(effects, state)
+    if not scales:  # free particles: nothing to resolve
+        return scene.time["t_end"] / 100.0
+    return scene.time["courant"] * min(scales.values())
+
+
+def stability_report(scene, effects, state):
+    """(limit, term): the estimated largest stable fixed dt and what sets it."""
+    limits = {}
+    for effect in effects:
+        limits.update(effect.stability_limits())
+    for term, scale in time_scales(effects, state).items():
+        if not term.startswith("damping"):  # damping is integrated exactly
+            limits[term] = scale
+    if not limits:
+        return math.inf, None
+    term = min(limits, key=limits.get)
+    return limits[term], term
+
+
+class Run:
+    """One simulation of a scene into an output folder."""
+
+    def __init__(self, scene, scene_text, outdir, progress=None):
+        self.scene = scene
+        self.scene_text = scene_text
+        self.outdir = Path(outdir)
+        self.effects = build_effects(scene.effects, scene.star)
+        self.system = System(self.effects)
+        self.integrator = INTEGRATORS[scene.time["integrator"]]
+        self.progress = progress
+        self.diagnostics = []
+        self.stop_signal = None
+        pressure = self.system.find("pressure")
+        gravity = self.system.find("linear_gravity")
+        self.h = pressure.h if pressure else None
+        self.lam = gravity.lam if gravity else None
+
+    # -- outputs -----------------------------------------------------------------
+    def extras(self, state):
+        pressure = self.system.find("pressure")
+        u = None
+        if pressure is not None and "density" in state.fields:
+            u = pressure.K * state.fields["density"] ** (pressure.gamma - 1) / (pressure.gamma - 1)
+        restart = {}
+        for effect in self.effects:
+            restart.update(effect.restart_data())
+        return {"lambda": self.lam, "h": self.h, "internal_energy": u, "restart": restart}
+
+    def snapshot(self, state, name):
+        write_snapshot(self.outdir / name, state, self.scene, self.scene_text, self.extras(state))
+
+    def record(self, state):
+        e = energies(state, self.effects)
+        com, momentum, outer = moments(state)
+        row = {"t": state.t, "step": state.step, **{f"E_{k}": v for k, v in e.items()},
+               "com_x": com[0], "com_y": com[1], "com_z": com[2],
+               "p_x": momentum[0], "p_y": momentum[1], "p_z": momentum[2],
+               "rho_max": float(np.max(state.fields["density"])) if "density" in state.fields else math.nan,
+               "r_outer": outer}
+        self.diagnostics.append(row)
+
+    def write_diagnostics(self):
+        keys = list(self.diagnostics[0])
+        with atomic_write(self.outdir / "diagnostics.csv") as tmp:
+            with open(tmp, "w") as f:
+                f.write(",".join(keys) + "\n")
+                for row in self.diagnostics:
+                    f.write(",".join(repr(row[k]) if isinstance(row[k], int) else f"{row[k]:.12g}"
+                                     for k in keys) + "\n")
+
+    # -- the loop ------------------------------------------------------------------
+    def _on_signal(self, signum, frame):
+        self.stop_signal = signum
+
+    def evolve(self, state):
+        """Advance state to t_end, writing snapshots every snapshot_interval."""
+        t_end = self.scene.time["t_end"]
+        interval = self.scene.output["snapshot_interval"]
+        index = int(math.floor(state.t / interval + 1e-9)) + 1 if interval > 0 else None
+        backup = State(x=state.x.copy(), v=state.v.copy(), m=state.m, ids=state.ids,
+                       a=state.a.copy(), t=state.t, step=state.step)
+        diag_every = max(1, int(round(t_end / (self._dt_guess(state) * 400))))
+        handlers = self._install_signal_handlers()
+        try:
+            while state.t < t_end:
+                target = min(index * interval, t_end) if index is not None else t_end
+                dt = choose_dt(self.scene, self.effects, state)
+                landing = dt >= (target - state.t) * (1.0 - 1e-9)
+                if landing:
+                    dt = target - state.t
+                np.copyto(backup.x, state.x)
+                np.copyto(backup.v, state.v)
+                np.copyto(backup.a, state.a)
+                backup.t, backup.step = state.t, state.step
+                self.integrator(state, self.system, dt)
+                state.step += 1
+                state.t = target if landing else state.t + dt
+                bad = first_non_finite(state.x, state.v, state.a)
+                if bad >= 0:
+                    self._numerical_failure(state, backup, bad)
+                if state.step % diag_every == 0:
+                    self.record(state)
+                if self.progress is not None:
+                    self.progress.update(state)
+                if landing and index is not None and target == index * interval:
+                    self.snapshot(state, f"snapshot_{index:04d}.hdf5")
+                    index += 1
+                if self.stop_signal is not None:
+                    self.snapshot(state, "interrupted.hdf5")
+                    raise Interrupted(f"stopped by signal {signal.Signals(self.stop_signal).name} at "
+                                      f"t = {state.t:.6g} (step {state.step}); state saved to "
+                                      f"{self.outdir / 'interrupted.hdf5'}; continue with "
+                                      f"'toystar run --resume {self.outdir}'")
+        finally:
+            for signum, handler in handlers.items():
+                signal.signal(signum, handler)
+
+    def _dt_guess(self, state):
+        dt = choose_dt(self.scene, self.effects, state)
+        return dt if dt > 0 and math.isfinite(dt) else self.scene.time["t_end"] / 100
+
+    def _install_signal_handlers(self):
+        handlers = {}
+        try:
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                handlers[signum] = signal.signal(signum, self._on_signal)
+        except ValueError:  # not the main thread: leave signals alone
+            pass
+        return handlers
+
+    def _numerical_failure(self, state, backup, bad):
+        # the effects' fields belong to the failed step: recompute them for the good state
+        self.system.accelerate(backup)
+        backup.fields = dict(backup.fields)
+        self.snapshot(backup, "last_good.hdf5")
+        raise NumericalError(
+            f"non-finite value (NaN/Inf) at step {state.step}, t = {state.t:.6g}, particle id "
+            f"{state.ids[bad]} (position {state.x[bad].tolist()}); last good state "
+            f"(t = {backup.t:.6g}, step {backup.step}) saved to {self.outdir / 'last_good.hdf5'}")
+
+
+def prepare_outdir(outdir):
+    """Create the output folder; a folder that cannot be written is a one-line error."""
+    outdir = Path(outdir)
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+        probe = outdir / ".toystar-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"{outdir}: output folder cannot be written ({exc.strerror or exc})") from None
+    return outdir
+
+
+def run_scene(scene_ref, outdir=None, progress=None, plot=None):
+    """Run a scene from its initial conditions. scene_ref is a scene file, a built-in
+    scene's name, or a scene dict (the TOML tables as Python dicts)."""
+    if isinstance(scene_ref, dict):
+        text = dump_toml(scene_ref)
+        scene = parse_scene(tomllib.loads(text), "<scene>")
+    else:
+        scene = load_scene(scene_ref)
+        text = resolve_scene(scene_ref).read_text()
+    state = make_initial_state(scene)
+    run = Run(scene, text, outdir or scene.output["dir"], progress)
+    prepare_outdir(run.outdir)
+    with atomic_write(run.outdir / SCENE_COPY) as tmp:
+        tmp.write_text(text)
+    run.system.accelerate(state)
+    if scene.time["dt"] != "auto":
+        limit, term = stability_report(scene, run.effects, state)
+        if scene.time["dt"] > limit:
+            log.warning("dt = %g exceeds the estimated stability limit %.3g set by %s; the "
+                        "run may blow up (the watchdog stops it if it does): use a smaller dt "
+                        "or dt = \"auto\"", scene.time["dt"], limit, term)
+    run.record(state)
+    run.snapshot(state, "snapshot_0000.hdf5")
+    return _finish(run, state, plot)
+
+
+def resume_run(outdir, progress=None, plot=None):
+    """Continue the run in outdir from its latest snapshot (interrupted.hdf5 included)."""
+    outdir = Path(outdir)
+    scene_path = outdir / SCENE_COPY
+    if not scene_path.exists():
+        raise InputError(f"{outdir}: no {SCENE_COPY} here; not a toystar output folder")
+    text = scene_path.read_text()
+    scene = parse_scene(tomllib.loads(text), str(scene_path))
+    candidates = sorted(outdir.glob("snapshot_*.hdf5")) + sorted(outdir.glob("interrupted.hdf5"))
+    if not candidates:
+        raise InputError(f"{outdir}: no snapshot to resume from")
+    snaps = [load_snapshot(p) for p in candidates]
+    snap = max(snaps, key=lambda s: (s.time, s.step))
+    if snap.time >= scene.time["t_end"]:
+        raise InputError(f"{outdir}: the run already reached t_end = {scene.time['t_end']:g}")
+    state = State(x=snap["Coordinates"], v=snap["Velocities"], m=snap["Masses"],
+                  ids=snap["ParticleIDs"], t=snap.time, step=snap.step)
+    run = Run(scene, text, outdir, progress)
+    for effect in run.effects:
+        effect.restore(snap.restart)
+    run.system.accelerate(state)
+    log.info("resuming %s from %s (t = %g, step %d)", outdir, Path(snap.path).name, snap.time, snap.step)
+    return _finish(run, state, plot)
+
+
+def _finish(run, state, plot):
+    scene = run.scene
+    t0 = wallclock.perf_counter()
+    steps0 = state.step
+    if run.progress is not None:
+        run.progress.start(state.t, scene.time["t_end"])
+    try:
+        run.evolve(state)
+    finally:
+        if run.progress is not None:
+            run.progress.close()
+    compute = wallclock.perf_counter() - t0
+    if not run.diagnostics or run.diagnostics[-1]["step"] != state.step:
+        run.record(state)
+    summary = summarize(run, state, compute, state.step - steps0)
+    write_final(run, state, summary, scene.output["plot"] if plot is None else plot)
+    interrupted = run.outdir / "interrupted.hdf5"
+    if interrupted.exists():
+        interrupted.unlink()
+    return RunResult(state, run.outdir, summary)
+
+
+def summarize(run, state, compute, steps):
+    scene = run.scene
+    e = energies(state, run.effects)
+    com, momentum, outer = moments(state)
+    summary = {
+        "scene": scene.title, "N": state.n, "t": state.t, "steps": state.step,
+        "steps_this_run": steps, "compute_seconds": compute,
+        "integrator": scene.time["integrator"], "dt": scene.time["dt"],
+        "effects": list(scene.effects), "lambda": run.lam, "h": run.h,
+        "energy": e, "centre_of_mass": com.tolist(), "momentum": momentum.tolist(),
+        "outer_radius": outer, "force_passes": run.system.force_passes,
+    }
+    pressure = run.system.find("pressure")
+    if pressure is not None:
+        r_max = 0.8 * scene.star["R"]
+        lam = run.lam if run.lam is not None else math.nan
+        rms, mx = density_error(state.x, state.fields["density"], scene.star, lam, r_max)
+        summary.update(density_rms_error=rms, density_max_error=mx, density_error_radius=r_max,
+                       central_density=float(np.max(state.fields["density"])))
+        if pressure.verlet is not None:
+            summary["neighbour_list_builds"] = pressure.verlet.builds
+    return summary
+
+
+def write_final(run, state, summary, plot):
+    out = run.outdir
+    run.snapshot(state, "final.hdf5")
+    write_particles(out / "final.dat", state.x, state.v, state.m,
+                    state.fields.get("density"), state.fields.get("pressure"))
+    run.write_diagnostics()
+    if plot and "density" in state.fields and run.lam is not None:
+        from toystar.plots import radial_density_plot
+        radial_density_plot(out / "radial_density.png", state.x, state.fields["density"],
+                            run.scene.star, run.lam, state.t, run.scene.title,
+                            summary.get("density_rms_error"))
+    with atomic_write(out / "summary.json") as tmp:
+        tmp.write_text(json.dumps(summary, indent=2) + "\n")

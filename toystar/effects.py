@@ -1,0 +1,194 @@
+"""Effects: the forces a scene can name. Only the effects a scene names are built
+and run, so a scene without ``pressure`` does no density sum and no neighbour search.
+
+An effect is one small class: its equation and parameters in its docstring and
+``params``, an ``accelerate`` that adds its position-dependent acceleration, and,
+for a linear drag a = -rate v, a ``drag_rate`` the integrators apply exactly
+(v <- v exp(-rate dt)), which is stable for any rate. To add an effect, write the
+class and add it to ``REGISTRY``; the integrators and the driver never name effects.
+"""
+
+from math import sqrt
+
+import numpy as np
+from numba import njit, prange
+
+from toystar.kernels import KERNEL_HELP, KERNELS
+from toystar.neighbours import VerletList
+from toystar.polytrope import linear_gravity_constant
+from toystar.schema import Param, non_negative, one_of, positive
+from toystar.sph import (density, density_all_pairs, equation_of_state, pressure_acceleration,
+                         pressure_acceleration_all_pairs)
+
+
+class Effect:
+    """Base: no acceleration, no drag, no energy, no time scale."""
+
+    name = ""
+    summary = ""
+    equation = ""
+    params: dict = {}
+    drag_rate = 0.0
+
+    def __init__(self, values, star):
+        self.values = values
+
+    def accelerate(self, state, a):
+        """Add this effect's acceleration at state.x to a (N, 3)."""
+
+    def energies(self, state):
+        """{name: energy} this effect stores (potential, internal)."""
+        return {}
+
+    def time_scales(self, state):
+        """{description: seconds}: the scales an adaptive step must resolve."""
+        return {}
+
+    def stability_limits(self):
+        """{description: largest stable dt} for a fixed step, where one is known up front."""
+        return {}
+
+    def restart_data(self):
+        """Arrays a resumed run needs to continue bit for bit."""
+        return {}
+
+    def restore(self, data):
+        pass
+
+
+class Pressure(Effect):
+    """SPH pressure force of a polytropic gas.
+
+    rho_i = sum_j m_j W_ij                                   (sheet eq. 1)
+    p_i = K rho_i^gamma,  gamma = 1 + 1/n,  c_i = sqrt(gamma p_i / rho_i)
+    dv_i/dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij   (sheet eq. 2)
+
+    K and n come from [star]; h is the kernel's support radius.
+    """
+
+    name = "pressure"
+    summary = "SPH density (eq. 1), polytropic EOS and pressure force (eq. 2)"
+    equation = "dv_i/dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij, p = K rho^(1+1/n)"
+    params = {
+        "h": Param("float", 0.2, "smoothing length: the kernel's support radius", positive),
+        "kernel": Param("str", "cubic_spline", "kernel: " + "; ".join(
+            f"{k} ({v})" for k, v in KERNEL_HELP.items()), one_of(*KERNELS)),
+        "neighbours": Param("str", "verlet", "neighbour search: 'verlet' (cell list + "
+                            "Verlet list, O(N)) or 'all_pairs' (the O(N^2) reference)",
+                            one_of("verlet", "all_pairs")),
+        "skin": Param("float", 0.25, "Verlet-list skin as a fraction of h", non_negative),
+    }
+
+    def __init__(self, values, star):
+        super().__init__(values, star)
+        self.h = values["h"]
+        self.kernel = KERNELS[values["kernel"]]
+        self.K = star["K"]
+        self.gamma = 1.0 + 1.0 / star["n"]
+        self.verlet = VerletList(self.h, values["skin"]) if values["neighbours"] == "verlet" else None
+        self.rho = self.p = self.c = None
+
+    def _allocate(self, state):
+        if self.rho is None or self.rho.shape[0] != state.n:
+            self.rho, self.p, self.c = (np.empty(state.n) for _ in range(3))
+        state.fields.update(density=self.rho, pressure=self.p, sound_speed=self.c)
+
+    def accelerate(self, state, a):
+        self._allocate(state)
+        x, m = state.x, state.m
+        if self.verlet is None:
+            density_all_pairs(x, m, self.h, self.kernel, self.rho)
+            equation_of_state(self.rho, self.K, self.gamma, self.p, self.c)
+            pressure_acceleration_all_pairs(x, m, self.rho, self.p, self.h, self.kernel, a)
+            return
+        self.verlet.update(x)
+        start, index = self.verlet.start, self.verlet.index
+        density(x, m, self.h, self.kernel, start, index, self.rho)
+        equation_of_state(self.rho, self.K, self.gamma, self.p, self.c)
+        pressure_acceleration(x, m, self.rho, self.p, self.h, self.kernel, start, index, a)
+
+    def energies(self, state):
+        u = self.K * self.rho ** (self.gamma - 1.0) / (self.gamma - 1.0)
+        return {"internal": float(np.sum(state.m * u))}
+
+    def time_scales(self, state):
+        speed = self.c + np.sqrt(np.sum(state.v ** 2, axis=1))
+        amax = float(np.sqrt(np.max(np.sum(state.a ** 2, axis=1)))) if state.n else 0.0
+        scales = {"sound crossing h/(c+|v|)": float(self.h / np.max(speed))}
+        if amax > 0.0:
+            scales["acceleration sqrt(h/|a|)"] = sqrt(self.h / amax)
+        return scales
+
+    def restart_data(self):
+        if self.verlet is None or self.verlet.x_ref is None:
+            return {}
+        return {"neighbour_reference_positions": self.verlet.x_ref}
+
+    def restore(self, data):
+        if self.verlet is not None and "neighbour_reference_positions" in data:
+            self.verlet.restore(data["neighbour_reference_positions"])
+
+
+@njit(parallel=True, cache=True)
+def _add_linear_gravity(x, lam, a):
+    for i in prange(x.shape[0]):
+        for d in range(3):
+            a[i, d] -= lam * x[i, d]
+
+
+class LinearGravity(Effect):
+    """Linear gravity a = -lambda x toward the origin.
+
+    lambda = "auto" takes the value that holds the [star] polytrope in equilibrium:
+    lambda = 2K(1+n) pi^(-3/(2n)) [M Gamma(5/2+n)/(R^3 Gamma(1+n))]^(1/n) / R^2.
+    Potential energy sum_i m_i lambda r_i^2 / 2; period 2 pi / sqrt(lambda).
+    """
+
+    name = "linear_gravity"
+    summary = "linear gravity a = -lambda x (lambda from the polytrope formula by default)"
+    equation = "a = -lambda x"
+    params = {"lambda": Param(("float", "auto"), "auto",
+                              'lambda, or "auto" for the polytrope formula of [star]', positive)}
+
+    def __init__(self, values, star):
+        super().__init__(values, star)
+        lam = values["lambda"]
+        self.lam = linear_gravity_constant(star["M"], star["R"], star["K"], star["n"]) if lam == "auto" else lam
+
+    def accelerate(self, state, a):
+        _add_linear_gravity(state.x, self.lam, a)
+
+    def energies(self, state):
+        return {"potential": float(0.5 * self.lam * np.sum(state.m * np.sum(state.x ** 2, axis=1)))}
+
+    def time_scales(self, state):
+        return {"gravity 1/sqrt(lambda)": 1.0 / sqrt(self.lam)}
+
+    def stability_limits(self):
+        # the leapfrog (and its compositions) stays bounded on x'' = -lambda x for dt sqrt(lambda) < 2
+        return {"gravity 2/sqrt(lambda)": 2.0 / sqrt(self.lam)}
+
+
+class Damping(Effect):
+    """Linear damping a = -nu v, integrated exactly (v <- v exp(-nu dt)), so it is
+    stable for any nu dt. It removes energy at the rate sum_i m_i nu v_i^2."""
+
+    name = "damping"
+    summary = "linear damping a = -nu v (integrated exactly: stable for any nu dt)"
+    equation = "a = -nu v"
+    params = {"nu": Param("float", 0.1, "damping coefficient nu", non_negative)}
+
+    def __init__(self, values, star):
+        super().__init__(values, star)
+        self.drag_rate = values["nu"]
+
+    def time_scales(self, state):
+        return {"damping 1/nu": 1.0 / self.drag_rate} if self.drag_rate > 0 else {}
+
+
+REGISTRY = {cls.name: cls for cls in (Pressure, LinearGravity, Damping)}
+
+
+def build_effects(effects_config, star):
+    """Instantiate the effects a scene names, in a fixed order (the registry's)."""
+    return [REGISTRY[name](values, star) for name, values in effects_config.items()]

@@ -1,0 +1,68 @@
+"""SPH smoothing kernels W(r, h) and their radial derivatives dW/dr, in 3D.
+
+Every kernel here has compact support radius h (W = 0 for r >= h; the course's
+convention, ``DESIGN.md`` section 1) and is normalised to 1 over that support.
+Kernels are chosen by an integer id so that one compiled loop serves them all.
+"""
+
+from math import pi
+
+from numba import njit
+
+CUBIC_SPLINE = 0
+WENDLAND_C2 = 1
+WENDLAND_C4 = 2
+
+KERNELS = {
+    "cubic_spline": CUBIC_SPLINE,
+    "wendland_c2": WENDLAND_C2,
+    "wendland_c4": WENDLAND_C4,
+}
+KERNEL_HELP = {
+    "cubic_spline": "cubic B-spline, support h (the sheet's kernel)",
+    "wendland_c2": "Wendland C2, support h: free of the pairing instability",
+    "wendland_c4": "Wendland C4, support h: smoother, more neighbours per particle",
+}
+
+
+@njit(cache=True)
+def kernel_w(r, h, kernel):
+    """W(r, h).
+
+    cubic spline, sigma = 8/(pi h^3), q = r/h:
+        sigma (6q^3 - 6q^2 + 1) for q <= 1/2, 2 sigma (1 - q)^3 for 1/2 < q <= 1.
+    Wendland C2: 21/(2 pi h^3) (1 - q)^4 (1 + 4q).
+    Wendland C4: 495/(32 pi h^3) (1 - q)^6 (1 + 6q + 35/3 q^2).
+    """
+    q = r / h
+    if q >= 1.0:
+        return 0.0
+    if kernel == CUBIC_SPLINE:
+        sigma = 8.0 / (pi * h * h * h)
+        if q <= 0.5:
+            return sigma * (6.0 * q * q * q - 6.0 * q * q + 1.0)
+        return 2.0 * sigma * (1.0 - q) ** 3
+    if kernel == WENDLAND_C2:
+        return 21.0 / (2.0 * pi * h * h * h) * (1.0 - q) ** 4 * (1.0 + 4.0 * q)
+    return 495.0 / (32.0 * pi * h * h * h) * (1.0 - q) ** 6 * (1.0 + 6.0 * q + 35.0 / 3.0 * q * q)
+
+
+@njit(cache=True)
+def kernel_dwdr(r, h, kernel):
+    """dW/dr (r, h); the gradient is grad_i W_ij = dW/dr (x_i - x_j) / r.
+
+    cubic spline: (6 sigma/h)(3q^2 - 2q) for q <= 1/2, -(6 sigma/h)(1 - q)^2 beyond.
+    Wendland C2: -21/(2 pi h^3) 20 q (1 - q)^3 / h.
+    Wendland C4: -495/(32 pi h^3) 56/3 q (1 - q)^5 (1 + 5q) / h.
+    """
+    q = r / h
+    if q >= 1.0:
+        return 0.0
+    if kernel == CUBIC_SPLINE:
+        sigma = 8.0 / (pi * h * h * h)
+        if q <= 0.5:
+            return 6.0 * sigma / h * (3.0 * q * q - 2.0 * q)
+        return -6.0 * sigma / h * (1.0 - q) ** 2
+    if kernel == WENDLAND_C2:
+        return -21.0 / (2.0 * pi * h * h * h) * 20.0 * q * (1.0 - q) ** 3 / h
+    return -495.0 / (32.0 * pi * h * h * h) * 56.0 / 3.0 * q * (1.0 - q) ** 5 * (1.0 + 5.0 * q) / h

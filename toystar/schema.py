@@ -1,0 +1,90 @@
+"""Typed, validated parameters: every value a scene gives is checked against a
+:class:`Param`, and an unknown key, a wrong type or an out-of-range value becomes a
+one-line :class:`ConfigError` naming the file and the key."""
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from toystar.errors import ConfigError
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter: its type ('float', 'int', 'str', 'bool', 'vec3', or a tuple of
+    those; 'auto' admits the string "auto"), default, an optional range check
+    returning an error text or None, and a one-line help."""
+
+    kind: str | tuple
+    default: Any
+    help: str
+    check: Callable[[Any], str | None] | None = None
+
+
+def positive(v):
+    return None if v > 0 else f"must be > 0, got {v}"
+
+
+def non_negative(v):
+    return None if v >= 0 else f"must be >= 0, got {v}"
+
+
+def one_of(*choices):
+    def check(v):
+        return None if v in choices else f"must be one of {', '.join(map(repr, choices))}, got {v!r}"
+    return check
+
+
+def _convert(kind, value):
+    """The value as `kind`, or raise TypeError with the expected type's name."""
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    for k in kinds:
+        if k == "auto" and value == "auto":
+            return value
+        if k == "float" and isinstance(value, (int, float)) and not isinstance(value, bool):
+            if not math.isfinite(value):
+                raise TypeError("a finite number")
+            return float(value)
+        if k == "int" and isinstance(value, int) and not isinstance(value, bool):
+            return value
+        if k in ("str", "path") and isinstance(value, str):
+            return value
+        if k == "bool" and isinstance(value, bool):
+            return value
+        if k == "vec3" and isinstance(value, list) and len(value) == 3 and all(
+                isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
+                for c in value):
+            return tuple(float(c) for c in value)
+    names = {"float": "a number", "int": "an integer", "str": "a string", "path": "a string",
+             "bool": "true or false", "vec3": "a list of 3 numbers", "auto": '"auto"'}
+    raise TypeError(" or ".join(names[k] for k in kinds))
+
+
+def read_table(table, params, where, source):
+    """Check `table` (a dict from TOML) against `params` ({name: Param}) and return the
+    values with defaults filled in. `where` names the table ("[time]") and `source`
+    the file, for the error message."""
+    if not isinstance(table, dict):
+        raise ConfigError(f"{source}: {where} must be a table")
+    unknown = [k for k in table if k not in params]
+    if unknown:
+        raise ConfigError(f"{source}: {where} unknown key '{unknown[0]}' "
+                          f"(valid: {', '.join(params) or 'none'})")
+    values = {}
+    for name, param in params.items():
+        if name not in table:
+            if param.default is REQUIRED:
+                raise ConfigError(f"{source}: {where} missing key '{name}' ({param.help})")
+            values[name] = param.default
+            continue
+        try:
+            value = _convert(param.kind, table[name])
+        except TypeError as exc:
+            raise ConfigError(f"{source}: {where} {name} must be {exc}, got {table[name]!r}") from None
+        problem = param.check(value) if (param.check and value != "auto") else None
+        if problem:
+            raise ConfigError(f"{source}: {where} {name} {problem}")
+        values[name] = value
+    return values
