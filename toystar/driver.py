@@ -348,6 +348,7 @@ def summarize(run, state, compute, steps):
         rms, mx = density_error(state.x, state.fields["density"], scene.star, lam, r_max)
         summary.update(density_rms_error=rms, density_max_error=mx, density_error_radius=r_max,
                        central_density=float(np.max(state.fields["density"])))
+        summary["pair_evaluations"] = pressure.pair_evaluations
         if pressure.verlet is not None:
             summary["neighbour_list_builds"] = pressure.verlet.builds
     return summary

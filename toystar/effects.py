@@ -87,6 +87,7 @@ class Pressure(Effect):
         self.gamma = 1.0 + 1.0 / star["n"]
         self.verlet = VerletList(self.h, values["skin"]) if values["neighbours"] == "verlet" else None
         self.rho = self.p = self.c = None
+        self.pair_evaluations = 0  # (i, j) terms visited, density and force passes together
 
     def _allocate(self, state):
         if self.rho is None or self.rho.shape[0] != state.n:
@@ -100,12 +101,14 @@ class Pressure(Effect):
             density_all_pairs(x, m, self.h, self.kernel, self.rho)
             equation_of_state(self.rho, self.K, self.gamma, self.p, self.c)
             pressure_acceleration_all_pairs(x, m, self.rho, self.p, self.h, self.kernel, a)
+            self.pair_evaluations += 2 * state.n * state.n
             return
         self.verlet.update(x)
         start, index = self.verlet.start, self.verlet.index
         density(x, m, self.h, self.kernel, start, index, self.rho)
         equation_of_state(self.rho, self.K, self.gamma, self.p, self.c)
         pressure_acceleration(x, m, self.rho, self.p, self.h, self.kernel, start, index, a)
+        self.pair_evaluations += 2 * index.shape[0]
 
     def energies(self, state):
         u = self.K * self.rho ** (self.gamma - 1.0) / (self.gamma - 1.0)
