@@ -17,6 +17,8 @@ EXAMPLES = {
     "run": "examples:\n  toystar run params.toml\n  toystar run harmonic -o out-harmonic\n"
            "  toystar run --resume output",
     "scenes": "example:\n  toystar scenes",
+    "study": "examples:\n  toystar study                 # the built-in study (a few minutes)\n"
+             "  toystar study --quick -o quick\n  toystar study my-study.toml -j 2",
 }
 
 
@@ -57,6 +59,25 @@ def cmd_scenes(args):
     return 0
 
 
+def cmd_study(args):
+    from toystar.study import load_study, run_study
+    result = run_study(load_study(args.study), outdir=args.output, quick=args.quick, jobs=args.jobs)
+    if not args.quiet:
+        print(result.text, end="")
+        print(f"tables, findings and figures in {result.outdir}/")
+    return 0
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="toystar", description="SPH simulation of a polytropic toy star.",
@@ -79,6 +100,14 @@ def build_parser():
     p.add_argument("-o", "--output", help="output folder (default: the scene's [output] dir)")
     p.add_argument("--resume", metavar="OUTDIR", help="continue the run in OUTDIR from its last snapshot")
     add("scenes", "list the built-in scenes", cmd_scenes)
+    p = add("study", "the accuracy-cost study: sweep resolution, time step, integrator and kernel; "
+            "write tables, findings and figures", cmd_study)
+    p.add_argument("study", nargs="?", default=None,
+                   help="study file (default: the built-in study, toystar/studies/default.toml)")
+    p.add_argument("--quick", action="store_true", help="run each series' quick subset (under a minute)")
+    p.add_argument("-o", "--output", help="output folder (default: the study's [output] dir)")
+    p.add_argument("-j", "--jobs", type=_positive_int, default=None,
+                   help="runs at a time, each in its own process (default: one per CPU core)")
     return parser
 
 

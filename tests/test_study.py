@@ -1,0 +1,67 @@
+"""The accuracy-cost study: its quick sweep recovers the integrators' orders of
+accuracy and the stability limit, and a bad study file is a one-line error."""
+
+import subprocess
+import sys
+
+import pytest
+
+from toystar.study import load_study, run_study
+
+
+@pytest.fixture(scope="module")
+def quick_study(tmp_path_factory):
+    """The built-in study's quick sweep (about 30 runs, ~15 s on 2 cores)."""
+    return run_study(load_study(), outdir=tmp_path_factory.mktemp("study"), quick=True, jobs=2)
+
+
+def _energy_order(result, integrator):
+    fits = [f for f in result.findings["fits"] if f["kind"] == "energy"
+            and f["series"] == "integrators" and f["group"] == {"integrator": integrator}]
+    assert len(fits) == 1 and fits[0]["points"] >= 3
+    return fits[0]["order"]
+
+
+@pytest.mark.slow
+def test_quick_study_recovers_the_time_step_orders(quick_study):
+    """The energy error of the undamped star at t = 1 falls as dt^p with p the order of
+    the scheme: explicit Euler 1, kick-drift-kick leapfrog 2 (dt = 0.0025 ... 0.02,
+    errors 1e-6 ... 1e-1, far above round-off)."""
+    assert _energy_order(quick_study, "leapfrog") == pytest.approx(2.0, abs=0.3)
+    assert _energy_order(quick_study, "euler") == pytest.approx(1.0, abs=0.3)
+
+
+@pytest.mark.slow
+def test_quick_study_records_steps_past_the_stability_limit(quick_study):
+    """dt = 0.32 is past the leapfrog's stability limit (~0.17 for h = 0.2, from the
+    sound crossing and the largest acceleration): the study records the run as
+    unstable and goes on; dt = 0.02, well inside, conserves energy to < 1e-3."""
+    leapfrog = {r["dt"]: r for r in quick_study.rows if r["kind"] == "energy"
+                and r["integrator"] == "leapfrog" and r["kernel"] == "cubic_spline"}
+    assert leapfrog[0.32]["status"] == "unstable"
+    assert leapfrog[0.02]["status"] == "ok" and leapfrog[0.02]["energy_error"] < 1e-3
+
+
+@pytest.mark.slow
+def test_relaxed_star_beats_the_ringing_table_1_run(quick_study):
+    """The study's relaxed star (nu = 2 for t = 6: 12 e-folds of damping) sits much
+    closer to the analytic profile than Table 1's run (nu = 0.1 to t = 20: 2 e-folds,
+    still ringing), and the latter is reported as not settled."""
+    table1 = quick_study.findings["table1"]
+    reference = table1["reference"]
+    assert reference["status"] == "unsettled"
+    relaxed = [r for r in quick_study.rows if r["kind"] == "density" and r["status"] == "ok"
+               and r["N"] == 1000 and r["h"] == 0.2 and r["kernel"] == "cubic_spline"]
+    assert relaxed and all(r["density_rms"] < 0.5 * reference["density_rms"] for r in relaxed)
+    assert table1["dominated_by"] >= 1
+
+
+def test_bad_study_file_is_a_one_line_error(tmp_path):
+    study = tmp_path / "study.toml"
+    study.write_text('[[density]]\nname = "typo"\nN = [1000]\nkernal = "wendland_c2"\n')
+    done = subprocess.run([sys.executable, "-m", "toystar", "study", str(study), "-o",
+                           str(tmp_path / "out")], capture_output=True, text=True, timeout=120,
+                          check=False)
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and "kernal" in done.stderr and str(study) in done.stderr
+    assert not (tmp_path / "out").exists()

@@ -1,0 +1,550 @@
+"""The accuracy-cost study: a sweep of resolution, time step, integrator and kernel,
+each run timed and scored, so that a user sees what each step toward the analytic
+star costs (``toystar study``).
+
+A study file (``toystar/studies/default.toml`` is the built-in one) lists series of
+runs. Two kinds of run answer two questions:
+
+- ``[[density]]``: how close does the relaxed star get to the analytic profile?
+  Table 1's star, relaxed with the stronger damping of ``[relax]``; scored by the
+  rms and max of (rho_i - rho(r_i)) / rho(0) over r < 0.8 R.
+- ``[[energy]]``: how well does the integrator follow the dynamics? Table 1's
+  star without damping (nu = 0), scored by |E(t_end) - E(0)| / |E(0)|.
+
+Every run is an ordinary toystar run (:func:`toystar.driver.run_scene`), made in a
+process pool; a run the watchdog stops, or whose energy error reaches
+``[undamped] unstable_error``, is recorded as unstable. The findings (fitted orders,
+cheapest runs, the Pareto front) are computed in :mod:`toystar.study_findings` and
+drawn by :mod:`toystar.study_plots`.
+"""
+
+import csv
+import itertools
+import json
+import logging
+import math
+import os
+import shutil
+import tempfile
+import tomllib
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from importlib import resources
+from multiprocessing import get_context
+from pathlib import Path
+
+from toystar.errors import ConfigError, NumericalError, ToystarError
+from toystar.integrators import INTEGRATORS
+from toystar.kernels import KERNELS
+from toystar.particles import atomic_write
+from toystar.schema import Param, non_negative, one_of, positive, read_table
+
+log = logging.getLogger("toystar")
+
+# The sheet's Table 1: every run starts from it.
+TABLE_1_STAR = {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0}
+TABLE_1 = {"N": 1000, "h": 0.2, "kernel": "cubic_spline", "integrator": "leapfrog", "dt": 0.01,
+           "courant": 0.3, "nu": 0.1, "t_end": 20.0}
+
+STUDY = {
+    "seed": Param("int", 42, "random seed of the initial ball", non_negative),
+    "N0": Param("int", 1000, 'reference N of h = "scaled"', positive),
+    "h0": Param("float", 0.2, 'h at N0 of h = "scaled"', positive),
+    "repeats": Param("int", 3, "runs of a short configuration; its wall time is the best", positive),
+    "repeat_below": Param("float", 1.0, "a run whose time loop took less than this many seconds "
+                          "is repeated (the shortest runs are the noisiest)", non_negative),
+}
+OUTPUT = {"dir": Param("path", "study-output", "output folder")}
+RELAX = {
+    "nu": Param("float", 2.0, "damping of the density runs", non_negative),
+    "t_end": Param("float", 6.0, "duration of the density runs", positive),
+    "dt": Param(("float", "auto"), "auto", 'time step of the density runs, or "auto"', positive),
+    "courant": Param("float", 0.3, 'Courant factor of dt = "auto"', positive),
+    "settled_kinetic": Param("float", 1e-3, "a density run is settled when its final kinetic "
+                             "energy is below this fraction of its total energy", positive),
+}
+UNDAMPED = {
+    "t_end": Param("float", 1.0, "the fixed time of the energy error", positive),
+    "unstable_error": Param("float", 0.1, "energy error from which a run counts as unstable",
+                            positive),
+}
+FINDINGS = {
+    "density_targets": Param("floats", [0.05, 0.02, 0.01], "rms density errors to reach"),
+    "energy_targets": Param("floats", [1e-3, 1e-5, 1e-7], "energy errors to reach"),
+}
+# The axes a series may vary; a value not given is Table 1's (or [relax]'s).
+AXES = {
+    "N": Param("int", None, "number of particles", positive),
+    "h": Param("float", None, 'smoothing length, or "scaled"', positive),
+    "eta": Param("float", None, 'h = eta h0 (N/N0)^(-1/3) when h = "scaled"', positive),
+    "kernel": Param("str", None, "kernel", one_of(*KERNELS)),
+    "integrator": Param("str", None, "integrator", one_of(*INTEGRATORS)),
+    "dt": Param(("float", "auto"), None, 'time step, or "auto"', positive),
+    "courant": Param("float", None, 'Courant factor of dt = "auto"', positive),
+    "nu": Param("float", None, "damping coefficient", non_negative),
+    "t_end": Param("float", None, "duration of the run", positive),
+}
+SERIES_KEYS = {"name", "fit", "fit_range", "quick", "reference"}
+KINDS = ("density", "energy")
+TOP = {"title", "study", "output", "relax", "undamped", "findings", *KINDS}
+
+ROW_FIELDS = ["kind", "name", "series", "status", "N", "h", "eta", "kernel", "integrator", "dt",
+              "courant", "nu", "t_end", "steps", "mean_dt", "force_passes", "wall_s", "pairs",
+              "neighbours", "threads", "density_rms", "density_max", "density_bias", "kinetic_fraction",
+              "energy_error", "energy_error_max", "reference", "note"]
+
+
+@dataclass
+class Series:
+    kind: str
+    name: str
+    axes: dict            # axis -> list of values
+    fit: str | None = None
+    fit_range: tuple | None = None
+    quick: dict | bool = field(default_factory=dict)
+    reference: bool = False
+
+
+@dataclass
+class Study:
+    source: str
+    text: str
+    title: str
+    study: dict
+    output: dict
+    relax: dict
+    undamped: dict
+    findings: dict
+    series: list
+
+
+@dataclass
+class RunSpec:
+    """One run: its kind, its resolved values (every axis), the series it belongs to."""
+
+    kind: str
+    values: dict
+    series: list
+    reference: bool = False
+
+    @property
+    def name(self):
+        v = self.values
+        dt = f"C{v['courant']:g}" if v["dt"] == "auto" else f"dt{v['dt']:g}"
+        return (f"{self.kind}-N{v['N']}-h{v['h']:.4g}-{v['kernel']}-{v['integrator']}-{dt}"
+                f"-nu{v['nu']:g}-t{v['t_end']:g}")
+
+    def scene(self, seed):
+        """The scene dict of this run: Table 1 with this run's values."""
+        v = self.values
+        effects = {"pressure": {"h": v["h"], "kernel": v["kernel"]},
+                   "linear_gravity": {"lambda": "auto"}}
+        if v["nu"] > 0:
+            effects["damping"] = {"nu": v["nu"]}
+        return {"title": self.name, "star": dict(TABLE_1_STAR),
+                "initial": {"N": v["N"], "seed": seed},
+                "time": {"t_end": v["t_end"], "dt": v["dt"], "courant": v["courant"],
+                         "integrator": v["integrator"]},
+                "output": {"dir": "output", "snapshot_interval": 0.0, "plot": False},
+                "effects": effects}
+
+    def cost_estimate(self):
+        """Relative cost (pair terms ~ N neighbours steps), for scheduling only."""
+        v = self.values
+        R = TABLE_1_STAR["R"]
+        neighbours = v["N"] * (v["h"] / R) ** 3 + 1.0
+        dt = v["dt"] if v["dt"] != "auto" else v["courant"] * v["h"] / 0.7  # c ~ 0.7
+        passes = 3 if v["integrator"] == "yoshida4" else 1
+        return v["N"] * neighbours * passes * v["t_end"] / dt
+
+
+# -- reading a study file ------------------------------------------------------------
+
+def builtin_study():
+    return Path(str(resources.files("toystar") / "studies" / "default.toml"))
+
+
+def _check_floats(table, key, where, source):
+    values = table.get(key)
+    if values is None:
+        return
+    if not (isinstance(values, list) and values and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in values)):
+        raise ConfigError(f"{source}: {where} {key} must be a list of positive numbers, got {values!r}")
+
+
+def _read_axes(table, where, source):
+    axes = {}
+    for key, value in table.items():
+        values = value if isinstance(value, list) else [value]
+        if not values:
+            raise ConfigError(f"{source}: {where} {key} is an empty list")
+        checked = []
+        for v in values:
+            if key == "h" and v == "scaled":
+                checked.append(v)
+                continue
+            checked.append(read_table({key: v}, {key: AXES[key]}, where, source)[key])
+        axes[key] = checked
+    return axes
+
+
+def _read_series(kind, k, raw, source):
+    where = f"[[{kind}]] #{k + 1}"
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{source}: {where} must be a table")
+    name = raw.get("name")
+    if not isinstance(name, str) or not name:
+        raise ConfigError(f"{source}: {where} needs a name (a string)")
+    where = f"[[{kind}]] '{name}'"
+    unknown = [key for key in raw if key not in AXES and key not in SERIES_KEYS]
+    if unknown:
+        raise ConfigError(f"{source}: {where} unknown key '{unknown[0]}' "
+                          f"(valid: {', '.join(list(AXES) + sorted(SERIES_KEYS))})")
+    if kind == "energy" and "nu" in raw:
+        raise ConfigError(f"{source}: {where} nu: energy runs are undamped (nu = 0)")
+    axes = _read_axes({key: v for key, v in raw.items() if key in AXES}, where, source)
+    if "eta" in axes and axes.get("h", ["scaled"]) != ["scaled"]:
+        raise ConfigError(f"{source}: {where} eta needs h = \"scaled\"")
+    fit = raw.get("fit")
+    if fit is not None and fit not in AXES:
+        raise ConfigError(f"{source}: {where} fit must name an axis ({', '.join(AXES)}), got {fit!r}")
+    if fit is not None and len(axes.get(fit, [])) < 2 and not (
+            fit in ("h", "N") and "N" in axes and axes.get("h") == ["scaled"]):
+        raise ConfigError(f"{source}: {where} fit = '{fit}' needs at least two values of {fit}")
+    fit_range = raw.get("fit_range")
+    if fit_range is not None:
+        _check_floats(raw, "fit_range", where, source)
+        if len(fit_range) != 2 or fit_range[0] >= fit_range[1]:
+            raise ConfigError(f"{source}: {where} fit_range must be [low, high], got {fit_range!r}")
+    quick = raw.get("quick", {})
+    if quick is not False:
+        if not isinstance(quick, dict):
+            raise ConfigError(f"{source}: {where} quick must be a table of axes or false")
+        bad = [key for key in quick if key not in axes]
+        if bad:
+            raise ConfigError(f"{source}: {where} quick.{bad[0]}: not an axis of this series")
+        quick = _read_axes(quick, f"{where} quick", source)
+    reference = raw.get("reference", False)
+    if not isinstance(reference, bool):
+        raise ConfigError(f"{source}: {where} reference must be true or false")
+    return Series(kind, name, axes, fit, tuple(fit_range) if fit_range else None, quick, reference)
+
+
+def load_study(path=None):
+    """The study of a file (default: the built-in study), checked; ConfigError names
+    the file and the key of the first problem."""
+    path = Path(path) if path is not None else builtin_study()
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: study file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read the study file ({exc})") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+    source = str(path)
+    unknown = [k for k in raw if k not in TOP]
+    if unknown:
+        raise ConfigError(f"{source}: unknown section or key '{unknown[0]}' (valid: {', '.join(sorted(TOP))})")
+    findings_raw = dict(raw.get("findings", {}))
+    for key in FINDINGS:
+        _check_floats(findings_raw, key, "[findings]", source)
+    findings = read_table({k: v for k, v in findings_raw.items() if k not in FINDINGS},
+                          {}, "[findings]", source)
+    findings.update({k: findings_raw.get(k, p.default) for k, p in FINDINGS.items()})
+    series = []
+    for kind in KINDS:
+        raws = raw.get(kind, [])
+        if not isinstance(raws, list):
+            raise ConfigError(f"{source}: [[{kind}]] must be an array of tables")
+        series += [_read_series(kind, k, r, source) for k, r in enumerate(raws)]
+    if not series:
+        raise ConfigError(f"{source}: no [[density]] or [[energy]] series")
+    names = [(s.kind, s.name) for s in series]
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup:
+        raise ConfigError(f"{source}: two [[{dup[0]}]] series are named '{dup[1]}'")
+    return Study(source=source, text=text, title=raw.get("title", "toystar study"),
+                 study=read_table(raw.get("study", {}), STUDY, "[study]", source),
+                 output=read_table(raw.get("output", {}), OUTPUT, "[output]", source),
+                 relax=read_table(raw.get("relax", {}), RELAX, "[relax]", source),
+                 undamped=read_table(raw.get("undamped", {}), UNDAMPED, "[undamped]", source),
+                 findings=findings, series=series)
+
+
+# -- the runs of a study -----------------------------------------------------------
+
+def _defaults(study, kind):
+    base = dict(TABLE_1)
+    if kind == "density":
+        base.update(nu=study.relax["nu"], t_end=study.relax["t_end"], dt=study.relax["dt"],
+                    courant=study.relax["courant"])
+    else:
+        base.update(nu=0.0, t_end=study.undamped["t_end"])
+    return base
+
+
+def _resolve(study, kind, combo):
+    values = _defaults(study, kind)
+    values["N"] = study.study["N0"]
+    values["h"] = study.study["h0"]
+    values.update({k: v for k, v in combo.items() if k != "eta"})
+    scaled_h = study.study["h0"] * (values["N"] / study.study["N0"]) ** (-1.0 / 3.0)
+    if values["h"] == "scaled":
+        values["h"] = combo.get("eta", 1.0) * scaled_h
+    values["h"] = float(f"{values['h']:.6g}")  # a name and a key that read the same everywhere
+    values["eta"] = float(f"{values['h'] / scaled_h:.4g}")
+    return values
+
+
+def expand(study, quick=False):
+    """The distinct runs of the study (a run named by several series is made once),
+    each with the list of series it belongs to."""
+    runs = {}
+    for s in study.series:
+        if quick and s.quick is False:
+            continue
+        axes = {**s.axes, **(s.quick if quick else {})}
+        keys = list(axes)
+        for combo in itertools.product(*(axes[k] for k in keys)):
+            spec = RunSpec(s.kind, _resolve(study, s.kind, dict(zip(keys, combo))), [s.name], s.reference)
+            if spec.name in runs:
+                runs[spec.name].series.append(s.name)
+                runs[spec.name].reference |= s.reference
+            else:
+                runs[spec.name] = spec
+    return list(runs.values())
+
+
+# -- one run (in a worker process) -------------------------------------------------
+
+def _init_worker(threads):
+    import numba
+    numba.set_num_threads(threads)
+    logging.getLogger("toystar").setLevel(logging.ERROR)  # the study reports stability itself
+    _warm_up()
+
+
+def _warm_up():
+    """Load (or compile) the numba kernels before anything is timed."""
+    from toystar.driver import run_scene
+    spec = RunSpec("density", {**TABLE_1, "N": 64, "t_end": 0.02, "eta": 1.0}, [])
+    with tempfile.TemporaryDirectory() as tmp:
+        run_scene(spec.scene(1), outdir=tmp)
+
+
+def _energy_errors(outdir, final_total):
+    with open(Path(outdir) / "diagnostics.csv") as f:
+        rows = list(csv.DictReader(f))
+    e0 = float(rows[0]["E_total"])
+    totals = [float(r["E_total"]) for r in rows] + [final_total]
+    return abs(final_total - e0) / abs(e0), max(abs(e - e0) for e in totals) / abs(e0)
+
+
+def execute(spec, outroot, seed, repeats, repeat_below, settled_kinetic, unstable_error):
+    """Run spec into outroot/runs/NAME and score it; a run shorter than repeat_below
+    seconds is repeated up to `repeats` times and its best wall time kept (the runs are
+    deterministic: only the time differs). Returns its row of the results table."""
+    import numba
+
+    from toystar.driver import run_scene
+    outdir = Path(outroot) / "runs" / spec.name
+    v = spec.values
+    row = {**{k: v[k] for k in AXES}, "eta": v["eta"], "kind": spec.kind, "name": spec.name,
+           "series": " | ".join(spec.series), "reference": spec.reference,
+           "threads": numba.get_num_threads(), "note": ""}
+    best = None
+    try:
+        for _ in range(repeats):
+            result = run_scene(spec.scene(seed), outdir=outdir, plot=False)
+            if best is None or result.summary["compute_seconds"] < best.summary["compute_seconds"]:
+                best = result
+            if result.summary["compute_seconds"] >= repeat_below:
+                break
+    except NumericalError as exc:
+        row.update(status="unstable", note=f"watchdog: {str(exc).split(';')[0]}")
+        _prune(outdir)
+        return row
+    s = best.summary
+    e = s["energy"]
+    row.update(steps=s["steps"], mean_dt=v["t_end"] / s["steps"], force_passes=s["force_passes"],
+               wall_s=s["compute_seconds"], pairs=s["pair_evaluations"],
+               neighbours=s["pair_evaluations"] / (2 * s["N"] * s["force_passes"]),
+               density_rms=s["density_rms_error"], density_max=s["density_max_error"],
+               density_bias=_density_bias(best.state, best.summary),
+               kinetic_fraction=e["kinetic"] / abs(e["total"]))
+    if spec.kind == "energy":
+        row["energy_error"], row["energy_error_max"] = _energy_errors(outdir, e["total"])
+        unstable = not math.isfinite(row["energy_error"]) or row["energy_error"] >= unstable_error
+        row["status"] = "unstable" if unstable else "ok"
+        if unstable:
+            row["note"] = f"energy error {row['energy_error']:.3g} >= {unstable_error:g}"
+    else:
+        settled = row["kinetic_fraction"] < settled_kinetic
+        row["status"] = "ok" if settled else "unsettled"
+        if not settled:
+            row["note"] = f"E_kin/E = {row['kinetic_fraction']:.2g} >= {settled_kinetic:g}: still moving"
+    _prune(outdir)
+    return row
+
+
+def _density_bias(state, summary):
+    """Mean of (rho_i - rho(r_i)) / rho(0) over r < 0.8 R: the signed part of the error
+    (positive: too few neighbours, the self term dominates; negative: smoothing)."""
+    import numpy as np
+
+    from toystar.polytrope import analytic_density
+    r = np.sqrt(np.sum(state.x ** 2, axis=1))
+    inside = r < summary["density_error_radius"]
+    star = TABLE_1_STAR
+    args = (star["M"], star["R"], star["K"], star["n"], summary["lambda"])
+    err = (state.fields["density"][inside] - analytic_density(r[inside], *args)) / analytic_density(0.0, *args)
+    return float(np.mean(err))
+
+
+def _prune(outdir):
+    """Keep each run's scene, summary and diagnostics; its snapshots would fill the disk."""
+    for path in list(Path(outdir).glob("*.hdf5")) + [Path(outdir) / "final.dat"]:
+        if path.exists():
+            path.unlink()
+
+
+# -- the whole study ---------------------------------------------------------------
+
+def available_cpus():
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+@dataclass
+class StudyResult:
+    rows: list
+    findings: dict
+    outdir: Path
+    text: str
+
+
+def run_study(study, outdir=None, quick=False, jobs=None):
+    """Run every run of the study in a pool of `jobs` processes (default: one per core,
+    each with cores/jobs numba threads), then write the tables, findings and figures."""
+    from toystar.driver import prepare_outdir
+    from toystar.study_findings import compute_findings, findings_markdown
+    from toystar.study_plots import convergence_plot, energy_plot, pareto_plot
+
+    outdir = prepare_outdir(outdir or study.output["dir"])
+    specs = sorted(expand(study, quick), key=RunSpec.cost_estimate, reverse=True)
+    cpus = available_cpus()
+    jobs = max(1, min(jobs or cpus, len(specs)))
+    threads = max(1, cpus // jobs)
+    log.info("%s%s: %d runs in %d processes x %d numba threads, into %s/", study.title,
+             " (quick)" if quick else "", len(specs), jobs, threads, outdir)
+    shutil.rmtree(outdir / "runs", ignore_errors=True)
+    args = (outdir, study.study["seed"], study.study["repeats"], study.study["repeat_below"],
+            study.relax["settled_kinetic"], study.undamped["unstable_error"])
+    rows = []
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
+                               initializer=_init_worker, initargs=(threads,))
+    try:
+        futures = {pool.submit(execute, spec, *args): spec for spec in specs}
+        for k, future in enumerate(as_completed(futures), 1):
+            row = future.result()
+            rows.append(row)
+            log.info("[%d/%d] %s: %s", k, len(specs), row["name"], _describe(row))
+    except KeyboardInterrupt:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise StudyInterrupted(f"study interrupted after {len(rows)} of {len(specs)} runs; "
+                               "nothing was written but the runs' folders") from None
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    order = {spec.name: k for k, spec in enumerate(sorted(specs, key=lambda s: (s.kind, s.name)))}
+    rows.sort(key=lambda r: order[r["name"]])
+    findings = compute_findings(rows, study, quick)
+    text = findings_markdown(findings, study, quick)
+    _write_table_csv(outdir / "results.csv", rows)
+    _write_text(outdir / "results.json", json.dumps(rows, indent=1) + "\n")
+    _write_text(outdir / "results.md", results_markdown(rows))
+    _write_text(outdir / "findings.md", text)
+    _write_text(outdir / "findings.json", json.dumps(findings, indent=2, default=float) + "\n")
+    _write_text(outdir / "study.toml", study.text)
+    pareto_plot(outdir / "pareto.png", rows, findings)
+    energy_plot(outdir / "energy.png", rows, findings)
+    convergence_plot(outdir / "convergence.png", rows, findings)
+    return StudyResult(rows, findings, outdir, text)
+
+
+class StudyInterrupted(ToystarError):
+    exit_code = 130
+
+
+def _describe(row):
+    if row["status"] == "unstable" and row.get("wall_s") is None:
+        return f"unstable ({row['note']})"
+    text = f"{row['wall_s']:.3g} s, {row['status']}"
+    if row["kind"] == "density":
+        return text + f", rms {100 * row['density_rms']:.2f} %"
+    return text + f", |dE/E| {row['energy_error']:.2e}"
+
+
+def _write_text(path, text):
+    with atomic_write(path) as tmp:
+        tmp.write_text(text)
+
+
+def _write_table_csv(path, rows):
+    with atomic_write(path) as tmp, open(tmp, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=ROW_FIELDS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: row.get(k, "") for k in ROW_FIELDS})
+
+
+def describe_config(row):
+    """A run's configuration in a few words: 'N 4000, h 0.2 (eta 1.59), wendland_c4, leapfrog C 0.3'."""
+    dt = f"C {row['courant']:g}" if row["dt"] == "auto" else f"dt {row['dt']:g}"
+    text = (f"N {row['N']}, h {row['h']:.3g} (eta {row['eta']:.3g}), {row['kernel']}, "
+            f"{row['integrator']} {dt}")
+    if row["kind"] == "density":
+        text += f", nu {row['nu']:g} to t {row['t_end']:g}"
+    return text
+
+
+def _fmt(value, spec):
+    return "" if value is None or value == "" else format(value, spec)
+
+
+def results_markdown(rows):
+    """Every run as a Markdown table, density runs first."""
+    lines = []
+    for kind, title, cols in (
+            ("density", "Density error of the relaxed star (r < 0.8 R)",
+             ("| N | h | eta | kernel | integrator | dt | nu | t_end | steps | wall s | pairs | "
+              "rms % | max % | bias % | status | series |")),
+            ("energy", "Energy error of the undamped scene",
+             ("| N | h | kernel | integrator | dt | t_end | steps | wall s | pairs | |dE/E| | "
+              "max |dE/E| | status | series |"))):
+        sel = [r for r in rows if r["kind"] == kind]
+        if not sel:
+            continue
+        lines += [f"## {title}", "", cols, "|" + " --- |" * (cols.count("|") - 1)]
+        for r in sel:
+            dt = f"auto C={r['courant']:g}" if r["dt"] == "auto" else f"{r['dt']:g}"
+            common = [f"{r['N']}", f"{r['h']:.4g}"]
+            cost = [_fmt(r.get("steps"), "d"), _fmt(r.get("wall_s"), ".3g"), _fmt(r.get("pairs"), ".3g")]
+            if kind == "density":
+                cells = common + [f"{r['eta']:.3g}", r["kernel"], r["integrator"], dt, f"{r['nu']:g}",
+                                  f"{r['t_end']:g}"] + cost + [
+                    _fmt(r.get("density_rms") and 100 * r["density_rms"], ".3g"),
+                    _fmt(r.get("density_max") and 100 * r["density_max"], ".3g"),
+                    _fmt(r.get("density_bias") and 100 * r["density_bias"], "+.3g")]
+            else:
+                cells = common + [r["kernel"], r["integrator"], dt, f"{r['t_end']:g}"] + cost + [
+                    _fmt(r.get("energy_error"), ".2e"), _fmt(r.get("energy_error_max"), ".2e")]
+            cells += [r["status"], r["series"]]
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,254 @@
+"""The findings of a study, computed from its results table: the fitted convergence
+orders, the stability limits, the cheapest runs that reach given errors, the Pareto
+front of density error against wall time, and where Table 1's run sits on it.
+
+Rows are the dicts of :func:`toystar.study.execute`. Only runs with status "ok"
+(stable, and for density runs settled) enter a fit, a front or a "cheapest".
+"""
+
+import math
+
+import numpy as np
+
+DERIVED = {"N": ("h", "eta"), "h": ("N", "eta")}  # on a scaled-h series these move together
+
+
+def fit_order(x, y):
+    """Least-squares slope p of log y = p log x + c: the observed order of y in x."""
+    x, y = np.log(np.asarray(x, float)), np.log(np.asarray(y, float))
+    slope, _ = np.polyfit(x, y, 1)
+    return float(slope)
+
+
+def _ok(rows, kind):
+    return [r for r in rows if r["kind"] == kind and r["status"] == "ok"]
+
+
+def _in_series(rows, name):
+    return [r for r in rows if name in r["series"].split(" | ")]
+
+
+def _metric(kind):
+    return "density_rms" if kind == "density" else "energy_error"
+
+
+def series_fits(rows, study, quick=False):
+    """One fitted order per group of each series that names `fit`: the groups are the
+    series' other axes (say, one fit per integrator)."""
+    fits = []
+    for s in study.series:
+        if s.fit is None or (quick and s.quick is False):
+            continue
+        axes = {**s.axes, **(s.quick if quick else {})}
+        grouping = [k for k in axes if k != s.fit
+                    and not (axes.get("h") == ["scaled"] and k in DERIVED.get(s.fit, ()))]
+        members = _in_series(_ok(rows, s.kind), s.name)
+        groups = {}
+        for r in members:
+            x = r[s.fit]
+            if x == "auto" or (s.fit_range and not s.fit_range[0] * (1 - 1e-9) <= x
+                               <= s.fit_range[1] * (1 + 1e-9)):
+                continue
+            groups.setdefault(tuple(r[k] for k in grouping), []).append(r)
+        for key, group in sorted(groups.items(), key=lambda kv: str(kv[0])):
+            group.sort(key=lambda r: r[s.fit])
+            xs = [r[s.fit] for r in group]
+            ys = [r[_metric(s.kind)] for r in group]
+            fit = {"kind": s.kind, "series": s.name, "axis": s.fit, "group": dict(zip(grouping, key)),
+                   "points": len(group), "x": xs, "y": ys, "order": None}
+            if len(set(xs)) >= 2 and all(y > 0 for y in ys):
+                fit["order"] = fit_order(xs, ys)
+            fits.append(fit)
+    return fits
+
+
+def stability(rows):
+    """Per (kind, integrator, kernel, N, h, nu): the largest fixed dt that ran ok and the
+    smallest that did not (unstable, or a density run that did not settle)."""
+    table = {}
+    for r in rows:
+        if r["dt"] == "auto":
+            continue
+        key = (r["kind"], r["integrator"], r["kernel"], r["N"], r["h"], r["nu"], r["t_end"])
+        entry = table.setdefault(key, {"stable": [], "failed": []})
+        entry["stable" if r["status"] == "ok" else "failed"].append(r["dt"])
+    out = []
+    for (kind, integ, kernel, N, h, nu, t_end), e in sorted(table.items(), key=lambda kv: str(kv[0])):
+        if len(e["stable"]) + len(e["failed"]) < 3:
+            continue  # not a time-step series
+        out.append({"kind": kind, "integrator": integ, "kernel": kernel, "N": N, "h": h, "nu": nu,
+                    "largest_ok_dt": max(e["stable"], default=None),
+                    "smallest_failed_dt": min(e["failed"], default=None)})
+    return out
+
+
+def pareto_front(points):
+    """Indices of the points (cost, error) that no other point beats in both, by cost."""
+    order = sorted(range(len(points)), key=lambda k: (points[k][0], points[k][1]))
+    front, best = [], math.inf
+    for k in order:
+        if points[k][1] < best:
+            front.append(k)
+            best = points[k][1]
+    return front
+
+
+def cheapest(rows, metric, target):
+    """The ok run of least wall time whose metric is at most target, or None."""
+    hits = [r for r in rows if r["status"] == "ok" and r[metric] <= target]
+    return min(hits, key=lambda r: r["wall_s"]) if hits else None
+
+
+def table1_position(density_ok, reference):
+    """Where the reference run sits against the settled runs: what its wall time buys
+    instead, and what its error costs instead."""
+    if reference is None or reference.get("wall_s") is None:
+        return None
+    t, err = reference["wall_s"], reference["density_rms"]
+    same_time = [r for r in density_ok if r["wall_s"] <= t]
+    same_error = [r for r in density_ok if r["density_rms"] <= err]
+    best = min(same_time, key=lambda r: r["density_rms"]) if same_time else None
+    cheap = min(same_error, key=lambda r: r["wall_s"]) if same_error else None
+    return {"reference": reference,
+            "dominated_by": sum(1 for r in density_ok if r["wall_s"] <= t and r["density_rms"] <= err),
+            "settled_runs": len(density_ok),
+            "same_time_best": best, "error_factor": err / best["density_rms"] if best else None,
+            "same_error_cheapest": cheap, "time_factor": t / cheap["wall_s"] if cheap else None}
+
+
+def integrator_costs(energy_ok, targets):
+    """For each energy-error target, the cheapest ok run of each integrator reaching it."""
+    out = []
+    for target in targets:
+        per = {}
+        for r in energy_ok:
+            if r["energy_error"] <= target and (r["integrator"] not in per
+                                                or r["wall_s"] < per[r["integrator"]]["wall_s"]):
+                per[r["integrator"]] = r
+        winner = min(per.values(), key=lambda r: r["wall_s"])["integrator"] if per else None
+        out.append({"target": target, "cheapest": per, "winner": winner})
+    return out
+
+
+def compute_findings(rows, study, quick=False):
+    density_ok = _ok(rows, "density")
+    energy_ok = _ok(rows, "energy")
+    refs = [r for r in rows if r["kind"] == "density" and r["reference"]]
+    front = pareto_front([(r["wall_s"], r["density_rms"]) for r in density_ok])
+    return {
+        "quick": quick,
+        "runs": len(rows),
+        "status_counts": {s: sum(1 for r in rows if r["status"] == s)
+                          for s in sorted({r["status"] for r in rows})},
+        "total_wall_s": sum(r.get("wall_s") or 0.0 for r in rows),
+        "fits": series_fits(rows, study, quick),
+        "stability": stability(rows),
+        "density_cheapest": [{"target": t, "run": cheapest(density_ok, "density_rms", t)}
+                             for t in study.findings["density_targets"]],
+        "pareto": [density_ok[k] for k in front],
+        "table1": table1_position(density_ok, refs[0] if refs else None),
+        "integrators": integrator_costs(energy_ok, study.findings["energy_targets"]),
+        "relax": {k: study.relax[k] for k in ("nu", "t_end", "dt", "courant", "settled_kinetic")},
+        "energy_time": study.undamped["t_end"],
+        "unstable_error": study.undamped["unstable_error"],
+    }
+
+
+# -- as text ---------------------------------------------------------------------
+
+def _group_text(group):
+    return ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}" for k, v in group.items())
+
+
+def _config(row):
+    from toystar.study import describe_config
+    return describe_config(row)
+
+
+def cheapest_table(findings):
+    """The Markdown table of the cheapest settled runs reaching each density target."""
+    lines = ["| rms density error ≤ | cheapest run | wall s | pair terms | rms % | max % |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for entry in findings["density_cheapest"]:
+        r = entry["run"]
+        if r is None:
+            lines.append(f"| {100 * entry['target']:g} % | none of the runs | | | | |")
+            continue
+        lines.append(f"| {100 * entry['target']:g} % | {_config(r)} | {r['wall_s']:.3g} | "
+                     f"{r['pairs']:.3g} | {100 * r['density_rms']:.2f} | {100 * r['density_max']:.2f} |")
+    t1 = findings["table1"]
+    if t1 is not None:
+        r = t1["reference"]
+        lines.append(f"| Table 1 as the sheet runs it | {_config(r)} | {r['wall_s']:.3g} | "
+                     f"{r['pairs']:.3g} | {100 * r['density_rms']:.2f} | {100 * r['density_max']:.2f} |")
+    return "\n".join(lines)
+
+
+def findings_markdown(findings, study, quick=False):
+    relax = findings["relax"]
+    dt = f"dt = auto, C = {relax['courant']:g}" if relax["dt"] == "auto" else f"dt = {relax['dt']:g}"
+    lines = [f"# {study.title}{' (quick)' if quick else ''}: findings", "",
+             (f"{findings['runs']} runs ({', '.join(f'{n} {s}' for s, n in findings['status_counts'].items())}); "
+              f"their time loops took {findings['total_wall_s']:.0f} s in all."),
+             (f"Density runs: the star relaxed with nu = {relax['nu']:g} to t = {relax['t_end']:g} "
+              f"(unless a series says otherwise; {dt}), settled when E_kin < "
+              f"{relax['settled_kinetic']:g} E. Energy runs: nu = 0, "
+              f"|E(t) - E(0)|/|E(0)| at t = {findings['energy_time']:g}; unstable when the watchdog "
+              f"stopped the run or |dE/E| ≥ {findings['unstable_error']:g}."), ""]
+    lines += ["## Convergence orders (fitted slopes)", ""]
+    for f in findings["fits"]:
+        what = "energy error" if f["kind"] == "energy" else "rms density error"
+        group = _group_text(f["group"])
+        order = "no fit (fewer than two ok points)" if f["order"] is None else f"order {f['order']:.2f}"
+        lines.append(f"- {what} in {f['axis']}, series '{f['series']}'{' (' + group + ')' if group else ''}: "
+                     f"{order} over {f['axis']} = {min(f['x']):g} … {max(f['x']):g} "
+                     f"({f['points']} runs)" if f["x"] else f"- {what} in {f['axis']}, series "
+                     f"'{f['series']}'{' (' + group + ')' if group else ''}: no ok runs in the fit range")
+    if findings["stability"]:
+        lines += ["", "## Largest stable fixed time step", ""]
+        for s in findings["stability"]:
+            what = "undamped" if s["kind"] == "energy" else f"relaxation, nu {s['nu']:g}"
+            ok = ("no dt ran ok" if s["largest_ok_dt"] is None
+                  else f"ok up to dt = {s['largest_ok_dt']:g}")
+            bad = ("none of the steps tried fails" if s["smallest_failed_dt"] is None
+                   else f"fails from dt = {s['smallest_failed_dt']:g}")
+            lines.append(f"- {s['integrator']}, {s['kernel']}, N {s['N']}, h {s['h']:g} ({what}): "
+                         f"{ok}; {bad}")
+    lines += ["", "## Cheapest runs reaching a density error", "", cheapest_table(findings), ""]
+    t1 = findings["table1"]
+    if t1 is not None:
+        r = t1["reference"]
+        lines += ["## Where Table 1 sits", "",
+                  (f"Table 1 as the sheet runs it ({_config(r)}, status {r['status']}) takes "
+                   f"{r['wall_s']:.3g} s for an rms density error of {100 * r['density_rms']:.2f} %. "
+                   f"{t1['dominated_by']} of the {t1['settled_runs']} settled runs are both faster and "
+                   "more accurate.")]
+        if t1["same_time_best"] is not None:
+            b = t1["same_time_best"]
+            lines.append(f"The same time buys {100 * b['density_rms']:.2f} % ({t1['error_factor']:.1f}x "
+                         f"smaller) in {b['wall_s']:.3g} s: {_config(b)}.")
+        if t1["same_error_cheapest"] is not None:
+            c = t1["same_error_cheapest"]
+            lines.append(f"Its error costs only {c['wall_s']:.3g} s ({t1['time_factor']:.0f}x less): "
+                         f"{_config(c)}, {100 * c['density_rms']:.2f} %.")
+        lines.append("")
+    lines += ["## Pareto front: density error against wall time", "",
+              "| wall s | rms % | max % | run |", "| --- | --- | --- | --- |"]
+    lines += [f"| {r['wall_s']:.3g} | {100 * r['density_rms']:.2f} | {100 * r['density_max']:.2f} | "
+              f"{_config(r)} |" for r in findings["pareto"]]
+    lines += ["", "## Cheapest integrator for an energy error", ""]
+    for entry in findings["integrators"]:
+        if not entry["cheapest"]:
+            lines.append(f"- |dE/E| ≤ {entry['target']:g}: no run reaches it")
+            continue
+        parts = [f"{name} {r['wall_s']:.3g} s ({r['kernel']}, "
+                 + (f"C {r['courant']:g}" if r["dt"] == "auto" else f"dt {r['dt']:g}") + ")"
+                 for name, r in sorted(entry["cheapest"].items(), key=lambda kv: kv[1]["wall_s"])]
+        lines.append(f"- |dE/E| ≤ {entry['target']:g}: {'; '.join(parts)} → {entry['winner']}")
+    wins = [f"{e['target']:g}" for e in findings["integrators"] if e["winner"] == "yoshida4"]
+    if any("yoshida4" in e["cheapest"] for e in findings["integrators"]):
+        verdict = (f"earns its place: it is the cheapest integrator for |dE/E| ≤ {', '.join(wins)}"
+                   if wins else "does not earn its place here: another integrator is cheaper "
+                   "for every energy target")
+        lines += ["", f"yoshida4 {verdict}."]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,221 @@
+"""Figures of a study: the Pareto plot (density error against wall time, Table 1
+marked), the integrators' energy error against time step and wall time, and the
+density error's convergence in h and N."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+from toystar.particles import atomic_write
+
+KERNEL_MARKERS = {"cubic_spline": "o", "wendland_c2": "s", "wendland_c4": "D"}
+INTEGRATOR_COLOURS = {"euler": "tab:red", "leapfrog": "tab:blue", "yoshida4": "tab:green"}
+KERNEL_STYLES = {"cubic_spline": "-", "wendland_c2": "--", "wendland_c4": ":"}
+
+
+def _save(fig, path):
+    fig.tight_layout()
+    with atomic_write(path) as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
+
+
+def _log_axes(ax):
+    """Log scales on both axes, ticks labelled plainly: at 1, 2, 3, 5 x 10^k within
+    about a decade, at 1, 2, 5 x 10^k over a few, at each decade over more."""
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    for axis, (lo, hi) in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+        decades = np.log10(hi / lo)
+        subs = (1.0, 2.0, 3.0, 5.0) if decades <= 1.2 else (1.0, 2.0, 5.0) if decades <= 3.5 else (1.0,)
+        axis.set_major_locator(LogLocator(subs=subs, numticks=40))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(NullFormatter())
+
+
+def _first_series(row):
+    return row["series"].split(" | ")[0]
+
+
+def pareto_plot(path, rows, findings):
+    """rms density error against wall time: every settled run (colour: its series,
+    marker: its kernel), the Pareto front, the targets, and Table 1's run."""
+    density = [r for r in rows if r["kind"] == "density" and r.get("wall_s") is not None]
+    fig, ax = plt.subplots(figsize=(7.2, 5.0), dpi=100)
+    if not density:
+        ax.text(0.5, 0.5, "no density runs", ha="center", transform=ax.transAxes)
+        _save(fig, path)
+        return
+    names = list(dict.fromkeys(_first_series(r) for r in density if not r["reference"]))
+    colours = {n: plt.cm.tab10(k % 10) for k, n in enumerate(names)}
+    for name in names:
+        for kernel, marker in KERNEL_MARKERS.items():
+            sel = [r for r in density if _first_series(r) == name and r["kernel"] == kernel
+                   and r["status"] == "ok" and not r["reference"]]
+            if sel:
+                ax.scatter([r["wall_s"] for r in sel], [100 * r["density_rms"] for r in sel], s=24,
+                           marker=marker, color=colours[name], alpha=0.85, lw=0)
+        ax.scatter([], [], s=24, color=colours[name], label=name)
+    bad = [r for r in density if r["status"] != "ok" and not r["reference"]]
+    if bad:
+        ax.scatter([r["wall_s"] for r in bad], [100 * r["density_rms"] for r in bad], s=24,
+                   marker="x", color="0.6", lw=1, label="not settled (still moving)")
+    x_max = max(r["wall_s"] for r in density) * 1.5
+    front = findings["pareto"]
+    if front:
+        xs = [r["wall_s"] for r in front]
+        ys = [100 * r["density_rms"] for r in front]
+        ax.step(xs + [x_max], ys + [ys[-1]], where="post", color="k", lw=1.2, label="Pareto front")
+    for target in findings["density_cheapest"]:
+        ax.axhline(100 * target["target"], color="0.7", lw=0.8, ls=":", zorder=0)
+        ax.text(x_max, 100 * target["target"], f"{100 * target['target']:g} % ", fontsize=7,
+                ha="right", va="bottom", color="0.45")
+    t1 = findings["table1"]
+    if t1 is not None:
+        r = t1["reference"]
+        ax.scatter([r["wall_s"]], [100 * r["density_rms"]], marker="*", s=300, color="gold",
+                   edgecolor="k", lw=0.8, zorder=5, label="Table 1 as the sheet runs it")
+        ax.annotate(f"Table 1: {100 * r['density_rms']:.1f} % in {r['wall_s']:.2g} s",
+                    xy=(r["wall_s"], 100 * r["density_rms"]), xytext=(0, 12),
+                    textcoords="offset points", ha="center", fontsize=8)
+        ax.axvline(r["wall_s"], color="goldenrod", lw=0.9, ls="--", zorder=0)
+        best = t1["same_time_best"]
+        if best is not None:
+            ax.annotate(f"best in Table 1's time:\n{100 * best['density_rms']:.2f} % "
+                        f"({t1['error_factor']:.0f}x smaller)",
+                        xy=(best["wall_s"], 100 * best["density_rms"]),
+                        xytext=(best["wall_s"] * 2.5, 100 * best["density_rms"] * 0.8), fontsize=8,
+                        ha="left", va="top", arrowprops={"arrowstyle": "->", "lw": 0.8, "color": "0.3"})
+    for kernel, marker in KERNEL_MARKERS.items():
+        if any(r["kernel"] == kernel for r in density):
+            ax.scatter([], [], marker=marker, color="0.3", s=24, label=kernel.replace("_", " "))
+    _log_axes(ax)
+    ax.set_xlim(right=x_max)
+    ax.set_ylim(bottom=0.6 * min(100 * r["density_rms"] for r in density))
+    ax.set_xlabel("wall time of the time loop [s]")
+    ax.set_ylabel("rms density error, r < 0.8 R [% of ρ(0)]")
+    relax = findings["relax"]
+    ax.set_title(f"What accuracy costs: the relaxed star (ν = {relax['nu']:g} to t = {relax['t_end']:g})",
+                 fontsize=11)
+    ax.grid(True, which="major", color="0.92", lw=0.6)
+    ax.legend(fontsize=7.5, frameon=False, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    _save(fig, path)
+
+
+def _fit_label(findings, kind, series, group):
+    for f in findings["fits"]:
+        if f["kind"] == kind and f["series"] == series and f["group"] == group and f["order"] is not None:
+            return f" (order {f['order']:.2f})"
+    return ""
+
+
+def energy_plot(path, rows, findings):
+    """Left: |dE/E| against fixed dt for each integrator and kernel, with the fitted
+    orders. Right (REBOUND style): |dE/E| against wall time, every run faint and, bold,
+    each integrator's cheapest way to each error (its Pareto front over dt, C, kernel)."""
+    energy = [r for r in rows if r["kind"] == "energy" and r.get("wall_s") is not None]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 4.4), dpi=100)
+    lines = sorted({(r["integrator"], r["kernel"]) for r in energy},
+                   key=lambda k: (list(INTEGRATOR_COLOURS).index(k[0]), list(KERNEL_MARKERS).index(k[1])))
+    for integ, kernel in lines:
+        colour, style, marker = INTEGRATOR_COLOURS[integ], KERNEL_STYLES[kernel], KERNEL_MARKERS[kernel]
+        sel = sorted((r for r in energy if r["integrator"] == integ and r["kernel"] == kernel
+                      and r["dt"] != "auto"), key=lambda r: r["dt"])
+        if not sel:
+            continue
+        series = _first_series(sel[0])
+        group = {k: v for k, v in (("integrator", integ), ("kernel", kernel))
+                 if any(f["series"] == series and k in f["group"] for f in findings["fits"])}
+        ok = [r for r in sel if r["status"] == "ok"]
+        left.plot([r["dt"] for r in sel], [r["energy_error"] for r in sel], style, color=colour,
+                  lw=1.0, alpha=0.6)
+        left.plot([r["dt"] for r in ok], [r["energy_error"] for r in ok], marker, ls=style, lw=1.0,
+                  color=colour, ms=4, mfc="white" if kernel != "cubic_spline" else colour,
+                  label=f"{integ}, {kernel.replace('_', ' ')}{_fit_label(findings, 'energy', series, group)}")
+    bad = [r for r in energy if r["status"] != "ok" and r["dt"] != "auto"]
+    if bad:
+        left.plot([r["dt"] for r in bad], [min(r["energy_error"], 10.0) for r in bad], "x", color="k",
+                  ms=7, label=f"unstable (|dE/E| ≥ {findings['unstable_error']:g} or blown up)")
+    from toystar.study_findings import pareto_front
+    for integ, colour in INTEGRATOR_COLOURS.items():
+        ok = [r for r in energy if r["integrator"] == integ and r["status"] == "ok"]
+        if not ok:
+            continue
+        right.scatter([r["wall_s"] for r in ok], [r["energy_error"] for r in ok], s=12, color=colour,
+                      alpha=0.35, lw=0)
+        front = [ok[k] for k in pareto_front([(r["wall_s"], r["energy_error"]) for r in ok])]
+        right.plot([r["wall_s"] for r in front], [r["energy_error"] for r in front], "o-", color=colour,
+                   ms=4, lw=1.4, label=f"{integ}: cheapest for each error")
+    _log_axes(left)
+    left.set_xlabel("fixed time step dt")
+    left.set_ylabel(f"|E(t) − E(0)| / |E(0)| at t = {findings['energy_time']:g}")
+    left.set_title("Undamped star: energy error against dt", fontsize=11)
+    left.legend(fontsize=7, frameon=False)
+    left.grid(True, color="0.92", lw=0.6)
+    _log_axes(right)
+    right.set_xlabel("wall time of the time loop [s]")
+    right.set_ylabel("|E(t) − E(0)| / |E(0)|")
+    right.set_title("… and against wall time (all dt, C and kernels)", fontsize=11)
+    right.legend(fontsize=7.5, frameon=False)
+    right.grid(True, color="0.92", lw=0.6)
+    _save(fig, path)
+
+
+def convergence_plot(path, rows, findings):
+    """rms density error of the settled runs against h (left) and N (right), for each
+    density series fitted in h or N, with the fitted slope drawn over its range."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 4.4), dpi=100)
+    fits = [f for f in findings["fits"] if f["kind"] == "density"]
+    drawn = set()
+    for k, f in enumerate(fits):
+        colour = plt.cm.tab10(k % 10)
+        members = sorted((r for r in rows if r["kind"] == "density" and r["status"] == "ok"
+                          and f["series"] in r["series"].split(" | ")
+                          and all(r[g] == v for g, v in f["group"].items())),
+                         key=lambda r: r[f["axis"]])
+        label = f["series"] + (" (" + ", ".join(f"{g} {v}" for g, v in f["group"].items()) + ")"
+                               if f["group"] else "")
+        for ax, axis in ((left, "h"), (right, "N")):
+            if (f["series"], label, axis) in drawn or len({r[axis] for r in members}) < 2:
+                continue
+            drawn.add((f["series"], label, axis))
+            ax.plot([r[axis] for r in members], [100 * r["density_rms"] for r in members], "o-",
+                    color=colour, ms=4, lw=1.0, label=label)
+        if f["order"] is not None and f["axis"] in ("h", "N"):
+            ax = left if f["axis"] == "h" else right
+            x = np.array([min(f["x"]), max(f["x"])])
+            c = np.exp(np.mean(np.log(f["y"])) - f["order"] * np.mean(np.log(f["x"])))
+            ax.plot(x, 100 * c * x ** f["order"], color=colour, lw=3, alpha=0.3,
+                    label=f"fit: order {f['order']:.2f} in {f['axis']}")
+    # series that vary eta: for each kernel the best settled error at each N, i.e. what
+    # letting the neighbour number grow with N buys
+    for s_name in dict.fromkeys(r["series"].split(" | ")[0] for r in rows if r["kind"] == "density"):
+        members = [r for r in rows if r["kind"] == "density" and r["status"] == "ok"
+                   and s_name in r["series"].split(" | ")]
+        etas_at_N = {}
+        for r in members:
+            etas_at_N.setdefault(r["N"], set()).add(r["eta"])
+        if len(etas_at_N) < 2 or max(len(e) for e in etas_at_N.values()) < 2:
+            continue  # eta is not an axis of this series (on "h fixed" it only follows N)
+        for kernel, marker in KERNEL_MARKERS.items():
+            best = {}
+            for r in (r for r in members if r["kernel"] == kernel):
+                if r["N"] not in best or r["density_rms"] < best[r["N"]]["density_rms"]:
+                    best[r["N"]] = r
+            if len(best) >= 2:
+                Ns = sorted(best)
+                right.plot(Ns, [100 * best[n]["density_rms"] for n in Ns], marker + "--", ms=4, lw=1.0,
+                           color="0.35", mfc="white",
+                           label=f"{s_name}: {kernel.replace('_', ' ')}, best eta at each N")
+    for ax, axis in ((left, "smoothing length h"), (right, "number of particles N")):
+        _log_axes(ax)
+        ax.set_xlabel(axis)
+        ax.set_ylabel("rms density error, r < 0.8 R [%]")
+        ax.grid(True, which="both", color="0.92", lw=0.5)
+        ax.legend(fontsize=7, frameon=False)
+    left.set_title("Density error against h", fontsize=11)
+    right.set_title("… and against N", fontsize=11)
+    _save(fig, path)
