@@ -26,6 +26,8 @@ BODY = {
     "seed": Param("int", 42, "random seed of the sample", non_negative),
     "offset": Param("vec3", (0.0, 0.0, 0.0), "centre of the body"),
     "velocity": Param("vec3", (0.0, 0.0, 0.0), "bulk velocity of the body"),
+    "centre": Param("bool", False, "shift the sample so its centre of mass is exactly at "
+                    "offset (the random sample's is not)"),
 }
 INITIAL = {
     "file": Param("path", None, "particle file (x y z vx vy vz m per line); created with "
@@ -57,6 +59,7 @@ class Body:
     seed: int
     offset: tuple
     velocity: tuple
+    centre: bool = False
 
 
 @dataclass

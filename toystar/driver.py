@@ -85,6 +85,8 @@ def make_initial_state(scene):
         parts = []
         for body in scene.bodies:
             xb, vb, mb = sample_ball(body.N, body.R, body.M, body.seed)
+            if body.centre:
+                xb -= np.sum(mb[:, None] * xb, axis=0) / np.sum(mb)
             parts.append((xb + np.array(body.offset), vb + np.array(body.velocity), mb))
         x, v, m = (np.concatenate(p) for p in zip(*parts))
     return State(x=x, v=v, m=m, ids=np.arange(1, len(m) + 1))
@@ -343,14 +345,14 @@ def summarize(run, state, compute, steps):
     }
     pressure = run.system.find("pressure")
     if pressure is not None:
-        r_max = 0.8 * scene.star["R"]
-        lam = run.lam if run.lam is not None else math.nan
-        rms, mx = density_error(state.x, state.fields["density"], scene.star, lam, r_max)
-        summary.update(density_rms_error=rms, density_max_error=mx, density_error_radius=r_max,
-                       central_density=float(np.max(state.fields["density"])))
+        summary["central_density"] = float(np.max(state.fields["density"]))
         summary["pair_evaluations"] = pressure.pair_evaluations
         if pressure.verlet is not None:
             summary["neighbour_list_builds"] = pressure.verlet.builds
+    if pressure is not None and run.lam is not None:  # an equilibrium to compare with
+        r_max = 0.8 * scene.star["R"]
+        rms, mx = density_error(state.x, state.fields["density"], scene.star, run.lam, r_max)
+        summary.update(density_rms_error=rms, density_max_error=mx, density_error_radius=r_max)
     return summary
 
 

@@ -34,6 +34,9 @@ def _flatten(prefix, table, out):
         name = f"{prefix}/{key}" if prefix else key
         if isinstance(value, dict):
             _flatten(name, value, out)
+        elif isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
+            for k, item in enumerate(value):
+                _flatten(f"{name}/{k}", item, out)
         elif value is None:
             out[name] = "none"
         elif isinstance(value, (tuple, list)):
