@@ -26,7 +26,7 @@ def _print_summary(summary, outdir):
              f"  effects: {', '.join(summary['effects']) or 'none'}",
              f"  wall time (time loop): {summary['compute_seconds']:.3f} s"]
     if summary.get("lambda") is not None:
-        lines.append(f"  lambda = {summary['lambda']:.14g}")
+        lines.append(f"  lambda = {summary['lambda']:.15g}")
     if "density_rms_error" in summary:
         lines.append(f"  interior density error (r < {summary['density_error_radius']:g}): "
                      f"rms {100 * summary['density_rms_error']:.2f} %, "
