@@ -74,3 +74,16 @@ def test_cli_run_writes_every_output(in_tmp):
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10000
     diag = np.genfromtxt(out / "diagnostics.csv", delimiter=",", names=True)
     assert diag["t"][0] == 0.0 and diag["t"][-1] == pytest.approx(20.0)
+
+
+def test_run_warns_when_the_particle_mass_differs_from_M(in_tmp, caplog):
+    (in_tmp / "light.dat").write_text("0.1 0 0 0 0 0 0.5\n-0.1 0 0 0 0 0 0.5\n")
+    s = scene(initial={"file": "light.dat", "N": None, "seed": None}, time={"t_end": 0.02})
+    with caplog.at_level("WARNING", logger="toystar"):
+        run_scene(s)
+    assert any("total particle mass 1 differs from [star] M = 2" in r.message for r in caplog.records)
+    caplog.clear()
+    (in_tmp / "right.dat").write_text("0.1 0 0 0 0 0 1.0\n-0.1 0 0 0 0 0 1.0\n")
+    with caplog.at_level("WARNING", logger="toystar"):
+        run_scene(scene(initial={"file": "right.dat", "N": None, "seed": None}, time={"t_end": 0.02}))
+    assert not any("differs" in r.message for r in caplog.records)
