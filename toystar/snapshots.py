@@ -1,19 +1,45 @@
-"""HDF5 snapshots in the GADGET/SWIFT layout, readable by yt, swiftsimio, SPLASH
-and plain h5py.
+"""HDF5 snapshots in the GADGET/SWIFT layout, readable by yt and plain h5py.
 
-Layout:
-  /Header        attributes NumPart_ThisFile, NumPart_Total, NumPart_Total_HighWord,
-                 MassTable, Time, Redshift, BoxSize, NumFilesPerSnapshot, Omega0,
-                 OmegaLambda, HubbleParam, Flag_* (all particles are gas, type 0)
-  /PartType0     Coordinates, Velocities, Acceleration (N, 3); Masses, ParticleIDs;
-                 Density, Pressure, SoundSpeed, InternalEnergy, SmoothingLength when
-                 the scene has pressure
-  /Parameters    attributes: every scene parameter as "section/key" (effects as
-                 "effects/name/key"), lambda, the scene TOML text, the code version
-  /Toystar       attributes step, time; datasets a resumed run needs (RestartData/*)
+Layout of every ``snapshot_NNNN.hdf5`` and ``final.hdf5``:
 
-Load one with :func:`load_snapshot`:  ``snap = load_snapshot("output/final.hdf5")``,
-then ``snap["Coordinates"]``, ``snap["Density"]``, ``snap.time``, ``snap.params``.
+  /Header      the standard GADGET attributes: NumPart_ThisFile, NumPart_Total,
+               NumPart_Total_HighWord (all particles are gas, type 0), MassTable (zeros:
+               masses are per particle), Time, Redshift = 0, BoxSize, NumFilesPerSnapshot = 1,
+               Omega0 = OmegaLambda = 0, HubbleParam = 1 (no cosmology), Flag_Sfr,
+               Flag_Cooling, Flag_StellarAge, Flag_Metals, Flag_Feedback, Flag_Entropy_ICs
+               (all 0: InternalEnergy holds u, not an entropy), Flag_DoublePrecision = 1,
+               Dimension = 3
+  /Units       SWIFT-style "Unit length in cgs (U_L)" ... all 1: toystar is dimensionless
+  /PartType0   Coordinates, Velocities, Acceleration (N, 3); Masses, ParticleIDs;
+               Density, Pressure, SoundSpeed, InternalEnergy, SmoothingLength when the
+               scene has pressure (float64)
+  /Parameters  attributes: every scene parameter as "section/key" (effects as
+               "effects/name/key"; "resolved/..." with the defaults filled in), lambda,
+               gamma, the scene TOML text, the code version and its source digest
+  /Toystar     attributes step, time; datasets a resumed run needs (RestartData/*)
+
+Conventions a reader must know:
+
+* Coordinates are centred on the origin, the centre of the linear gravity, not on
+  [0, BoxSize] as in a periodic GADGET box. BoxSize is the edge of the cube
+  [-BoxSize/2, BoxSize/2]^3 centred on the origin that holds every particle and its
+  kernel (2 (max |x_i| + h)); it changes from snapshot to snapshot.
+* SmoothingLength is the kernel's support radius h (W = 0 beyond r = h): the
+  convention of yt's SPH kernels, so yt's projections use the kernel toystar used.
+
+Numpy: ``snap = load_snapshot("output/final.hdf5")``, then ``snap["Coordinates"]``,
+``snap["Density"]``, ``snap.time``, ``snap.params["lambda"]``, ``snap.star``.
+
+yt (gadget_hdf5 frontend): pass the centred box, and units in which yt's numbers are
+toystar's (yt shows them as cm, g, s)::
+
+    L = h5py.File(path)["Header"].attrs["BoxSize"]
+    ds = yt.load(path, bounding_box=[[-L / 2, L / 2]] * 3,
+                 unit_base={"length": (1.0, "cm"), "mass": (1.0, "g"),
+                            "velocity": (1.0, "cm/s")})
+
+or ``ds = toystar.snapshots.load_with_yt(path)``, which does exactly that. Then e.g.
+``yt.ProjectionPlot(ds, "z", ("gas", "density")).save()``.
 """
 
 from dataclasses import dataclass, field
@@ -25,8 +51,11 @@ import numpy as np
 from toystar import __version__
 from toystar.errors import InputError
 from toystar.particles import atomic_write
+from toystar.source import source_digest
 
 FIELD_NAMES = {"density": "Density", "pressure": "Pressure", "sound_speed": "SoundSpeed"}
+UNIT_NAMES = ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)",
+              "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)")
 
 
 def _flatten(prefix, table, out):
@@ -43,30 +72,39 @@ def _flatten(prefix, table, out):
     return out
 
 
+def _write_header(header, state, h):
+    """The standard GADGET Header attributes (see the module docstring)."""
+    n = state.n
+    counts = np.array([n, 0, 0, 0, 0, 0], dtype=np.uint64)
+    header.attrs["NumPart_ThisFile"] = counts.astype(np.int32)
+    header.attrs["NumPart_Total"] = (counts & 0xFFFFFFFF).astype(np.uint32)
+    header.attrs["NumPart_Total_HighWord"] = (counts >> 32).astype(np.uint32)
+    header.attrs["MassTable"] = np.zeros(6)
+    header.attrs["Time"] = float(state.t)
+    header.attrs["Redshift"] = 0.0
+    extent = float(np.max(np.abs(state.x))) if n else 0.0
+    box = 2.0 * (extent + (h or 0.0))
+    header.attrs["BoxSize"] = box if box > 0 else 1.0
+    header.attrs["NumFilesPerSnapshot"] = 1
+    header.attrs["Omega0"] = 0.0
+    header.attrs["OmegaLambda"] = 0.0
+    header.attrs["HubbleParam"] = 1.0
+    for flag in ("Sfr", "Cooling", "StellarAge", "Metals", "Feedback", "Entropy_ICs"):
+        header.attrs[f"Flag_{flag}"] = 0
+    header.attrs["Flag_DoublePrecision"] = 1
+    header.attrs["Dimension"] = 3
+
+
 def write_snapshot(path, state, scene, scene_text, extras):
     """Write `state` to `path` atomically. `extras` holds derived values the run knows:
     'lambda' (or None), 'h' (or None), 'internal_energy' (N,) or None, and
     'restart' {name: array}."""
     n = state.n
     with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
-        header = f.create_group("Header")
-        counts = np.array([n, 0, 0, 0, 0, 0], dtype=np.uint32)
-        header.attrs["NumPart_ThisFile"] = counts
-        header.attrs["NumPart_Total"] = counts
-        header.attrs["NumPart_Total_HighWord"] = np.zeros(6, dtype=np.uint32)
-        header.attrs["MassTable"] = np.zeros(6)
-        header.attrs["Time"] = float(state.t)
-        header.attrs["Redshift"] = 0.0
-        extent = float(np.max(np.abs(state.x))) if n else 1.0
-        header.attrs["BoxSize"] = 2.0 * extent if extent > 0 else 1.0
-        header.attrs["NumFilesPerSnapshot"] = 1
-        header.attrs["Omega0"] = 0.0
-        header.attrs["OmegaLambda"] = 0.0
-        header.attrs["HubbleParam"] = 1.0
-        for flag in ("Sfr", "Cooling", "StellarAge", "Metals", "Feedback"):
-            header.attrs[f"Flag_{flag}"] = 0
-        header.attrs["Flag_DoublePrecision"] = 1
-        header.attrs["Dimension"] = 3
+        _write_header(f.create_group("Header"), state, extras.get("h"))
+        units = f.create_group("Units")
+        for name in UNIT_NAMES:
+            units.attrs[name] = 1.0
 
         part = f.create_group("PartType0")
         part["Coordinates"] = state.x
@@ -94,6 +132,7 @@ def write_snapshot(path, state, scene, scene_text, extras):
         params.attrs["scene_toml"] = scene_text
         params.attrs["scene_source"] = scene.source
         params.attrs["code_version"] = f"toystar {__version__}"
+        params.attrs["code_source_sha256"] = source_digest()
 
         toy = f.create_group("Toystar")
         toy.attrs["step"] = int(state.step)
@@ -105,7 +144,8 @@ def write_snapshot(path, state, scene, scene_text, extras):
 
 @dataclass
 class Snapshot:
-    """A snapshot in memory: ``data`` maps PartType0 dataset names to arrays."""
+    """A snapshot in memory: ``data`` maps PartType0 dataset names to arrays,
+    ``header`` the Header attributes, ``params`` the Parameters attributes."""
 
     path: str
     time: float
@@ -113,12 +153,27 @@ class Snapshot:
     data: dict
     params: dict
     restart: dict = field(default_factory=dict)
+    header: dict = field(default_factory=dict)
 
     def __getitem__(self, name):
         return self.data[name]
 
     def __contains__(self, name):
         return name in self.data
+
+    @property
+    def star(self):
+        """The [star] table of the run (R, M, n, K), or None for a file toystar did not write."""
+        keys = ("R", "M", "n", "K")
+        if not all(f"resolved/star/{k}" in self.params for k in keys):
+            return None
+        return {k: float(self.params[f"resolved/star/{k}"]) for k in keys}
+
+    @property
+    def lam(self):
+        """lambda of the linear gravity, or None when the run had none."""
+        lam = float(self.params.get("lambda", np.nan))
+        return None if np.isnan(lam) else lam
 
 
 def load_snapshot(path):
@@ -127,14 +182,31 @@ def load_snapshot(path):
     try:
         with h5py.File(path, "r") as f:
             data = {k: f["PartType0"][k][()] for k in f["PartType0"]}
+            header = dict(f["Header"].attrs)
             params = dict(f["Parameters"].attrs) if "Parameters" in f else {}
             toy = f.get("Toystar")
             step = int(toy.attrs["step"]) if toy is not None else 0
             restart = ({k: v[()] for k, v in toy["RestartData"].items()}
                        if toy is not None and "RestartData" in toy else {})
-            time = float(f["Header"].attrs["Time"])
+            time = float(header["Time"])
     except FileNotFoundError:
         raise InputError(f"{path}: snapshot not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a folder, not a snapshot") from None
     except (OSError, KeyError) as exc:
         raise InputError(f"{path}: not a readable toystar/GADGET snapshot ({exc})") from None
-    return Snapshot(str(path), time, step, data, params, restart)
+    return Snapshot(str(path), time, step, data, params, restart, header)
+
+
+def load_with_yt(path, **kwargs):
+    """Open a toystar snapshot with yt (``pip install yt``): the gadget_hdf5 frontend,
+    the centred bounding box and units in which yt's numbers are toystar's (see the
+    module docstring). Extra keyword arguments go to ``yt.load``."""
+    import yt
+
+    with h5py.File(path, "r") as f:
+        half = 0.5 * float(f["Header"].attrs["BoxSize"])
+    kwargs.setdefault("bounding_box", [[-half, half]] * 3)
+    kwargs.setdefault("unit_base", {"length": (1.0, "cm"), "mass": (1.0, "g"),
+                                    "velocity": (1.0, "cm/s")})
+    return yt.load(str(path), **kwargs)
