@@ -17,6 +17,13 @@ EXAMPLES = {
     "run": "examples:\n  toystar run params.toml\n  toystar run harmonic -o out-harmonic\n"
            "  toystar run --resume output",
     "scenes": "example:\n  toystar scenes",
+    "plot": "examples:\n  toystar plot output/snapshot_0005.hdf5     # writes "
+            "output/snapshot_0005_radial_density.png\n"
+            "  toystar plot output                        # redraws radial_density.png, diagnostics.png",
+    "animate": "examples:\n  toystar animate output                     # output/animation.gif "
+               "(and .mp4 with ffmpeg)\n  toystar animate output -o star.mp4 --fps 10",
+    "bundle": "example:\n  toystar bundle output                      # output/toystar_submission.zip, "
+              "ready to email",
 }
 
 
@@ -40,10 +47,12 @@ def _print_summary(summary, outdir):
 
 def cmd_run(args):
     from toystar.driver import resume_run, run_scene
+    from toystar.progress import ProgressBar
+    progress = ProgressBar.for_terminal(quiet=args.quiet)
     if args.resume:
-        result = resume_run(args.resume)
+        result = resume_run(args.resume, progress=progress)
     else:
-        result = run_scene(args.scene, outdir=args.output)
+        result = run_scene(args.scene, outdir=args.output, progress=progress)
     if not args.quiet:
         _print_summary(result.summary, result.outdir)
     return 0
@@ -57,11 +66,45 @@ def cmd_scenes(args):
     return 0
 
 
+def cmd_plot(args):
+    from pathlib import Path
+
+    from toystar.plots import redraw_run_figures, snapshot_radial_plot
+    target = Path(args.path)
+    if target.is_dir():
+        written = redraw_run_figures(target)
+    else:
+        out = args.output or target.with_name(f"{target.stem}_radial_density.png")
+        written = [snapshot_radial_plot(target, out)]
+    for path in written:
+        if not args.quiet:
+            print(f"wrote {path}")
+    return 0
+
+
+def cmd_animate(args):
+    from toystar.animation import animate
+    for path in animate(args.outdir, [args.output] if args.output else None, fps=args.fps):
+        if not args.quiet:
+            print(f"wrote {path}")
+    return 0
+
+
+def cmd_bundle(args):
+    from toystar.bundle import make_bundle
+    path, size = make_bundle(args.outdir, args.output, args.allow_changed_source)
+    if not args.quiet:
+        print(f"wrote {path} ({size / 1e6:.2f} MB): attach it to your email")
+    return 0
+
+
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="toystar", description="SPH simulation of a polytropic toy star.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="example:\n  toystar run params.toml      # the exercise sheet's production run")
+        epilog="examples:\n  toystar run params.toml      # the exercise sheet's production run\n"
+               "  toystar bundle output        # the zip to email\n"
+               "  toystar COMMAND --help       # each command's options and an example")
     parser.add_argument("--version", action="version", version=f"toystar {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
@@ -79,6 +122,23 @@ def build_parser():
     p.add_argument("-o", "--output", help="output folder (default: the scene's [output] dir)")
     p.add_argument("--resume", metavar="OUTDIR", help="continue the run in OUTDIR from its last snapshot")
     add("scenes", "list the built-in scenes", cmd_scenes)
+    p = add("plot", "redraw the radial density plot from a snapshot, or a run's figures from its folder",
+            cmd_plot)
+    p.add_argument("path", metavar="SNAPSHOT|OUTDIR", help="an HDF5 snapshot, or a run's output folder")
+    p.add_argument("-o", "--output", help="PNG to write for a snapshot (default: beside it, "
+                   "NAME_radial_density.png)")
+    p = add("animate", "movie of a run from its snapshots: GIF, and MP4 when ffmpeg is on PATH",
+            cmd_animate)
+    p.add_argument("outdir", metavar="OUTDIR", help="the run's output folder")
+    p.add_argument("-o", "--output", help="movie file to write, .gif or .mp4 (default: "
+                   "OUTDIR/animation.gif, and OUTDIR/animation.mp4 with ffmpeg)")
+    p.add_argument("--fps", type=int, help="frames (snapshots) per second (default: about 8 s of movie)")
+    p = add("bundle", "zip a run for the email submission: source, parameters, results, plots, summary",
+            cmd_bundle)
+    p.add_argument("outdir", metavar="OUTDIR", help="the run's output folder")
+    p.add_argument("-o", "--output", help="zip file to write (default: OUTDIR/toystar_submission.zip)")
+    p.add_argument("--allow-changed-source", action="store_true",
+                   help="pack the installed source even if it changed since the run (marked in SUMMARY.txt)")
     return parser
 
 
@@ -89,7 +149,9 @@ def main(argv=None):
         parser.print_help()
         return 2
     level = logging.DEBUG if args.verbose else logging.WARNING if args.quiet else logging.INFO
-    logging.basicConfig(level=level, format="toystar: %(message)s", stream=sys.stderr)
+    # toystar's own messages at the chosen level; other libraries' (matplotlib, yt) only warnings
+    logging.basicConfig(level=logging.WARNING, format="toystar: %(message)s", stream=sys.stderr)
+    log.setLevel(level)
     try:
         return args.func(args)
     except ToystarError as exc:

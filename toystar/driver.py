@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from toystar import __version__
 from toystar.config import dump_toml, load_scene, parse_scene, resolve_scene
 from toystar.diagnostics import density_error, energies, first_non_finite, moments
 from toystar.effects import build_effects
@@ -26,6 +27,7 @@ from toystar.integrators import INTEGRATORS
 from toystar.particles import atomic_write, read_particles, write_particles
 from toystar.polytrope import sample_ball
 from toystar.snapshots import load_snapshot, write_snapshot
+from toystar.source import source_digest
 from toystar.state import State
 
 log = logging.getLogger("toystar")
@@ -340,6 +342,7 @@ def summarize(run, state, compute, steps):
         "effects": list(scene.effects), "lambda": run.lam, "h": run.h,
         "energy": e, "centre_of_mass": com.tolist(), "momentum": momentum.tolist(),
         "outer_radius": outer, "force_passes": run.system.force_passes,
+        "code_version": __version__, "source_digest": source_digest(),
     }
     pressure = run.system.find("pressure")
     if pressure is not None:
@@ -365,5 +368,9 @@ def write_final(run, state, summary, plot):
         radial_density_plot(out / "radial_density.png", state.x, state.fields["density"],
                             run.scene.star, run.lam, state.t, run.scene.title,
                             summary.get("density_rms_error"))
+    if plot:
+        from toystar.plots import diagnostics_plot, read_diagnostics
+        diagnostics_plot(out / "diagnostics.png", read_diagnostics(out / "diagnostics.csv"),
+                         run.scene.star, run.lam, run.system.drag_rate, run.scene.title)
     with atomic_write(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2) + "\n")

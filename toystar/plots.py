@@ -1,4 +1,5 @@
-"""Figures: the radial density plot of the exercise sheet and the diagnostics time series."""
+"""Figures: the radial density plot of the exercise sheet (from a run or any snapshot)
+and the diagnostics time series of a run (diagnostics.png)."""
 
 import matplotlib
 
@@ -6,6 +7,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from toystar.diagnostics import density_error  # noqa: E402
+from toystar.errors import InputError  # noqa: E402
 from toystar.particles import atomic_write  # noqa: E402
 from toystar.polytrope import analytic_density  # noqa: E402
 
@@ -32,14 +35,17 @@ def radial_density_plot(path, x, rho, star, lam, time, title="toy star", error=N
     ax.scatter(r, rho, s=4, alpha=0.35, color="tab:blue", lw=0, label=f"particles (N = {len(r)})")
     centres, means = radial_profile(r, rho, 2 * R)
     ax.plot(centres, means, "o-", ms=3.5, color="tab:orange", lw=1.2, label="binned mean")
-    grid = np.linspace(0.0, 2 * R, 400)
-    ax.plot(grid, analytic_density(grid, star["M"], R, star["K"], star["n"], lam), "k--", lw=1.5,
-            label=r"analytic $[\lambda(R^2-r^2)/(2K(1+n))]^n$")
+    if lam is not None:
+        grid = np.linspace(0.0, 2 * R, 400)
+        ax.plot(grid, analytic_density(grid, star["M"], R, star["K"], star["n"], lam), "k--", lw=1.5,
+                label=r"analytic $[\lambda(R^2-r^2)/(2K(1+n))]^n$")
     ax.set_xlim(0.0, 2 * R)
     ax.set_ylim(bottom=0.0)
     ax.set_xlabel("r")
     ax.set_ylabel(r"$\rho$")
-    note = f"t = {time:.4g}, n = {star['n']:g}, K = {star['K']:g}, λ = {lam:.6g}"
+    note = f"t = {time:.4g}, n = {star['n']:g}, K = {star['K']:g}"
+    if lam is not None:
+        note += f", λ = {lam:.6g}"
     if error is not None:
         note += f"\nrms error (r < 0.8R) = {100 * error:.2f} % of ρ(0)"
     ax.set_title(f"{title}: radial density", fontsize=11)
@@ -49,3 +55,121 @@ def radial_density_plot(path, x, rho, star, lam, time, title="toy star", error=N
     with atomic_write(path) as tmp:
         fig.savefig(tmp, format="png")
     plt.close(fig)
+
+
+def snapshot_radial_plot(snapshot_path, path):
+    """Redraw the radial density plot from a toystar snapshot (``toystar plot``)."""
+    from toystar.snapshots import load_snapshot
+
+    snap = load_snapshot(snapshot_path)
+    if snap.star is None:
+        raise InputError(f"{snapshot_path}: no toystar parameters in the snapshot (Parameters group)")
+    if "Density" not in snap:
+        raise InputError(f"{snapshot_path}: no Density in PartType0: the run had no pressure effect")
+    error = None
+    if snap.lam is not None:
+        error, _ = density_error(snap["Coordinates"], snap["Density"], snap.star, snap.lam,
+                                 0.8 * snap.star["R"])
+    title = str(snap.params.get("title", "toy star"))
+    radial_density_plot(path, snap["Coordinates"], snap["Density"], snap.star, snap.lam, snap.time,
+                        title, error)
+    return path
+
+
+def read_diagnostics(path):
+    """diagnostics.csv as {column: array}."""
+    try:
+        table = np.genfromtxt(path, delimiter=",", names=True)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{path}: cannot read the diagnostics table ({exc})") from None
+    if table.dtype.names is None or "t" not in table.dtype.names:
+        raise InputError(f"{path}: not a toystar diagnostics table (no column 't')")
+    table = np.atleast_1d(table)
+    return {name: table[name] for name in table.dtype.names}
+
+
+def energy_budget(t, e_total, e_kinetic, drag_rate):
+    """The total energy a run should have if only the damping removes energy:
+    E(t) = E(0) - integral_0^t 2 nu E_kin dt' (the damping a = -nu v dissipates
+    sum_i m_i nu v_i^2 = 2 nu E_kin), integrated with the trapezoid rule on the samples."""
+    loss = 2.0 * drag_rate * e_kinetic
+    steps = 0.5 * (loss[1:] + loss[:-1]) * np.diff(t)
+    return e_total[0] - np.concatenate(([0.0], np.cumsum(steps)))
+
+
+def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
+    """Four panels over time: the energies with the damping's energy budget; the
+    largest particle density against the analytic central density; the outer radius
+    against R; the drift of the centre of mass and the total momentum (log scale)."""
+    t = diag["t"]
+    fig, axes = plt.subplots(2, 2, figsize=(9.6, 6.6), dpi=100, sharex=True)
+    ax = axes[0, 0]
+    for key, colour in (("kinetic", "tab:red"), ("internal", "tab:orange"),
+                        ("potential", "tab:blue"), ("total", "k")):
+        ax.plot(t, diag[f"E_{key}"], color=colour, lw=1.3 if key == "total" else 1.0, label=key)
+    if drag_rate > 0:
+        budget = energy_budget(t, diag["E_total"], diag["E_kinetic"], drag_rate)
+        ax.plot(t, budget, ":", color="0.45", lw=2.0, label=r"$E(0)-\int 2\nu E_{kin}\,dt$")
+        scale = abs(diag["E_total"][0]) or 1.0
+        worst = float(np.max(np.abs(diag["E_total"] - budget))) / scale
+        ax.set_title(f"energies (max |E − budget| = {100 * worst:.2g} % of E(0))", fontsize=10)
+    else:
+        ax.set_title("energies", fontsize=10)
+    ax.set_ylabel("energy")
+    low, high = ax.get_ylim()
+    ax.set_ylim(low, high + 0.35 * (high - low))  # room for the legend above the curves
+    ax.legend(fontsize=7.5, frameon=False, ncol=3, loc="upper center")
+
+    ax = axes[0, 1]
+    ax.plot(t, diag["rho_max"], color="tab:blue", lw=1.1, label=r"max $\rho_i$")
+    if lam is not None:
+        rho_c = float(analytic_density(0.0, star["M"], star["R"], star["K"], star["n"], lam))
+        ax.axhline(rho_c, color="k", ls="--", lw=1.0, label=f"analytic ρ(0) = {rho_c:.4g}")
+    ax.set_ylabel(r"$\rho$")
+    ax.legend(fontsize=8, frameon=False)
+    ax.set_title("central density", fontsize=10)
+
+    ax = axes[1, 0]
+    ax.plot(t, diag["r_outer"], color="tab:green", lw=1.1, label=r"max $|x_i - x_\mathrm{com}|$")
+    ax.axhline(star["R"], color="k", ls="--", lw=1.0, label=f"R = {star['R']:g}")
+    ax.set_ylabel("r")
+    ax.set_xlabel("t")
+    ax.legend(fontsize=8, frameon=False)
+    ax.set_title("outer radius", fontsize=10)
+
+    ax = axes[1, 1]
+    com = np.sqrt(diag["com_x"] ** 2 + diag["com_y"] ** 2 + diag["com_z"] ** 2)
+    mom = np.sqrt(diag["p_x"] ** 2 + diag["p_y"] ** 2 + diag["p_z"] ** 2)
+    tiny = 1e-300  # log axes: exact zeros drawn at the bottom instead of dropped
+    ax.semilogy(t, np.maximum(com, tiny), color="tab:purple", lw=1.0, label="|centre of mass|")
+    ax.semilogy(t, np.maximum(mom, tiny), color="tab:brown", lw=1.0, label="|total momentum|")
+    positive = np.concatenate((com[com > 0], mom[mom > 0]))
+    if positive.size:
+        ax.set_ylim(max(positive.min() / 3, 1e-18), positive.max() * 3)
+    ax.set_xlabel("t")
+    ax.legend(fontsize=8, frameon=False)
+    ax.set_title("centre of mass and momentum", fontsize=10)
+
+    fig.suptitle(f"{title}: diagnostics over time", fontsize=11)
+    fig.tight_layout()
+    with atomic_write(path) as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
+
+
+def redraw_run_figures(outdir):
+    """Draw a finished run's figures again from its files: radial_density.png from
+    final.hdf5 and diagnostics.png from diagnostics.csv. Returns the paths written."""
+    from toystar.outputs import RunFolder
+
+    folder = RunFolder(outdir)
+    written = []
+    final = folder.final_path()
+    if "pressure" in folder.scene.effects:
+        written.append(snapshot_radial_plot(final, folder.path / "radial_density.png"))
+    diag = folder.path / "diagnostics.csv"
+    if diag.is_file():
+        diagnostics_plot(folder.path / "diagnostics.png", read_diagnostics(diag), folder.scene.star,
+                         folder.lam, folder.drag_rate, folder.scene.title)
+        written.append(folder.path / "diagnostics.png")
+    return written

@@ -1,0 +1,155 @@
+"""``toystar animate OUTDIR``: a movie of a run from its snapshots. Each frame shows
+the particles projected onto the x-y plane (nearest on top) coloured by their
+density, beside the radial profile rho_i(r_i) against the analytic equilibrium.
+
+A GIF is written with matplotlib's PillowWriter (Pillow comes with matplotlib);
+an MP4 with FFMpegWriter when ffmpeg is on PATH. One frame per snapshot: a smaller
+[output] snapshot_interval gives a smoother movie.
+"""
+
+import logging
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib import animation  # noqa: E402
+
+from toystar.errors import InputError  # noqa: E402
+from toystar.outputs import RunFolder  # noqa: E402
+from toystar.plots import radial_profile  # noqa: E402
+from toystar.polytrope import analytic_density  # noqa: E402
+
+log = logging.getLogger("toystar")
+
+FORMATS = (".gif", ".mp4")
+
+
+def ffmpeg_available():
+    return animation.FFMpegWriter.isAvailable()
+
+
+def default_fps(frames):
+    """About eight seconds of movie, 2 to 25 frames per second."""
+    return int(min(max(round(frames / 8), 2), 25))
+
+
+class Movie:
+    """The figure and its artists; ``draw(k)`` shows snapshot k."""
+
+    def __init__(self, snaps, star, lam, title, dpi):
+        self.snaps = snaps
+        self.star, self.lam = star, lam
+        self.density = all("Density" in s for s in snaps)
+        R = star["R"]
+        extent = max(float(np.max(np.abs(s["Coordinates"][:, :2]))) for s in snaps)
+        self.extent = max(1.05 * extent, 1.2 * R)
+        panels = 2 if self.density else 1
+        self.fig, axes = plt.subplots(1, panels, figsize=(4.6 * panels + 0.9, 4.3), dpi=dpi,
+                                      squeeze=False)
+        self.proj = axes[0, 0]
+        self.proj.set_aspect("equal")
+        self.proj.set_xlim(-self.extent, self.extent)
+        self.proj.set_ylim(-self.extent, self.extent)
+        self.proj.set_xlabel("x")
+        self.proj.set_ylabel("y")
+        self.proj.add_patch(plt.Circle((0, 0), R, fill=False, ls="--", lw=0.8, color="0.4"))
+        self.proj.set_title(f"particles projected along z (dashed: R = {R:g})", fontsize=10)
+        x0 = snaps[0]["Coordinates"]
+        self.points = self.proj.scatter(x0[:, 0], x0[:, 1], s=5, lw=0, cmap="viridis",
+                                        c=snaps[0]["Density"] if self.density else None)
+        self.title = self.fig.suptitle(title, fontsize=11)
+        if self.density:
+            rho_c = float(analytic_density(0.0, star["M"], R, star["K"], star["n"], lam)) if lam else 0.0
+            self.rho_top = max(max(float(np.percentile(s["Density"], 99.5)) for s in snaps), rho_c)
+            self.points.set_clim(0.0, self.rho_top)
+            self.fig.colorbar(self.points, ax=self.proj, label=r"$\rho$", shrink=0.85)
+            ax = self.profile = axes[0, 1]
+            ax.set_xlim(0.0, 2 * R)
+            ax.set_ylim(0.0, 1.1 * self.rho_top)
+            ax.set_xlabel("r")
+            ax.set_ylabel(r"$\rho$")
+            ax.set_title("radial density", fontsize=10)
+            if lam is not None:
+                grid = np.linspace(0.0, 2 * R, 300)
+                ax.plot(grid, analytic_density(grid, star["M"], R, star["K"], star["n"], lam), "k--",
+                        lw=1.3, label="analytic equilibrium")
+            self.dots = ax.scatter([], [], s=3, alpha=0.35, lw=0, color="tab:blue", label="particles")
+            (self.mean,) = ax.plot([], [], "o-", ms=3, lw=1.1, color="tab:orange", label="binned mean")
+            ax.legend(loc="upper right", fontsize=8, frameon=False)
+        else:
+            self.points.set_color("tab:blue")
+        self.base_title = title
+        self.fig.tight_layout()
+
+    def draw(self, k):
+        snap = self.snaps[k]
+        x = snap["Coordinates"]
+        order = np.argsort(x[:, 2])  # painter's order: the nearest particles (largest z) last
+        self.points.set_offsets(x[order, :2])
+        if self.density:
+            rho = snap["Density"]
+            self.points.set_array(rho[order])
+            r = np.sqrt(np.sum(x ** 2, axis=1))
+            self.dots.set_offsets(np.column_stack((r, rho)))
+            centres, means = radial_profile(r, rho, 2 * self.star["R"])
+            self.mean.set_data(centres, means)
+        self.title.set_text(f"{self.base_title}:  t = {snap.time:.2f}  (step {snap.step}, N = {len(x)})")
+        return []
+
+
+def _check_format(path):
+    if path.suffix not in FORMATS:
+        raise InputError(f"{path}: unknown movie format '{path.suffix}' (use .gif or .mp4)")
+    if path.suffix == ".mp4" and not ffmpeg_available():
+        raise InputError(f"{path}: an MP4 needs ffmpeg on PATH (e.g. apt install ffmpeg); "
+                         "a .gif needs nothing")
+
+
+def _writer(path, fps):
+    if path.suffix == ".gif":
+        return animation.PillowWriter(fps=fps)
+    return animation.FFMpegWriter(fps=fps, bitrate=1800)
+
+
+def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0):
+    """Write the run's movie(s). paths: files to write (.gif or .mp4); default
+    OUTDIR/animation.gif and, with ffmpeg on PATH, OUTDIR/animation.mp4. The last
+    frame is held for `hold` seconds before the GIF loops. Returns the paths written."""
+    folder = RunFolder(outdir)
+    if paths is None:
+        paths = [folder.path / "animation.gif"]
+        if ffmpeg_available():
+            paths.append(folder.path / "animation.mp4")
+    paths = [Path(p) for p in paths]
+    for path in paths:
+        _check_format(path)
+    snaps = folder.snapshots()
+    if len(snaps) < 2:
+        raise InputError(f"{folder.path}: {len(snaps)} snapshot(s); a movie needs at least two "
+                         "(set [output] snapshot_interval > 0)")
+    scene = folder.scene
+    movie = Movie(snaps, scene.star, folder.lam, scene.title, dpi)
+    fps = fps or default_fps(len(snaps))
+    frames = list(range(len(snaps))) + [len(snaps) - 1] * round(hold * fps)
+    anim = animation.FuncAnimation(movie.fig, movie.draw, frames=frames, blit=False)
+    written = []
+    try:
+        for path in paths:
+            writer = _writer(path, fps)
+            # a partial file keeps the suffix: the writers pick the format from it
+            tmp = path.with_name(f".{path.stem}.partial{os.getpid()}{path.suffix}")
+            try:
+                anim.save(str(tmp), writer=writer, dpi=dpi)
+                os.replace(tmp, path)
+            finally:
+                if tmp.exists():
+                    tmp.unlink()
+            log.debug("wrote %s: %d frames at %d fps", path, len(frames), fps)
+            written.append(path)
+    finally:
+        plt.close(movie.fig)
+    return written

@@ -1,0 +1,87 @@
+"""A finished run's output folder, read back: its scene, snapshots, summary and the
+derived constants (lambda, the damping rate) that the figures, the animation and the
+bundle need."""
+
+import json
+import tomllib
+from functools import cached_property
+from pathlib import Path
+
+from toystar.config import parse_scene
+from toystar.effects import build_effects
+from toystar.errors import InputError
+from toystar.snapshots import load_snapshot
+
+SCENE_COPY = "scene.toml"  # the driver's copy of the scene that ran
+
+
+class RunFolder:
+    """An output folder of ``toystar run``; every problem is an InputError naming it."""
+
+    def __init__(self, outdir):
+        self.path = Path(outdir)
+        if not self.path.is_dir():
+            raise InputError(f"{self.path}: no such output folder")
+        self.scene_path = self.path / SCENE_COPY
+        if not self.scene_path.is_file():
+            raise InputError(f"{self.path}: no {SCENE_COPY} here; not a toystar output folder")
+
+    @cached_property
+    def scene_text(self):
+        return self.scene_path.read_text()
+
+    @cached_property
+    def scene(self):
+        try:
+            raw = tomllib.loads(self.scene_text)
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"{self.scene_path}: invalid TOML: {exc}") from None
+        return parse_scene(raw, str(self.scene_path))
+
+    @cached_property
+    def effects(self):
+        return build_effects(self.scene.effects, self.scene.star)
+
+    @property
+    def lam(self):
+        """lambda of the run's linear gravity, or None."""
+        return next((e.lam for e in self.effects if e.name == "linear_gravity"), None)
+
+    @property
+    def drag_rate(self):
+        return sum(e.drag_rate for e in self.effects)
+
+    def snapshot_paths(self):
+        """snapshot_*.hdf5 in order, then final.hdf5 (if present)."""
+        paths = sorted(self.path.glob("snapshot_*.hdf5"))
+        final = self.path / "final.hdf5"
+        return paths + ([final] if final.is_file() else [])
+
+    def snapshots(self):
+        """The snapshots in time order, final.hdf5 included only when it is later than
+        the last numbered one (it usually repeats it)."""
+        snaps = [load_snapshot(p) for p in self.snapshot_paths()]
+        snaps.sort(key=lambda s: (s.time, s.step))
+        unique = []
+        for snap in snaps:
+            if unique and snap.step == unique[-1].step:
+                continue
+            unique.append(snap)
+        return unique
+
+    def final_path(self):
+        final = self.path / "final.hdf5"
+        if not final.is_file():
+            raise InputError(f"{self.path}: no final.hdf5; the run has not finished "
+                             f"(continue it with 'toystar run --resume {self.path}')")
+        return final
+
+    def summary(self):
+        path = self.path / "summary.json"
+        if not path.is_file():
+            raise InputError(f"{self.path}: no summary.json; the run has not finished "
+                             f"(continue it with 'toystar run --resume {self.path}')")
+        try:
+            return json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise InputError(f"{path}: not valid JSON ({exc})") from None
