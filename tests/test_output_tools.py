@@ -147,8 +147,8 @@ def _render(movie, k):
 
 
 def test_gif_shows_the_snapshots_in_time_order(run):
-    """One GIF frame per snapshot: the first frame is the initial ball, the last the
-    final state (each matches its own rendering far better than the other's)."""
+    """One GIF picture per snapshot: the first is the initial ball, the last the final
+    state (each matches its own rendering far better than the other's)."""
     from toystar.animation import Movie, animate
     from toystar.outputs import RunFolder
 
@@ -158,12 +158,17 @@ def test_gif_shows_the_snapshots_in_time_order(run):
     snaps = RunFolder(out).snapshots()
     assert [s.step for s in snaps] == [0, 25, 50, 75, 100]
     with Image.open(gif) as im:
-        assert im.n_frames == len(snaps)  # the held last frame is merged into one
-        assert im.info["duration"] == 250
-        frames = []
-        for k in (0, im.n_frames - 1):
+        frames, durations = [], []
+        for k in range(im.n_frames):
             im.seek(k)
-            frames.append(np.asarray(im.convert("RGB")).astype(float))
+            frame = np.asarray(im.convert("RGB")).astype(float)
+            if k == 0 or not np.array_equal(frame, frames[-1]):
+                frames.append(frame)
+                durations.append(0)
+            durations[-1] += im.info["duration"]
+    assert len(frames) == len(snaps)  # one picture per snapshot ...
+    assert durations == [250] * (len(snaps) - 1) + [250 * 5]  # ... at 4 fps, the last held 1 s
+    frames = [frames[0], frames[-1]]
     folder = RunFolder(out)
     movie = Movie(snaps, folder.scene.star, folder.lam, folder.scene.title, dpi=80)
     first, last = _render(movie, 0), _render(movie, len(snaps) - 1)

@@ -59,8 +59,8 @@ class Movie:
         self.proj.add_patch(plt.Circle((0, 0), R, fill=False, ls="--", lw=0.8, color="0.4"))
         self.proj.set_title(f"particles projected along z (dashed: R = {R:g})", fontsize=10)
         x0 = snaps[0]["Coordinates"]
-        self.points = self.proj.scatter(x0[:, 0], x0[:, 1], s=5, lw=0, cmap="viridis",
-                                        c=snaps[0]["Density"] if self.density else None)
+        colour = {"c": snaps[0]["Density"], "cmap": "viridis"} if self.density else {"color": "tab:blue"}
+        self.points = self.proj.scatter(x0[:, 0], x0[:, 1], s=5, lw=0, **colour)
         self.title = self.fig.suptitle(title, fontsize=11)
         if self.density:
             rho_c = float(analytic_density(0.0, star["M"], R, star["K"], star["n"], lam)) if lam else 0.0
@@ -80,8 +80,6 @@ class Movie:
             self.dots = ax.scatter([], [], s=3, alpha=0.35, lw=0, color="tab:blue", label="particles")
             (self.mean,) = ax.plot([], [], "o-", ms=3, lw=1.1, color="tab:orange", label="binned mean")
             ax.legend(loc="upper right", fontsize=8, frameon=False)
-        else:
-            self.points.set_color("tab:blue")
         self.base_title = title
         self.fig.tight_layout()
 

@@ -121,12 +121,16 @@ def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
     ax.legend(fontsize=7.5, frameon=False, ncol=3, loc="upper center")
 
     ax = axes[0, 1]
-    ax.plot(t, diag["rho_max"], color="tab:blue", lw=1.1, label=r"max $\rho_i$")
-    if lam is not None:
-        rho_c = float(analytic_density(0.0, star["M"], star["R"], star["K"], star["n"], lam))
-        ax.axhline(rho_c, color="k", ls="--", lw=1.0, label=f"analytic ρ(0) = {rho_c:.4g}")
+    if np.all(np.isnan(diag["rho_max"])):
+        ax.text(0.5, 0.5, "no density: the scene has no pressure effect", transform=ax.transAxes,
+                ha="center", va="center", fontsize=9, color="0.4")
+    else:
+        ax.plot(t, diag["rho_max"], color="tab:blue", lw=1.1, label=r"max $\rho_i$")
+        if lam is not None:
+            rho_c = float(analytic_density(0.0, star["M"], star["R"], star["K"], star["n"], lam))
+            ax.axhline(rho_c, color="k", ls="--", lw=1.0, label=f"analytic ρ(0) = {rho_c:.4g}")
+        ax.legend(fontsize=8, frameon=False)
     ax.set_ylabel(r"$\rho$")
-    ax.legend(fontsize=8, frameon=False)
     ax.set_title("central density", fontsize=10)
 
     ax = axes[1, 0]
