@@ -8,11 +8,10 @@ from functools import cached_property
 from pathlib import Path
 
 from toystar.config import parse_scene
+from toystar.driver import SCENE_COPY
 from toystar.effects import build_effects
 from toystar.errors import InputError
 from toystar.snapshots import load_snapshot
-
-SCENE_COPY = "scene.toml"  # the driver's copy of the scene that ran
 
 
 class RunFolder:
