@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from toystar import __version__
 from toystar.config import dump_toml, load_scene, parse_scene, resolve_scene
 from toystar.diagnostics import density_error, energies, first_non_finite, moments
 from toystar.effects import build_effects
@@ -26,6 +27,7 @@ from toystar.integrators import INTEGRATORS
 from toystar.particles import atomic_write, read_particles, write_particles
 from toystar.polytrope import sample_ball
 from toystar.snapshots import load_snapshot, write_snapshot
+from toystar.source import source_digest
 from toystar.state import State
 
 log = logging.getLogger("toystar")
@@ -85,6 +87,8 @@ def make_initial_state(scene):
         parts = []
         for body in scene.bodies:
             xb, vb, mb = sample_ball(body.N, body.R, body.M, body.seed)
+            if body.centre:
+                xb -= np.sum(mb[:, None] * xb, axis=0) / np.sum(mb)
             parts.append((xb + np.array(body.offset), vb + np.array(body.velocity), mb))
         x, v, m = (np.concatenate(p) for p in zip(*parts))
     return State(x=x, v=v, m=m, ids=np.arange(1, len(m) + 1))
@@ -340,17 +344,18 @@ def summarize(run, state, compute, steps):
         "effects": list(scene.effects), "lambda": run.lam, "h": run.h,
         "energy": e, "centre_of_mass": com.tolist(), "momentum": momentum.tolist(),
         "outer_radius": outer, "force_passes": run.system.force_passes,
+        "code_version": __version__, "source_digest": source_digest(),
     }
     pressure = run.system.find("pressure")
     if pressure is not None:
-        r_max = 0.8 * scene.star["R"]
-        lam = run.lam if run.lam is not None else math.nan
-        rms, mx = density_error(state.x, state.fields["density"], scene.star, lam, r_max)
-        summary.update(density_rms_error=rms, density_max_error=mx, density_error_radius=r_max,
-                       central_density=float(np.max(state.fields["density"])))
+        summary["central_density"] = float(np.max(state.fields["density"]))
         summary["pair_evaluations"] = pressure.pair_evaluations
         if pressure.verlet is not None:
             summary["neighbour_list_builds"] = pressure.verlet.builds
+    if pressure is not None and run.lam is not None:  # an equilibrium to compare with
+        r_max = 0.8 * scene.star["R"]
+        rms, mx = density_error(state.x, state.fields["density"], scene.star, run.lam, r_max)
+        summary.update(density_rms_error=rms, density_max_error=mx, density_error_radius=r_max)
     return summary
 
 
@@ -365,5 +370,9 @@ def write_final(run, state, summary, plot):
         radial_density_plot(out / "radial_density.png", state.x, state.fields["density"],
                             run.scene.star, run.lam, state.t, run.scene.title,
                             summary.get("density_rms_error"))
+    if plot:
+        from toystar.plots import diagnostics_plot, read_diagnostics
+        diagnostics_plot(out / "diagnostics.png", read_diagnostics(out / "diagnostics.csv"),
+                         run.scene.star, run.lam, run.system.drag_rate, run.scene.title)
     with atomic_write(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2) + "\n")
