@@ -1,18 +1,24 @@
 """The accuracy-cost study: its quick sweep recovers the integrators' orders of
 accuracy and the stability limit, and a bad study file is a one-line error."""
 
+import json
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import pytest
-
-from toystar.study import load_study, run_study
 
 
 @pytest.fixture(scope="module")
 def quick_study(tmp_path_factory):
-    """The built-in study's quick sweep (about 30 runs, ~15 s on 2 cores)."""
-    return run_study(load_study(), outdir=tmp_path_factory.mktemp("study"), quick=True, jobs=2)
+    """`toystar study --quick`: the built-in study's quick sweep (about 30 runs, ~25 s
+    on 2 cores), read back from the findings and results it writes."""
+    out = tmp_path_factory.mktemp("study")
+    done = subprocess.run([sys.executable, "-m", "toystar", "study", "--quick", "-o", str(out), "-j", "2"],
+                          capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    return SimpleNamespace(findings=json.loads((out / "findings.json").read_text()),
+                           rows=json.loads((out / "results.json").read_text()))
 
 
 def _energy_order(result, integrator):

@@ -313,7 +313,7 @@ def resume_run(outdir, progress=None, plot=None):
 
 def _finish(run, state, plot):
     scene = run.scene
-    t0 = wallclock.perf_counter()
+    t0, cpu0 = wallclock.perf_counter(), wallclock.process_time()
     steps0 = state.step
     if run.progress is not None:
         run.progress.start(state.t, scene.time["t_end"])
@@ -322,10 +322,11 @@ def _finish(run, state, plot):
     finally:
         if run.progress is not None:
             run.progress.close()
-    compute = wallclock.perf_counter() - t0
+    compute, compute_cpu = wallclock.perf_counter() - t0, wallclock.process_time() - cpu0
     if not run.diagnostics or run.diagnostics[-1]["step"] != state.step:
         run.record(state)
     summary = summarize(run, state, compute, state.step - steps0)
+    summary["compute_cpu_seconds"] = compute_cpu  # all threads; on a busy machine, the work done
     write_final(run, state, summary, scene.output["plot"] if plot is None else plot)
     interrupted = run.outdir / "interrupted.hdf5"
     if interrupted.exists():

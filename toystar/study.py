@@ -51,6 +51,9 @@ STUDY = {
     "N0": Param("int", 1000, 'reference N of h = "scaled"', positive),
     "h0": Param("float", 0.2, 'h at N0 of h = "scaled"', positive),
     "repeats": Param("int", 3, "runs of a short configuration; its wall time is the best", positive),
+    "clock": Param("str", "cpu", 'the time a run costs: "cpu" (its CPU time: on one numba '
+                   'thread, the wall time it takes on an idle core, whatever else the machine '
+                   'runs) or "wall" (wall-clock time)', one_of("cpu", "wall")),
     "repeat_below": Param("float", 1.0, "a run whose time loop took less than this many seconds "
                           "is repeated (the shortest runs are the noisiest)", non_negative),
 }
@@ -89,7 +92,8 @@ KINDS = ("density", "energy")
 TOP = {"title", "study", "output", "relax", "undamped", "findings", *KINDS}
 
 ROW_FIELDS = ["kind", "name", "series", "status", "N", "h", "eta", "kernel", "integrator", "dt",
-              "courant", "nu", "t_end", "steps", "mean_dt", "force_passes", "wall_s", "pairs",
+              "courant", "nu", "t_end", "steps", "mean_dt", "force_passes", "time_s", "wall_s", "cpu_s",
+              "pairs",
               "neighbours", "threads", "density_rms", "density_max", "density_bias", "kinetic_fraction",
               "energy_error", "energy_error_max", "reference", "note"]
 
@@ -344,10 +348,11 @@ def _energy_errors(outdir, final_total):
     return abs(final_total - e0) / abs(e0), max(abs(e - e0) for e in totals) / abs(e0)
 
 
-def execute(spec, outroot, seed, repeats, repeat_below, settled_kinetic, unstable_error):
-    """Run spec into outroot/runs/NAME and score it; a run shorter than repeat_below
-    seconds is repeated up to `repeats` times and its best wall time kept (the runs are
-    deterministic: only the time differs). Returns its row of the results table."""
+def execute(spec, outroot, seed, clock, repeats, repeat_below, settled_kinetic, unstable_error):
+    """Run spec into outroot/runs/NAME and score it. Its time (time_s) is the time loop's
+    CPU or wall-clock time (`clock`); a run shorter than repeat_below seconds is repeated
+    up to `repeats` times and its best time kept (the runs are deterministic: only the
+    time differs). Returns its row of the results table."""
     import numba
 
     from toystar.driver import run_scene
@@ -356,13 +361,14 @@ def execute(spec, outroot, seed, repeats, repeat_below, settled_kinetic, unstabl
     row = {**{k: v[k] for k in AXES}, "eta": v["eta"], "kind": spec.kind, "name": spec.name,
            "series": " | ".join(spec.series), "reference": spec.reference,
            "threads": numba.get_num_threads(), "note": ""}
+    key = "compute_cpu_seconds" if clock == "cpu" else "compute_seconds"
     best = None
     try:
         for _ in range(repeats):
             result = run_scene(spec.scene(seed), outdir=outdir, plot=False)
-            if best is None or result.summary["compute_seconds"] < best.summary["compute_seconds"]:
+            if best is None or result.summary[key] < best.summary[key]:
                 best = result
-            if result.summary["compute_seconds"] >= repeat_below:
+            if result.summary[key] >= repeat_below:
                 break
     except NumericalError as exc:
         row.update(status="unstable", note=f"watchdog: {str(exc).split(';')[0]}")
@@ -371,7 +377,8 @@ def execute(spec, outroot, seed, repeats, repeat_below, settled_kinetic, unstabl
     s = best.summary
     e = s["energy"]
     row.update(steps=s["steps"], mean_dt=v["t_end"] / s["steps"], force_passes=s["force_passes"],
-               wall_s=s["compute_seconds"], pairs=s["pair_evaluations"],
+               time_s=s[key], wall_s=s["compute_seconds"], cpu_s=s["compute_cpu_seconds"],
+               pairs=s["pair_evaluations"],
                neighbours=s["pair_evaluations"] / (2 * s["N"] * s["force_passes"]),
                density_rms=s["density_rms_error"], density_max=s["density_max_error"],
                density_bias=_density_bias(best.state, best.summary),
@@ -443,8 +450,12 @@ def run_study(study, outdir=None, quick=False, jobs=None):
     threads = max(1, cpus // jobs)
     log.info("%s%s: %d runs in %d processes x %d numba threads, into %s/", study.title,
              " (quick)" if quick else "", len(specs), jobs, threads, outdir)
+    if study.study["clock"] == "cpu" and threads > 1:
+        log.warning("clock = \"cpu\" with %d numba threads per run: a run's time is the CPU time of "
+                    "all its threads, more than its wall time", threads)
     shutil.rmtree(outdir / "runs", ignore_errors=True)
-    args = (outdir, study.study["seed"], study.study["repeats"], study.study["repeat_below"],
+    args = (outdir, study.study["seed"], study.study["clock"], study.study["repeats"],
+            study.study["repeat_below"],
             study.relax["settled_kinetic"], study.undamped["unstable_error"])
     rows = []
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
@@ -482,9 +493,9 @@ class StudyInterrupted(ToystarError):
 
 
 def _describe(row):
-    if row["status"] == "unstable" and row.get("wall_s") is None:
+    if row["status"] == "unstable" and row.get("time_s") is None:
         return f"unstable ({row['note']})"
-    text = f"{row['wall_s']:.3g} s, {row['status']}"
+    text = f"{row['time_s']:.3g} s (wall {row['wall_s']:.3g} s), {row['status']}"
     if row["kind"] == "density":
         return text + f", rms {100 * row['density_rms']:.2f} %"
     return text + f", |dE/E| {row['energy_error']:.2e}"
@@ -522,10 +533,10 @@ def results_markdown(rows):
     lines = []
     for kind, title, cols in (
             ("density", "Density error of the relaxed star (r < 0.8 R)",
-             ("| N | h | eta | kernel | integrator | dt | nu | t_end | steps | wall s | pairs | "
+             ("| N | h | eta | kernel | integrator | dt | nu | t_end | steps | time s | wall s | pairs | "
               "rms % | max % | bias % | status | series |")),
             ("energy", "Energy error of the undamped scene",
-             ("| N | h | kernel | integrator | dt | t_end | steps | wall s | pairs | |dE/E| | "
+             ("| N | h | kernel | integrator | dt | t_end | steps | time s | wall s | pairs | |dE/E| | "
               "max |dE/E| | status | series |"))):
         sel = [r for r in rows if r["kind"] == kind]
         if not sel:
@@ -534,7 +545,8 @@ def results_markdown(rows):
         for r in sel:
             dt = f"auto C={r['courant']:g}" if r["dt"] == "auto" else f"{r['dt']:g}"
             common = [f"{r['N']}", f"{r['h']:.4g}"]
-            cost = [_fmt(r.get("steps"), "d"), _fmt(r.get("wall_s"), ".3g"), _fmt(r.get("pairs"), ".3g")]
+            cost = [_fmt(r.get("steps"), "d"), _fmt(r.get("time_s"), ".3g"), _fmt(r.get("wall_s"), ".3g"),
+                    _fmt(r.get("pairs"), ".3g")]
             if kind == "density":
                 cells = common + [f"{r['eta']:.3g}", r["kernel"], r["integrator"], dt, f"{r['nu']:g}",
                                   f"{r['t_end']:g}"] + cost + [

@@ -1,6 +1,8 @@
 """The findings of a study, computed from its results table: the fitted convergence
 orders, the stability limits, the cheapest runs that reach given errors, the Pareto
-front of density error against wall time, and where Table 1's run sits on it.
+front of density error against run time, and where Table 1's run sits on it.
+A run's time (time_s) is its time loop's CPU or wall-clock time, as the study's
+[study] clock says.
 
 Rows are the dicts of :func:`toystar.study.execute`. Only runs with status "ok"
 (stable, and for density runs settled) enter a fit, a front or a "cheapest".
@@ -10,6 +12,8 @@ import math
 
 import numpy as np
 
+TIME_LABELS = {"cpu": "time of the time loop [s] (its CPU time, on one core)",
+               "wall": "wall time of the time loop [s]"}
 DERIVED = {"N": ("h", "eta"), "h": ("N", "eta")}  # on a scaled-h series these move together
 
 
@@ -94,26 +98,26 @@ def pareto_front(points):
 
 
 def cheapest(rows, metric, target):
-    """The ok run of least wall time whose metric is at most target, or None."""
+    """The ok run of least time whose metric is at most target, or None."""
     hits = [r for r in rows if r["status"] == "ok" and r[metric] <= target]
-    return min(hits, key=lambda r: r["wall_s"]) if hits else None
+    return min(hits, key=lambda r: r["time_s"]) if hits else None
 
 
 def table1_position(density_ok, reference):
-    """Where the reference run sits against the settled runs: what its wall time buys
+    """Where the reference run sits against the settled runs: what its time buys
     instead, and what its error costs instead."""
-    if reference is None or reference.get("wall_s") is None:
+    if reference is None or reference.get("time_s") is None:
         return None
-    t, err = reference["wall_s"], reference["density_rms"]
-    same_time = [r for r in density_ok if r["wall_s"] <= t]
+    t, err = reference["time_s"], reference["density_rms"]
+    same_time = [r for r in density_ok if r["time_s"] <= t]
     same_error = [r for r in density_ok if r["density_rms"] <= err]
     best = min(same_time, key=lambda r: r["density_rms"]) if same_time else None
-    cheap = min(same_error, key=lambda r: r["wall_s"]) if same_error else None
+    cheap = min(same_error, key=lambda r: r["time_s"]) if same_error else None
     return {"reference": reference,
-            "dominated_by": sum(1 for r in density_ok if r["wall_s"] <= t and r["density_rms"] <= err),
+            "dominated_by": sum(1 for r in density_ok if r["time_s"] <= t and r["density_rms"] <= err),
             "settled_runs": len(density_ok),
             "same_time_best": best, "error_factor": err / best["density_rms"] if best else None,
-            "same_error_cheapest": cheap, "time_factor": t / cheap["wall_s"] if cheap else None}
+            "same_error_cheapest": cheap, "time_factor": t / cheap["time_s"] if cheap else None}
 
 
 def integrator_costs(energy_ok, targets):
@@ -123,9 +127,9 @@ def integrator_costs(energy_ok, targets):
         per = {}
         for r in energy_ok:
             if r["energy_error"] <= target and (r["integrator"] not in per
-                                                or r["wall_s"] < per[r["integrator"]]["wall_s"]):
+                                                or r["time_s"] < per[r["integrator"]]["time_s"]):
                 per[r["integrator"]] = r
-        winner = min(per.values(), key=lambda r: r["wall_s"])["integrator"] if per else None
+        winner = min(per.values(), key=lambda r: r["time_s"])["integrator"] if per else None
         out.append({"target": target, "cheapest": per, "winner": winner})
     return out
 
@@ -134,13 +138,17 @@ def compute_findings(rows, study, quick=False):
     density_ok = _ok(rows, "density")
     energy_ok = _ok(rows, "energy")
     refs = [r for r in rows if r["kind"] == "density" and r["reference"]]
-    front = pareto_front([(r["wall_s"], r["density_rms"]) for r in density_ok])
+    front = pareto_front([(r["time_s"], r["density_rms"]) for r in density_ok])
     return {
         "quick": quick,
         "runs": len(rows),
         "status_counts": {s: sum(1 for r in rows if r["status"] == s)
                           for s in sorted({r["status"] for r in rows})},
+        "total_time_s": sum(r.get("time_s") or 0.0 for r in rows),
         "total_wall_s": sum(r.get("wall_s") or 0.0 for r in rows),
+        "clock": study.study["clock"],
+        "time_label": TIME_LABELS[study.study["clock"]],
+        "threads": sorted({r["threads"] for r in rows}),
         "fits": series_fits(rows, study, quick),
         "stability": stability(rows),
         "density_cheapest": [{"target": t, "run": cheapest(density_ok, "density_rms", t)}
@@ -167,19 +175,19 @@ def _config(row):
 
 def cheapest_table(findings):
     """The Markdown table of the cheapest settled runs reaching each density target."""
-    lines = ["| rms density error ≤ | cheapest run | wall s | pair terms | rms % | max % |",
+    lines = ["| rms density error ≤ | cheapest run | time s | pair terms | rms % | max % |",
              "| --- | --- | --- | --- | --- | --- |"]
     for entry in findings["density_cheapest"]:
         r = entry["run"]
         if r is None:
             lines.append(f"| {100 * entry['target']:g} % | none of the runs | | | | |")
             continue
-        lines.append(f"| {100 * entry['target']:g} % | {_config(r)} | {r['wall_s']:.3g} | "
+        lines.append(f"| {100 * entry['target']:g} % | {_config(r)} | {r['time_s']:.3g} | "
                      f"{r['pairs']:.3g} | {100 * r['density_rms']:.2f} | {100 * r['density_max']:.2f} |")
     t1 = findings["table1"]
     if t1 is not None:
         r = t1["reference"]
-        lines.append(f"| Table 1 as the sheet runs it | {_config(r)} | {r['wall_s']:.3g} | "
+        lines.append(f"| Table 1 as the sheet runs it | {_config(r)} | {r['time_s']:.3g} | "
                      f"{r['pairs']:.3g} | {100 * r['density_rms']:.2f} | {100 * r['density_max']:.2f} |")
     return "\n".join(lines)
 
@@ -189,7 +197,9 @@ def findings_markdown(findings, study, quick=False):
     dt = f"dt = auto, C = {relax['courant']:g}" if relax["dt"] == "auto" else f"dt = {relax['dt']:g}"
     lines = [f"# {study.title}{' (quick)' if quick else ''}: findings", "",
              (f"{findings['runs']} runs ({', '.join(f'{n} {s}' for s, n in findings['status_counts'].items())}); "
-              f"their time loops took {findings['total_wall_s']:.0f} s in all."),
+              f"their time loops took {findings['total_time_s']:.0f} s of {findings['clock']} time in all "
+              f"({findings['total_wall_s']:.0f} s wall-clock, one run on {', '.join(map(str, findings['threads']))} "
+              "numba thread(s) at a time per process)."),
              (f"Density runs: the star relaxed with nu = {relax['nu']:g} to t = {relax['t_end']:g} "
               f"(unless a series says otherwise; {dt}), settled when E_kin < "
               f"{relax['settled_kinetic']:g} E. Energy runs: nu = 0, "
@@ -220,30 +230,30 @@ def findings_markdown(findings, study, quick=False):
         r = t1["reference"]
         lines += ["## Where Table 1 sits", "",
                   (f"Table 1 as the sheet runs it ({_config(r)}, status {r['status']}) takes "
-                   f"{r['wall_s']:.3g} s for an rms density error of {100 * r['density_rms']:.2f} %. "
+                   f"{r['time_s']:.3g} s for an rms density error of {100 * r['density_rms']:.2f} %. "
                    f"{t1['dominated_by']} of the {t1['settled_runs']} settled runs are both faster and "
                    "more accurate.")]
         if t1["same_time_best"] is not None:
             b = t1["same_time_best"]
             lines.append(f"The same time buys {100 * b['density_rms']:.2f} % ({t1['error_factor']:.1f}x "
-                         f"smaller) in {b['wall_s']:.3g} s: {_config(b)}.")
+                         f"smaller) in {b['time_s']:.3g} s: {_config(b)}.")
         if t1["same_error_cheapest"] is not None:
             c = t1["same_error_cheapest"]
-            lines.append(f"Its error costs only {c['wall_s']:.3g} s ({t1['time_factor']:.0f}x less): "
+            lines.append(f"Its error costs only {c['time_s']:.3g} s ({t1['time_factor']:.0f}x less): "
                          f"{_config(c)}, {100 * c['density_rms']:.2f} %.")
         lines.append("")
-    lines += ["## Pareto front: density error against wall time", "",
-              "| wall s | rms % | max % | run |", "| --- | --- | --- | --- |"]
-    lines += [f"| {r['wall_s']:.3g} | {100 * r['density_rms']:.2f} | {100 * r['density_max']:.2f} | "
+    lines += ["## Pareto front: density error against time", "",
+              "| time s | rms % | max % | run |", "| --- | --- | --- | --- |"]
+    lines += [f"| {r['time_s']:.3g} | {100 * r['density_rms']:.2f} | {100 * r['density_max']:.2f} | "
               f"{_config(r)} |" for r in findings["pareto"]]
     lines += ["", "## Cheapest integrator for an energy error", ""]
     for entry in findings["integrators"]:
         if not entry["cheapest"]:
             lines.append(f"- |dE/E| ≤ {entry['target']:g}: no run reaches it")
             continue
-        parts = [f"{name} {r['wall_s']:.3g} s ({r['kernel']}, "
+        parts = [f"{name} {r['time_s']:.3g} s ({r['kernel']}, "
                  + (f"C {r['courant']:g}" if r["dt"] == "auto" else f"dt {r['dt']:g}") + ")"
-                 for name, r in sorted(entry["cheapest"].items(), key=lambda kv: kv[1]["wall_s"])]
+                 for name, r in sorted(entry["cheapest"].items(), key=lambda kv: kv[1]["time_s"])]
         lines.append(f"- |dE/E| ≤ {entry['target']:g}: {'; '.join(parts)} → {entry['winner']}")
     wins = [f"{e['target']:g}" for e in findings["integrators"] if e["winner"] == "yoshida4"]
     if any("yoshida4" in e["cheapest"] for e in findings["integrators"]):

@@ -1,5 +1,5 @@
-"""Figures of a study: the Pareto plot (density error against wall time, Table 1
-marked), the integrators' energy error against time step and wall time, and the
+"""Figures of a study: the Pareto plot (density error against run time, Table 1
+marked), the integrators' energy error against time step and run time, and the
 density error's convergence in h and N."""
 
 import matplotlib
@@ -41,9 +41,9 @@ def _first_series(row):
 
 
 def pareto_plot(path, rows, findings):
-    """rms density error against wall time: every settled run (colour: its series,
+    """rms density error against run time: every settled run (colour: its series,
     marker: its kernel), the Pareto front, the targets, and Table 1's run."""
-    density = [r for r in rows if r["kind"] == "density" and r.get("wall_s") is not None]
+    density = [r for r in rows if r["kind"] == "density" and r.get("time_s") is not None]
     fig, ax = plt.subplots(figsize=(7.2, 5.0), dpi=100)
     if not density:
         ax.text(0.5, 0.5, "no density runs", ha="center", transform=ax.transAxes)
@@ -56,17 +56,17 @@ def pareto_plot(path, rows, findings):
             sel = [r for r in density if _first_series(r) == name and r["kernel"] == kernel
                    and r["status"] == "ok" and not r["reference"]]
             if sel:
-                ax.scatter([r["wall_s"] for r in sel], [100 * r["density_rms"] for r in sel], s=24,
+                ax.scatter([r["time_s"] for r in sel], [100 * r["density_rms"] for r in sel], s=24,
                            marker=marker, color=colours[name], alpha=0.85, lw=0)
         ax.scatter([], [], s=24, color=colours[name], label=name)
     bad = [r for r in density if r["status"] != "ok" and not r["reference"]]
     if bad:
-        ax.scatter([r["wall_s"] for r in bad], [100 * r["density_rms"] for r in bad], s=24,
+        ax.scatter([r["time_s"] for r in bad], [100 * r["density_rms"] for r in bad], s=24,
                    marker="x", color="0.6", lw=1, label="not settled (still moving)")
-    x_max = max(r["wall_s"] for r in density) * 1.5
+    x_max = max(r["time_s"] for r in density) * 1.5
     front = findings["pareto"]
     if front:
-        xs = [r["wall_s"] for r in front]
+        xs = [r["time_s"] for r in front]
         ys = [100 * r["density_rms"] for r in front]
         ax.step(xs + [x_max], ys + [ys[-1]], where="post", color="k", lw=1.2, label="Pareto front")
     for target in findings["density_cheapest"]:
@@ -76,18 +76,18 @@ def pareto_plot(path, rows, findings):
     t1 = findings["table1"]
     if t1 is not None:
         r = t1["reference"]
-        ax.scatter([r["wall_s"]], [100 * r["density_rms"]], marker="*", s=300, color="gold",
+        ax.scatter([r["time_s"]], [100 * r["density_rms"]], marker="*", s=300, color="gold",
                    edgecolor="k", lw=0.8, zorder=5, label="Table 1 as the sheet runs it")
-        ax.annotate(f"Table 1: {100 * r['density_rms']:.1f} % in {r['wall_s']:.2g} s",
-                    xy=(r["wall_s"], 100 * r["density_rms"]), xytext=(0, 12),
+        ax.annotate(f"Table 1: {100 * r['density_rms']:.1f} % in {r['time_s']:.2g} s",
+                    xy=(r["time_s"], 100 * r["density_rms"]), xytext=(0, 12),
                     textcoords="offset points", ha="center", fontsize=8)
-        ax.axvline(r["wall_s"], color="goldenrod", lw=0.9, ls="--", zorder=0)
+        ax.axvline(r["time_s"], color="goldenrod", lw=0.9, ls="--", zorder=0)
         best = t1["same_time_best"]
         if best is not None:
             ax.annotate(f"best in Table 1's time:\n{100 * best['density_rms']:.2f} % "
                         f"({t1['error_factor']:.0f}x smaller)",
-                        xy=(best["wall_s"], 100 * best["density_rms"]),
-                        xytext=(best["wall_s"] * 2.5, 100 * best["density_rms"] * 0.8), fontsize=8,
+                        xy=(best["time_s"], 100 * best["density_rms"]),
+                        xytext=(best["time_s"] * 2.5, 100 * best["density_rms"] * 0.8), fontsize=8,
                         ha="left", va="top", arrowprops={"arrowstyle": "->", "lw": 0.8, "color": "0.3"})
     for kernel, marker in KERNEL_MARKERS.items():
         if any(r["kernel"] == kernel for r in density):
@@ -95,7 +95,7 @@ def pareto_plot(path, rows, findings):
     _log_axes(ax)
     ax.set_xlim(right=x_max)
     ax.set_ylim(bottom=0.6 * min(100 * r["density_rms"] for r in density))
-    ax.set_xlabel("wall time of the time loop [s]")
+    ax.set_xlabel(findings["time_label"])
     ax.set_ylabel("rms density error, r < 0.8 R [% of ρ(0)]")
     relax = findings["relax"]
     ax.set_title(f"What accuracy costs: the relaxed star (ν = {relax['nu']:g} to t = {relax['t_end']:g})",
@@ -114,9 +114,9 @@ def _fit_label(findings, kind, series, group):
 
 def energy_plot(path, rows, findings):
     """Left: |dE/E| against fixed dt for each integrator and kernel, with the fitted
-    orders. Right (REBOUND style): |dE/E| against wall time, every run faint and, bold,
+    orders. Right (REBOUND style): |dE/E| against run time, every run faint and, bold,
     each integrator's cheapest way to each error (its Pareto front over dt, C, kernel)."""
-    energy = [r for r in rows if r["kind"] == "energy" and r.get("wall_s") is not None]
+    energy = [r for r in rows if r["kind"] == "energy" and r.get("time_s") is not None]
     fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 4.4), dpi=100)
     lines = sorted({(r["integrator"], r["kernel"]) for r in energy},
                    key=lambda k: (list(INTEGRATOR_COLOURS).index(k[0]), list(KERNEL_MARKERS).index(k[1])))
@@ -144,10 +144,10 @@ def energy_plot(path, rows, findings):
         ok = [r for r in energy if r["integrator"] == integ and r["status"] == "ok"]
         if not ok:
             continue
-        right.scatter([r["wall_s"] for r in ok], [r["energy_error"] for r in ok], s=12, color=colour,
+        right.scatter([r["time_s"] for r in ok], [r["energy_error"] for r in ok], s=12, color=colour,
                       alpha=0.35, lw=0)
-        front = [ok[k] for k in pareto_front([(r["wall_s"], r["energy_error"]) for r in ok])]
-        right.plot([r["wall_s"] for r in front], [r["energy_error"] for r in front], "o-", color=colour,
+        front = [ok[k] for k in pareto_front([(r["time_s"], r["energy_error"]) for r in ok])]
+        right.plot([r["time_s"] for r in front], [r["energy_error"] for r in front], "o-", color=colour,
                    ms=4, lw=1.4, label=f"{integ}: cheapest for each error")
     _log_axes(left)
     left.set_xlabel("fixed time step dt")
@@ -156,9 +156,9 @@ def energy_plot(path, rows, findings):
     left.legend(fontsize=7, frameon=False)
     left.grid(True, color="0.92", lw=0.6)
     _log_axes(right)
-    right.set_xlabel("wall time of the time loop [s]")
+    right.set_xlabel(findings["time_label"])
     right.set_ylabel("|E(t) − E(0)| / |E(0)|")
-    right.set_title("… and against wall time (all dt, C and kernels)", fontsize=11)
+    right.set_title("… and against run time (all dt, C and kernels)", fontsize=11)
     right.legend(fontsize=7.5, frameon=False)
     right.grid(True, color="0.92", lw=0.6)
     _save(fig, path)
