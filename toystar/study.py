@@ -71,9 +71,9 @@ UNDAMPED = {
     "unstable_error": Param("float", 0.1, "energy error from which a run counts as unstable",
                             positive),
 }
-FINDINGS = {
-    "density_targets": Param("floats", [0.05, 0.02, 0.01], "rms density errors to reach"),
-    "energy_targets": Param("floats", [1e-3, 1e-5, 1e-7], "energy errors to reach"),
+FINDINGS = {  # lists of positive numbers: key -> default
+    "density_targets": [0.05, 0.02, 0.01],   # rms density errors to reach
+    "energy_targets": [1e-3, 1e-5, 1e-7],    # energy errors to reach
 }
 # The axes a series may vary; a value not given is Table 1's (or [relax]'s).
 AXES = {
@@ -253,12 +253,17 @@ def load_study(path=None):
     unknown = [k for k in raw if k not in TOP]
     if unknown:
         raise ConfigError(f"{source}: unknown section or key '{unknown[0]}' (valid: {', '.join(sorted(TOP))})")
-    findings_raw = dict(raw.get("findings", {}))
+    if not isinstance(raw.get("title", ""), str):
+        raise ConfigError(f"{source}: title must be a string")
+    findings_raw = raw.get("findings", {})
+    if not isinstance(findings_raw, dict):
+        raise ConfigError(f"{source}: [findings] must be a table")
+    unknown = [k for k in findings_raw if k not in FINDINGS]
+    if unknown:
+        raise ConfigError(f"{source}: [findings] unknown key '{unknown[0]}' (valid: {', '.join(FINDINGS)})")
     for key in FINDINGS:
         _check_floats(findings_raw, key, "[findings]", source)
-    findings = read_table({k: v for k, v in findings_raw.items() if k not in FINDINGS},
-                          {}, "[findings]", source)
-    findings.update({k: findings_raw.get(k, p.default) for k, p in FINDINGS.items()})
+    findings = {k: findings_raw.get(k, default) for k, default in FINDINGS.items()}
     series = []
     for kind in KINDS:
         raws = raw.get(kind, [])
@@ -428,6 +433,12 @@ def available_cpus():
         return os.cpu_count() or 1
 
 
+class StudyInterrupted(ToystarError):
+    """Ctrl-C (or SIGTERM) during a study: the pool is stopped, nothing summarised."""
+
+    exit_code = 130
+
+
 @dataclass
 class StudyResult:
     rows: list
@@ -439,7 +450,7 @@ class StudyResult:
 def run_study(study, outdir=None, quick=False, jobs=None):
     """Run every run of the study in a pool of `jobs` processes (default: one per core,
     each with cores/jobs numba threads), then write the tables, findings and figures."""
-    from toystar.driver import prepare_outdir
+    from toystar.driver import Interrupted, prepare_outdir
     from toystar.study_findings import compute_findings, findings_markdown
     from toystar.study_plots import convergence_plot, energy_plot, pareto_plot
 
@@ -466,10 +477,10 @@ def run_study(study, outdir=None, quick=False, jobs=None):
             row = future.result()
             rows.append(row)
             log.info("[%d/%d] %s: %s", k, len(specs), row["name"], _describe(row))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Interrupted):  # Ctrl-C reaches the workers' runs too
         pool.shutdown(wait=False, cancel_futures=True)
-        raise StudyInterrupted(f"study interrupted after {len(rows)} of {len(specs)} runs; "
-                               "nothing was written but the runs' folders") from None
+        raise StudyInterrupted(f"study interrupted after {len(rows)} of {len(specs)} runs; no "
+                               f"tables or figures written (the finished runs are in {outdir}/runs)") from None
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
     order = {spec.name: k for k, spec in enumerate(sorted(specs, key=lambda s: (s.kind, s.name)))}
@@ -486,10 +497,6 @@ def run_study(study, outdir=None, quick=False, jobs=None):
     energy_plot(outdir / "energy.png", rows, findings)
     convergence_plot(outdir / "convergence.png", rows, findings)
     return StudyResult(rows, findings, outdir, text)
-
-
-class StudyInterrupted(ToystarError):
-    exit_code = 130
 
 
 def _describe(row):
