@@ -1,12 +1,16 @@
 """Time integrators, chosen by name. Each advances a State by dt under a System
 (the scene's effects): ``system.accelerate(state)`` refills state.a from the
-positions, and ``system.drag_rate`` is the rate of the linear drag a = -rate v,
-applied as the exact factor exp(-rate dt) so that damping is stable for any dt.
+positions, and ``system.drag_rate`` is the rate of the linear drag a = -rate v.
+
+The drag is never an explicit term (v += -rate v dt is unstable for rate dt > 2):
+a kick solves v' = a - rate v exactly at fixed a, v <- exp(-rate t) v + a (1 -
+exp(-rate t))/rate, so damping is stable for any rate dt, and a stiff drag gives the
+right overdamped drift v -> a/rate. Without drag the kicks are the plain v += t a.
 
 On entry and on exit state.a holds the acceleration at state.x.
 """
 
-from math import exp
+from math import exp, expm1
 
 from numba import njit, prange
 
@@ -27,21 +31,31 @@ def drift(x, v, dt):
             x[i, d] += dt * v[i, d]
 
 
+def damped_kick(v, a, t, rate):
+    """v <- exp(-rate t) v + a (1 - exp(-rate t))/rate: v' = a - rate v solved over t at
+    fixed a (the plain kick v + t a when rate = 0)."""
+    weight = t if rate == 0.0 else -expm1(-rate * t) / rate
+    kick(v, a, weight, exp(-rate * t), 1.0)
+
+
 def euler(state, system, dt):
-    """Explicit Euler, 1st order: x += dt v_n, v = exp(-rate dt) (v_n + dt a(x_n))."""
+    """Explicit Euler, 1st order: x += dt v_n, then the damped kick with a(x_n)."""
     drift(state.x, state.v, dt)
-    kick(state.v, state.a, dt, 1.0, exp(-system.drag_rate * dt))
+    damped_kick(state.v, state.a, dt, system.drag_rate)
     system.accelerate(state)
+
+
+def _leapfrog(state, system, dt, rate):
+    damped_kick(state.v, state.a, 0.5 * dt, rate)
+    drift(state.x, state.v, dt)
+    system.accelerate(state)
+    damped_kick(state.v, state.a, 0.5 * dt, rate)
 
 
 def leapfrog(state, system, dt):
-    """Kick-drift-kick leapfrog, 2nd order and symplectic, with the drag split
-    symmetrically around it: D(dt/2) K(dt/2) X(dt) K(dt/2) D(dt/2)."""
-    damp = exp(-system.drag_rate * 0.5 * dt)
-    kick(state.v, state.a, 0.5 * dt, damp, 1.0)
-    drift(state.x, state.v, dt)
-    system.accelerate(state)
-    kick(state.v, state.a, 0.5 * dt, 1.0, damp)
+    """Kick-drift-kick leapfrog, 2nd order and symplectic (conformally symplectic with
+    drag), with damped kicks of dt/2 around the drift."""
+    _leapfrog(state, system, dt, system.drag_rate)
 
 
 _W1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
@@ -50,10 +64,18 @@ _W0 = 1.0 - 2.0 * _W1
 
 def yoshida4(state, system, dt):
     """Yoshida's 4th-order symplectic composition of three leapfrog steps
-    (w1, w0, w1) dt with w1 = 1/(2 - 2^(1/3)), w0 = 1 - 2 w1; three force passes a step."""
-    leapfrog(state, system, _W1 * dt)
-    leapfrog(state, system, _W0 * dt)
-    leapfrog(state, system, _W1 * dt)
+    (w1, w0, w1) dt with w1 = 1/(2 - 2^(1/3)), w0 = 1 - 2 w1; three force passes a step.
+
+    The middle step runs backwards in time (w0 < 0), where a drag would amplify
+    (exp(+rate |w0| dt)) and blow up for a stiff drag; so the drag acts as the exact
+    factor exp(-rate dt/2) before and after the composition: 4th order in the forces,
+    2nd order in the drag, stable for any rate dt."""
+    damp = exp(-0.5 * system.drag_rate * dt)
+    kick(state.v, state.a, 0.0, damp, 1.0)
+    _leapfrog(state, system, _W1 * dt, 0.0)
+    _leapfrog(state, system, _W0 * dt, 0.0)
+    _leapfrog(state, system, _W1 * dt, 0.0)
+    kick(state.v, state.a, 0.0, damp, 1.0)
 
 
 INTEGRATORS = {"leapfrog": leapfrog, "euler": euler, "yoshida4": yoshida4}
