@@ -11,7 +11,8 @@ from pathlib import Path
 from toystar.effects import REGISTRY
 from toystar.errors import ConfigError
 from toystar.integrators import INTEGRATORS
-from toystar.schema import REQUIRED, Param, non_negative, one_of, positive, read_table
+from toystar.schema import (REQUIRED, Param, courant_range, did_you_mean, non_negative, one_of,
+                            positive, read_table)
 
 STAR = {
     "R": Param("float", 0.75, "radius R of the polytrope", positive),
@@ -36,7 +37,8 @@ INITIAL = {
 TIME = {
     "t_end": Param("float", 20.0, "simulation end time", positive),
     "dt": Param(("float", "auto"), 0.01, 'time step, or "auto" for a Courant-limited step', positive),
-    "courant": Param("float", 0.3, 'Courant factor C of dt = "auto"', positive),
+    "courant": Param("float", 0.3, 'Courant factor C of dt = "auto": dt = C times the shortest '
+                     "time scale, 0 < C <= 0.5 (the estimated stability limit)", courant_range),
     "integrator": Param("str", "leapfrog", "integrator: " + ", ".join(INTEGRATORS),
                         one_of(*INTEGRATORS)),
 }
@@ -117,8 +119,8 @@ def parse_scene(raw, source="<scene>"):
     """Check a scene's tables; raise ConfigError naming the first problem."""
     unknown = [k for k in raw if k not in TOP]
     if unknown:
-        raise ConfigError(f"{source}: unknown section or key '{unknown[0]}' "
-                          f"(valid: {', '.join(sorted(TOP))})")
+        raise ConfigError(f"{source}: unknown section or key '{unknown[0]}'"
+                          f"{did_you_mean(unknown[0], TOP)} (valid: {', '.join(sorted(TOP))})")
     for key in ("title", "description"):
         if key in raw and not isinstance(raw[key], str):
             raise ConfigError(f"{source}: {key} must be a string")
@@ -145,7 +147,8 @@ def parse_scene(raw, source="<scene>"):
     effects = {}
     for name in effects_raw:
         if name not in REGISTRY:
-            raise ConfigError(f"{source}: unknown effect '{name}' (valid: {', '.join(REGISTRY)})")
+            raise ConfigError(f"{source}: unknown effect '{name}'{did_you_mean(name, REGISTRY)} "
+                              f"(valid: {', '.join(REGISTRY)})")
     for name, cls in REGISTRY.items():  # the registry's order, whatever the file's
         if name in effects_raw:
             effects[name] = read_table(effects_raw[name], cls.params, f"[effects.{name}]", source)

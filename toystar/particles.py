@@ -14,6 +14,7 @@ import numpy as np
 from toystar.errors import InputError
 
 COLUMNS = "x y z vx vy vz m"
+NAMES = COLUMNS.split() + ["rho", "p"]
 
 
 @contextmanager
@@ -57,28 +58,22 @@ def read_particles(path):
         if ncols is not None and len(parts) != ncols:
             raise InputError(f"{path}:{lineno}: {len(parts)} columns, but earlier lines have {ncols}")
         ncols = len(parts)
-        try:
-            values = [float(s) for s in parts[:7]]
-        except ValueError:
-            bad = next(s for s in parts if not _is_float(s))
-            raise InputError(f"{path}:{lineno}: not a number: {bad!r}") from None
-        if not all(math.isfinite(v) for v in values):
-            raise InputError(f"{path}:{lineno}: NaN or Inf value")
+        values = []
+        for name, field in zip(NAMES, parts):
+            try:
+                value = float(field)
+            except ValueError:
+                raise InputError(f"{path}:{lineno}: column {name}: not a number: {field!r}") from None
+            if not math.isfinite(value):
+                raise InputError(f"{path}:{lineno}: column {name}: {field} (NaN or Inf) is not allowed")
+            values.append(value)
         if values[6] <= 0.0:
-            raise InputError(f"{path}:{lineno}: mass must be > 0, got {values[6]}")
+            raise InputError(f"{path}:{lineno}: column m: mass must be > 0, got {parts[6]}")
         rows.append(values)
     if not rows:
         raise InputError(f"{path}: no particles (the file is empty or only comments)")
-    data = np.array(rows)
+    data = np.array(rows)[:, :7]
     return data[:, 0:3].copy(), data[:, 3:6].copy(), data[:, 6].copy()
-
-
-def _is_float(s):
-    try:
-        float(s)
-        return True
-    except ValueError:
-        return False
 
 
 def write_particles(path, x, v, m, rho=None, p=None):

@@ -2,6 +2,7 @@
 :class:`Param`, and an unknown key, a wrong type or an out-of-range value becomes a
 one-line :class:`ConfigError` naming the file and the key."""
 
+import difflib
 import math
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -29,6 +30,17 @@ def positive(v):
 
 def non_negative(v):
     return None if v >= 0 else f"must be >= 0, got {v}"
+
+
+def courant_range(v):
+    # beyond 0.5 an adaptive step passes the estimated stability limit (driver.stability_report)
+    return None if 0 < v <= 0.5 else f"must be in (0, 0.5], got {v}"
+
+
+def did_you_mean(word, valid):
+    """' (did you mean 'x'?)' for the closest valid name, or '' when none is close."""
+    close = difflib.get_close_matches(word, list(valid), n=1, cutoff=0.5)
+    return f" (did you mean '{close[0]}'?)" if close else ""
 
 
 def one_of(*choices):
@@ -70,8 +82,8 @@ def read_table(table, params, where, source):
         raise ConfigError(f"{source}: {where} must be a table")
     unknown = [k for k in table if k not in params]
     if unknown:
-        raise ConfigError(f"{source}: {where} unknown key '{unknown[0]}' "
-                          f"(valid: {', '.join(params) or 'none'})")
+        raise ConfigError(f"{source}: {where} unknown key '{unknown[0]}'"
+                          f"{did_you_mean(unknown[0], params)} (valid: {', '.join(params) or 'none'})")
     values = {}
     for name, param in params.items():
         if name not in table:
