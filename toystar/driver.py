@@ -107,14 +107,75 @@ def choose_dt(scene, effects, state):
     return scene.time["courant"] * min(scales.values())
 
 
+class _Oscillator:
+    """x'' = -omega^2 x with a drag a = -nu v, as the integrators see a System."""
+
+    def __init__(self, omega, nu):
+        self.omega2 = omega * omega
+        self.drag_rate = nu
+
+    def accelerate(self, state):
+        np.multiply(state.x, -self.omega2, out=state.a)
+
+
+def oscillator_limit(integrator, omega, nu):
+    """The largest dt for which `integrator` keeps x'' = -omega^2 x - nu v bounded: the
+    spectral radius of its one-step map stays <= 1. Found by a scan of omega dt from 1e-4
+    to 1e4 (the first instability, for stability regions need not be intervals) refined
+    by bisection; 0 when the integrator amplifies the oscillation at every dt (explicit
+    Euler without damping), inf when it is stable over the whole scan."""
+    def radius(dt):
+        # the one-step map's columns: the images of (x, v) = (1, 0) and (0, 1)
+        state = State(x=np.array([[1.0, 0, 0], [0, 0, 0]]), v=np.array([[0.0, 0, 0], [1, 0, 0]]),
+                      m=np.ones(2), ids=np.arange(2))
+        system = _Oscillator(omega, nu)
+        system.accelerate(state)
+        integrator(state, system, dt)
+        one_step = np.array([[state.x[0, 0], state.x[1, 0]], [state.v[0, 0], state.v[1, 0]]])
+        return float(np.max(np.abs(np.linalg.eigvals(one_step))))
+
+    def stable(dt):
+        return radius(dt) <= 1.0 + 1e-12
+
+    scan = np.geomspace(1e-4, 1e4, 400) / omega
+    unstable = next((k for k, dt in enumerate(scan) if not stable(dt)), None)
+    if unstable is None:
+        return math.inf
+    if unstable == 0:
+        return 0.0
+    lo, hi = scan[unstable - 1], scan[unstable]
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return float(lo)
+
+
+# Fixed-dt leapfrog runs of the sheet's star lose their energy (> 10 % by t = 10) from
+# 0.63-0.70 times the smallest pressure time scale on (h = 0.1-0.3, K = 0.1-1; README,
+# "Numerical stability"): the estimate takes half of it.
+PRESSURE_SCALE_SAFETY = 0.5
+
+
 def stability_report(scene, effects, state):
-    """(limit, term): the estimated largest stable fixed dt and what sets it."""
+    """(limit, term): the estimated largest stable fixed dt and what sets it. An effect's
+    stability limit where it knows one (gravity), else PRESSURE_SCALE_SAFETY times its
+    time scales (pressure's sound crossing and acceleration scales); a drag is
+    integrated exactly and sets none."""
     limits = {}
     for effect in effects:
-        limits.update(effect.stability_limits())
-    for term, scale in time_scales(effects, state).items():
-        if not term.startswith("damping"):  # damping is integrated exactly
-            limits[term] = scale
+        if effect.drag_rate > 0.0:
+            continue
+        known = effect.stability_limits()
+        limits.update(known if known else {f"{PRESSURE_SCALE_SAFETY:g} x {term}": PRESSURE_SCALE_SAFETY * scale
+                                           for term, scale in effect.time_scales(state).items()})
+    gravity = next((e for e in effects if e.name == "linear_gravity"), None)
+    if gravity is not None:
+        # the effect's 2/sqrt(lambda) is the leapfrog's bound on an undamped oscillator;
+        # measure the chosen integrator's own bound, with the scene's damping
+        limits = {k: v for k, v in limits.items() if not k.startswith("gravity")}
+        name = scene.time["integrator"]
+        limits[f"gravity ({name} on x'' = -lambda x - nu v)"] = oscillator_limit(
+            INTEGRATORS[name], math.sqrt(gravity.lam), sum(e.drag_rate for e in effects))
     if not limits:
         return math.inf, None
     term = min(limits, key=limits.get)
@@ -133,6 +194,7 @@ class Run:
         self.integrator = INTEGRATORS[scene.time["integrator"]]
         self.progress = progress
         self.diagnostics = []
+        self.diagnostics_every = None  # steps between diagnostics rows, fixed for the whole run
         self.stop_signal = None
         pressure = self.system.find("pressure")
         gravity = self.system.find("linear_gravity")
@@ -148,20 +210,43 @@ class Run:
         restart = {}
         for effect in self.effects:
             restart.update(effect.restart_data())
+        if self.diagnostics_every is not None:
+            restart["diagnostics_every"] = np.int64(self.diagnostics_every)
         return {"lambda": self.lam, "h": self.h, "internal_energy": u, "restart": restart}
 
     def snapshot(self, state, name):
         write_snapshot(self.outdir / name, state, self.scene, self.scene_text, self.extras(state))
 
     def record(self, state):
-        e = energies(state, self.effects)
-        com, momentum, outer = moments(state)
+        with np.errstate(over="ignore", invalid="ignore"):  # a run blowing up records inf
+            e = energies(state, self.effects)
+            com, momentum, outer = moments(state)
         row = {"t": state.t, "step": state.step, **{f"E_{k}": v for k, v in e.items()},
                "com_x": com[0], "com_y": com[1], "com_z": com[2],
                "p_x": momentum[0], "p_y": momentum[1], "p_z": momentum[2],
                "rho_max": float(np.max(state.fields["density"])) if "density" in state.fields else math.nan,
                "r_outer": outer}
         self.diagnostics.append(row)
+
+    def set_diagnostics_every(self, state, saved=None):
+        """About 400 diagnostics rows over the run; a resumed run keeps the saved cadence."""
+        if saved is not None:
+            self.diagnostics_every = int(saved)
+        else:
+            t_end = self.scene.time["t_end"]
+            self.diagnostics_every = max(1, round(t_end / (self._dt_guess(state) * 400)))
+
+    def read_diagnostics(self, upto_step):
+        """Take back the rows of diagnostics.csv up to a step (for a resumed run)."""
+        path = self.outdir / "diagnostics.csv"
+        if not path.exists():
+            return
+        lines = path.read_text().splitlines()
+        keys = lines[0].split(",")
+        for line in lines[1:]:
+            row = {k: int(v) if k == "step" else float(v) for k, v in zip(keys, line.split(","))}
+            if row["step"] <= upto_step:
+                self.diagnostics.append(row)
 
     def write_diagnostics(self):
         keys = list(self.diagnostics[0])
@@ -183,13 +268,16 @@ class Run:
         index = int(math.floor(state.t / interval + 1e-9)) + 1 if interval > 0 else None
         backup = State(x=state.x.copy(), v=state.v.copy(), m=state.m, ids=state.ids,
                        a=state.a.copy(), t=state.t, step=state.step)
-        diag_every = max(1, int(round(t_end / (self._dt_guess(state) * 400))))
+        if self.diagnostics_every is None:
+            self.set_diagnostics_every(state)
         handlers = self._install_signal_handlers()
         try:
             while state.t < t_end:
                 target = min(index * interval, t_end) if index is not None else t_end
                 dt = choose_dt(self.scene, self.effects, state)
-                landing = dt >= (target - state.t) * (1.0 - 1e-9)
+                # land exactly on the target when within round-off of one step (t accumulates
+                # round-off over many steps, which must not cost a sliver of an extra step)
+                landing = target - state.t <= dt * (1.0 + 1e-6)
                 if landing:
                     dt = target - state.t
                 np.copyto(backup.x, state.x)
@@ -202,14 +290,18 @@ class Run:
                 bad = first_non_finite(state.x, state.v, state.a)
                 if bad >= 0:
                     self._numerical_failure(state, backup, bad)
-                if state.step % diag_every == 0:
+                if state.step % self.diagnostics_every == 0:
                     self.record(state)
                 if self.progress is not None:
                     self.progress.update(state)
                 if landing and index is not None and target == index * interval:
+                    # the history first: a run killed between the two resumes from the
+                    # previous snapshot and takes the rows up to it
+                    self.write_diagnostics()
                     self.snapshot(state, f"snapshot_{index:04d}.hdf5")
                     index += 1
                 if self.stop_signal is not None:
+                    self.write_diagnostics()
                     self.snapshot(state, "interrupted.hdf5")
                     raise Interrupted(f"stopped by signal {signal.Signals(self.stop_signal).name} at "
                                       f"t = {state.t:.6g} (step {state.step}); state saved to "
@@ -237,10 +329,33 @@ class Run:
         self.system.accelerate(backup)
         backup.fields = dict(backup.fields)
         self.snapshot(backup, "last_good.hdf5")
+        self.record(state)  # the blow-up itself, for the record
+        self.write_diagnostics()
         raise NumericalError(
             f"non-finite value (NaN/Inf) at step {state.step}, t = {state.t:.6g}, particle id "
             f"{state.ids[bad]} (position {state.x[bad].tolist()}); last good state "
             f"(t = {backup.t:.6g}, step {backup.step}) saved to {self.outdir / 'last_good.hdf5'}")
+
+
+def warn_if_unstable(scene, effects, state):
+    """Log a warning when a fixed dt exceeds the estimated stability limit."""
+    if scene.time["dt"] == "auto":
+        return
+    limit, term = stability_report(scene, effects, state)
+    if scene.time["dt"] > limit:
+        log.warning("dt = %g exceeds the estimated stability limit %.3g set by %s; the run may "
+                    "go wrong (energy not conserved, particles thrown out; the watchdog stops it "
+                    "if it turns NaN/Inf): use a smaller dt or dt = \"auto\"",
+                    scene.time["dt"], limit, term)
+
+
+def check_outdir(outdir):
+    """Fail early, writing nothing, when the output folder cannot be made: its nearest
+    existing ancestor is not a folder (prepare_outdir then tries a real write)."""
+    path = Path(outdir)
+    existing = next((p for p in (path, *path.absolute().parents) if p.exists()), None)
+    if existing is not None and not existing.is_dir():
+        raise ConfigError(f"{path}: output folder cannot be created ({existing} is not a folder)")
 
 
 def prepare_outdir(outdir):
@@ -265,18 +380,22 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None):
     else:
         scene = load_scene(scene_ref)
         text = resolve_scene(scene_ref).read_text()
+    outdir = Path(outdir or scene.output["dir"])
+    check_outdir(outdir)
     state = make_initial_state(scene)
-    run = Run(scene, text, outdir or scene.output["dir"], progress)
+    run = Run(scene, text, outdir, progress)
+    # everything that can fail on the input comes before the first byte of output
+    run.system.accelerate(state)
+    bad = first_non_finite(state.x, state.v, state.a)
+    if bad >= 0:
+        raise NumericalError(f"the initial state already has a non-finite position, velocity or "
+                             f"acceleration (particle id {state.ids[bad]}): check [star], the "
+                             f"effects' parameters and the particle file")
+    warn_if_unstable(scene, run.effects, state)
     prepare_outdir(run.outdir)
     with atomic_write(run.outdir / SCENE_COPY) as tmp:
         tmp.write_text(text)
-    run.system.accelerate(state)
-    if scene.time["dt"] != "auto":
-        limit, term = stability_report(scene, run.effects, state)
-        if scene.time["dt"] > limit:
-            log.warning("dt = %g exceeds the estimated stability limit %.3g set by %s; the "
-                        "run may blow up (the watchdog stops it if it does): use a smaller dt "
-                        "or dt = \"auto\"", scene.time["dt"], limit, term)
+    run.set_diagnostics_every(state)
     run.record(state)
     run.snapshot(state, "snapshot_0000.hdf5")
     return _finish(run, state, plot)
@@ -288,13 +407,22 @@ def resume_run(outdir, progress=None, plot=None):
     scene_path = outdir / SCENE_COPY
     if not scene_path.exists():
         raise InputError(f"{outdir}: no {SCENE_COPY} here; not a toystar output folder")
-    text = scene_path.read_text()
-    scene = parse_scene(tomllib.loads(text), str(scene_path))
-    candidates = sorted(outdir.glob("snapshot_*.hdf5")) + sorted(outdir.glob("interrupted.hdf5"))
-    if not candidates:
-        raise InputError(f"{outdir}: no snapshot to resume from")
-    snaps = [load_snapshot(p) for p in candidates]
+    try:
+        text = scene_path.read_text()
+        raw = tomllib.loads(text)
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(f"{scene_path}: cannot read the scene copy ({exc})") from None
+    for stale in outdir.glob(".*.tmp[0-9]*"):  # half-written files of a killed run
+        stale.unlink()
+    # only this scene's snapshots (a folder may hold files of an earlier, different run)
+    snaps = [s for s in (load_snapshot(p) for p in sorted(outdir.glob("snapshot_*.hdf5"))
+                         + sorted(outdir.glob("interrupted.hdf5")))
+             if s.params.get("scene_toml") == text]
+    if not snaps:
+        raise InputError(f"{outdir}: no snapshot of the scene in {SCENE_COPY} to resume from")
     snap = max(snaps, key=lambda s: (s.time, s.step))
+    # the original scene's name, so the title and every output match the uninterrupted run
+    scene = parse_scene(raw, str(snap.params.get("scene_source", scene_path)))
     if snap.time >= scene.time["t_end"]:
         raise InputError(f"{outdir}: the run already reached t_end = {scene.time['t_end']:g}")
     state = State(x=snap["Coordinates"], v=snap["Velocities"], m=snap["Masses"],
@@ -303,6 +431,8 @@ def resume_run(outdir, progress=None, plot=None):
     for effect in run.effects:
         effect.restore(snap.restart)
     run.system.accelerate(state)
+    run.set_diagnostics_every(state, snap.restart.get("diagnostics_every"))
+    run.read_diagnostics(snap.step)
     log.info("resuming %s from %s (t = %g, step %d)", outdir, Path(snap.path).name, snap.time, snap.step)
     return _finish(run, state, plot)
 
@@ -343,11 +473,11 @@ def summarize(run, state, compute, steps):
     }
     pressure = run.system.find("pressure")
     if pressure is not None:
-        r_max = 0.8 * scene.star["R"]
-        lam = run.lam if run.lam is not None else math.nan
-        rms, mx = density_error(state.x, state.fields["density"], scene.star, lam, r_max)
-        summary.update(density_rms_error=rms, density_max_error=mx, density_error_radius=r_max,
-                       central_density=float(np.max(state.fields["density"])))
+        summary["central_density"] = float(np.max(state.fields["density"]))
+        if run.lam is not None:  # without gravity there is no equilibrium to compare with
+            r_max = 0.8 * scene.star["R"]
+            rms, mx = density_error(state.x, state.fields["density"], scene.star, run.lam, r_max)
+            summary.update(density_rms_error=rms, density_max_error=mx, density_error_radius=r_max)
         summary["pair_evaluations"] = pressure.pair_evaluations
         if pressure.verlet is not None:
             summary["neighbour_list_builds"] = pressure.verlet.builds
