@@ -1,0 +1,158 @@
+"""Bad input through the command line: one line naming the file and line or key,
+exit code 2, no traceback, and nothing written (issue 6)."""
+
+import os
+
+import pytest
+
+from toystar.cli import main
+
+GOOD_PARTICLE = "0.1 0.2 0.3 0 0 0 0.5\n"
+
+
+def scene_text(particles="particles.dat", time="", star="", pressure="", damping="", output='dir = "out"'):
+    return (f'[initial]\nfile = "{particles}"\n[time]\nt_end = 0.05\n{time}\n[star]\n{star}\n'
+            f'[output]\n{output}\nplot = false\n[effects.pressure]\n{pressure}\n'
+            f'[effects.linear_gravity]\n[effects.damping]\n{damping}\n')
+
+
+def tree(root):
+    """Every path under root with its contents: what a failed run must leave unchanged."""
+    found = {}
+    for folder, dirs, files in os.walk(root):
+        for name in dirs:
+            found[os.path.relpath(os.path.join(folder, name), root)] = None
+        for name in files:
+            path = os.path.join(folder, name)
+            with open(path, "rb") as f:
+                found[os.path.relpath(path, root)] = f.read()
+    return found
+
+
+def fails_cleanly(root, capsys, argv, *expected):
+    """Run the CLI; it must exit 2 with one line containing every expected text, print no
+    traceback, and write nothing at all."""
+    before = tree(root)
+    capsys.readouterr()
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("toystar: error: "), err
+    assert "Traceback" not in err and out == ""
+    for text in expected:
+        assert text in lines[0], lines[0]
+    assert tree(root) == before
+    return lines[0]
+
+
+@pytest.fixture
+def project(in_tmp):
+    (in_tmp / "particles.dat").write_text(GOOD_PARTICLE * 3)
+    (in_tmp / "s.toml").write_text(scene_text())
+    return in_tmp
+
+
+def test_the_good_scene_runs(project, capsys):
+    """The reference for every case below: with nothing broken the run writes out/."""
+    assert main(["run", "s.toml", "-q"]) == 0
+    assert (project / "out" / "final.hdf5").exists()
+
+
+def test_missing_scene_file(project, capsys):
+    fails_cleanly(project, capsys, ["run", "nothere.toml"], "nothere.toml", "not found")
+
+
+def test_resume_of_a_folder_that_is_not_a_run(project, capsys):
+    fails_cleanly(project, capsys, ["run", "--resume", "nothere"], "nothere", "scene.toml")
+
+
+@pytest.mark.parametrize("content, expected", [
+    (b"", "no particles"),
+    (b"# only a comment\n\n", "no particles"),
+    (GOOD_PARTICLE.encode() + b"0.1 0.2 0.3 0 0\n", "particles.dat:2: expected 7 columns"),
+    (GOOD_PARTICLE.encode() * 2 + b"1 2 3 4 5 6 7 8 9\n", "particles.dat:3: 9 columns, but earlier lines have 7"),
+    (b"0.1 0.2 abc 0 0 0 0.5\n", "particles.dat:1: column z: not a number: 'abc'"),
+    (b"0.1 0.2 0.3 0 0 0 0.5 1,5 2\n", "particles.dat:1: column rho: not a number: '1,5'"),
+    (GOOD_PARTICLE.encode() + b"0.1 nan 0.3 0 0 0 0.5\n", "particles.dat:2: column y: nan (NaN or Inf)"),
+    (b"0.1 0.2 0.3 0 -inf 0 0.5\n", "particles.dat:1: column vy: -inf (NaN or Inf)"),
+    (b"0.1 0.2 0.3 0 0 0 1e999\n", "particles.dat:1: column m: 1e999 (NaN or Inf)"),
+    (b"0.1 0.2 0.3 0 0 0 0\n", "particles.dat:1: column m: mass must be > 0, got 0"),
+    (GOOD_PARTICLE.encode() * 4 + b"0.1 0.2 0.3 0 0 0 -0.5\n", "particles.dat:5: column m: mass must be > 0, got -0.5"),
+    (b"\xff\xfe\x00\x01 binary", "particles.dat: cannot read the particle file"),
+], ids=["empty", "only-comments", "wrong-column-count", "column-count-changes", "non-numeric",
+        "non-numeric-rho", "nan", "inf", "overflow", "zero-mass", "negative-mass", "not-text"])
+def test_bad_particle_file(project, capsys, content, expected):
+    (project / "particles.dat").write_bytes(content)
+    fails_cleanly(project, capsys, ["run", "s.toml"], expected)
+
+
+def test_particle_file_that_is_a_folder(project, capsys):
+    (project / "particles.dat").unlink()
+    (project / "particles.dat").mkdir()
+    fails_cleanly(project, capsys, ["run", "s.toml"], "particles.dat: is a folder")
+
+
+@pytest.mark.parametrize("changes, expected", [
+    ({"time": "t_ned = 1.0"}, "[time] unknown key 't_ned' (did you mean 't_end'?)"),
+    ({"damping": "mu = 0.1"}, "[effects.damping] unknown key 'mu' (did you mean 'nu'?)"),
+    ({"star": "gamma = 2.0"}, "[star] unknown key 'gamma'"),
+    ({"time": 'dt = "0.01"'}, "[time] dt must be a number or \"auto\", got '0.01'"),
+    ({"pressure": 'kernel = "cubic"'}, "[effects.pressure] kernel must be one of 'cubic_spline'"),
+    ({"time": "dt = nan"}, "[time] dt must be a finite number"),
+], ids=["mistyped-key", "mistyped-effect-key", "unknown-key", "wrong-type", "unknown-choice", "nan"])
+def test_unknown_or_mistyped_parameter(project, capsys, changes, expected):
+    (project / "s.toml").write_text(scene_text(**changes))
+    fails_cleanly(project, capsys, ["run", "s.toml"], "s.toml: ", expected)
+
+
+def test_unknown_section_and_effect(project, capsys):
+    (project / "s.toml").write_text(scene_text() + "[outptu]\n")
+    fails_cleanly(project, capsys, ["run", "s.toml"], "unknown section or key 'outptu' (did you mean 'output'?)")
+    (project / "s.toml").write_text(scene_text() + "[effects.presure]\n")
+    fails_cleanly(project, capsys, ["run", "s.toml"], "unknown effect 'presure' (did you mean 'pressure'?)")
+
+
+def test_invalid_toml(project, capsys):
+    (project / "s.toml").write_text("[time\nt_end = 1\n")
+    fails_cleanly(project, capsys, ["run", "s.toml"], "s.toml: invalid TOML", "line 1")
+
+
+@pytest.mark.parametrize("changes, expected", [
+    ({"pressure": "h = 0.0"}, "[effects.pressure] h must be > 0, got 0.0"),
+    ({"pressure": "h = -0.2"}, "[effects.pressure] h must be > 0, got -0.2"),
+    ({"time": "dt = 0"}, "[time] dt must be > 0, got 0"),
+    ({"time": "dt = -0.01"}, "[time] dt must be > 0, got -0.01"),
+    ({"time": "t_end = 0.0"}, "[time] t_end must be > 0, got 0.0"),
+    ({"time": "t_end = -5.0"}, "[time] t_end must be > 0, got -5.0"),
+    ({"star": "n = 0"}, "[star] n must be > 0, got 0"),
+    ({"star": "n = -1.5"}, "[star] n must be > 0, got -1.5"),
+    ({"star": "K = 0.0"}, "[star] K must be > 0, got 0.0"),
+    ({"star": "K = -0.1"}, "[star] K must be > 0, got -0.1"),
+    ({"damping": "nu = -0.1"}, "[effects.damping] nu must be >= 0, got -0.1"),
+    ({"time": 'dt = "auto"\ncourant = 0.8'}, "[time] courant must be in (0, 0.5], got 0.8"),
+], ids=["h=0", "h<0", "dt=0", "dt<0", "t_end=0", "t_end<0", "n=0", "n<0", "K=0", "K<0", "nu<0", "courant>0.5"])
+def test_out_of_range_value(project, capsys, changes, expected):
+    """The keys the issue lists: h, dt, t_end, n, K <= 0 and nu < 0."""
+    if "t_end" in changes.get("time", ""):
+        text = scene_text().replace("t_end = 0.05\n", changes["time"] + "\n")
+    else:
+        text = scene_text(**changes)
+    (project / "s.toml").write_text(text)
+    fails_cleanly(project, capsys, ["run", "s.toml"], "s.toml: ", expected)
+
+
+def test_output_folder_that_cannot_be_written(project, capsys):
+    """Tests run as root, which chmod cannot stop: the folder's parent is a regular file."""
+    (project / "blocker").write_text("a file, not a folder")
+    (project / "s.toml").write_text(scene_text(output='dir = "blocker/out"'))
+    fails_cleanly(project, capsys, ["run", "s.toml"], "blocker/out: output folder cannot be created")
+    fails_cleanly(project, capsys, ["run", "s.toml", "-o", "blocker/deeper/out"], "blocker/deeper/out")
+
+
+def test_missing_particle_file_with_an_unwritable_output_folder_creates_nothing(project, capsys):
+    """A missing particle file is created from [initial] N and seed (as mk_ini.py would),
+    but not when the run cannot write its outputs anyway."""
+    (project / "particles.dat").unlink()
+    (project / "blocker").write_text("")
+    (project / "s.toml").write_text(scene_text(output='dir = "blocker/out"'))
+    fails_cleanly(project, capsys, ["run", "s.toml"], "output folder cannot be created")
