@@ -11,8 +11,16 @@ from pathlib import Path
 from toystar.effects import REGISTRY
 from toystar.errors import ConfigError
 from toystar.integrators import INTEGRATORS
-from toystar.schema import (REQUIRED, Param, courant_range, did_you_mean, non_negative, one_of,
-                            positive, read_table)
+from toystar.schema import (
+    REQUIRED,
+    Param,
+    courant_range,
+    did_you_mean,
+    non_negative,
+    one_of,
+    positive,
+    read_table,
+)
 
 STAR = {
     "R": Param("float", 0.75, "radius R of the polytrope", positive),
