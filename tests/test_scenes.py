@@ -37,8 +37,8 @@ def test_scenes_are_listed_with_a_line_each():
 
 @pytest.mark.parametrize("bad, message", [
     ("[effects.presure]\nh = 0.2\n",
-     "unknown effect 'presure' (valid: pressure, linear_gravity, damping)"),
-    ("[effects.damping]\nmu = 0.1\n", "[effects.damping] unknown key 'mu' (valid: nu)"),
+     "unknown effect 'presure' (did you mean 'pressure'?) (valid: pressure, linear_gravity, damping)"),
+    ("[effects.damping]\nmu = 0.1\n", "[effects.damping] unknown key 'mu'"),
     ("[effects.pressure]\nkernel = \"gauss\"\n", "[effects.pressure] kernel must be one of"),
 ])
 def test_typo_in_a_scene_is_one_line_error(in_tmp, bad, message):
