@@ -100,9 +100,9 @@ def damped_oscillator(x0, v0, w, nu, t):
 
 
 def test_damped_harmonic_matches_the_damped_oscillator_to_second_order(in_tmp):
-    """Gravity and damping: the drag is applied as exact exp(-nu dt/2) factors around
-    the leapfrog kicks (Strang splitting), so the scheme stays 2nd order with the
-    velocity-dependent force: halving dt must divide the error by 4."""
+    """Gravity and damping: each half kick solves v' = a - nu v exactly at fixed a, and
+    the drift x' = v exactly; their symmetric (Strang) composition stays 2nd order with
+    the velocity-dependent force: halving dt must divide the error by 4."""
     scene = load_scene("damped-harmonic")
     nu, w = scene.effects["damping"]["nu"], sqrt(LAM)
     errors = []

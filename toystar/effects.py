@@ -3,8 +3,8 @@ and run, so a scene without ``pressure`` does no density sum and no neighbour se
 
 An effect is one small class: its equation and parameters in its docstring and
 ``params``, an ``accelerate`` that adds its position-dependent acceleration, and,
-for a linear drag a = -rate v, a ``drag_rate`` the integrators apply exactly
-(v <- v exp(-rate dt)), which is stable for any rate. To add an effect, write the
+for a linear drag a = -rate v, a ``drag_rate`` the integrators' kicks solve exactly
+(v' = a - rate v at fixed a), which is stable for any rate dt. To add an effect, write the
 class and add it to ``REGISTRY``; the integrators and the driver never name effects.
 """
 
@@ -173,8 +173,8 @@ class LinearGravity(Effect):
 
 
 class Damping(Effect):
-    """Linear damping a = -nu v, integrated exactly (v <- v exp(-nu dt)), so it is
-    stable for any nu dt. It removes energy at the rate sum_i m_i nu v_i^2."""
+    """Linear damping a = -nu v, solved exactly inside every kick
+    (v <- exp(-nu t) v + a (1 - exp(-nu t))/nu), so it is stable for any nu dt. It removes energy at the rate sum_i m_i nu v_i^2."""
 
     name = "damping"
     summary = "linear damping a = -nu v (integrated exactly: stable for any nu dt)"
