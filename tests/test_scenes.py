@@ -37,8 +37,8 @@ def test_scenes_are_listed_with_a_line_each():
 
 @pytest.mark.parametrize("bad, message", [
     ("[effects.presure]\nh = 0.2\n",
-     "unknown effect 'presure' (valid: pressure, linear_gravity, damping)"),
-    ("[effects.damping]\nmu = 0.1\n", "[effects.damping] unknown key 'mu' (valid: nu)"),
+     "unknown effect 'presure' (did you mean 'pressure'?) (valid: pressure, linear_gravity, damping)"),
+    ("[effects.damping]\nmu = 0.1\n", "[effects.damping] unknown key 'mu'"),
     ("[effects.pressure]\nkernel = \"gauss\"\n", "[effects.pressure] kernel must be one of"),
 ])
 def test_typo_in_a_scene_is_one_line_error(in_tmp, bad, message):
@@ -100,9 +100,9 @@ def damped_oscillator(x0, v0, w, nu, t):
 
 
 def test_damped_harmonic_matches_the_damped_oscillator_to_second_order(in_tmp):
-    """Gravity and damping: the drag is applied as exact exp(-nu dt/2) factors around
-    the leapfrog kicks (Strang splitting), so the scheme stays 2nd order with the
-    velocity-dependent force: halving dt must divide the error by 4."""
+    """Gravity and damping: each half kick solves v' = a - nu v exactly at fixed a, and
+    the drift x' = v exactly; their symmetric (Strang) composition stays 2nd order with
+    the velocity-dependent force: halving dt must divide the error by 4."""
     scene = load_scene("damped-harmonic")
     nu, w = scene.effects["damping"]["nu"], sqrt(LAM)
     errors = []
