@@ -33,6 +33,7 @@ from importlib import resources
 from multiprocessing import get_context
 from pathlib import Path
 
+from toystar.config import dump_toml, parse_scene
 from toystar.errors import ConfigError, NumericalError, ToystarError
 from toystar.integrators import INTEGRATORS
 from toystar.kernels import KERNELS
@@ -328,6 +329,18 @@ def expand(study, quick=False):
     return list(runs.values())
 
 
+def check_scenes(study, specs):
+    """Every run's scene as toystar checks it, before anything runs: a value the study
+    allows but a scene does not (a Courant factor above 0.5, say) is a ConfigError
+    naming the study file and the series."""
+    for spec in specs:
+        try:
+            parse_scene(tomllib.loads(dump_toml(spec.scene(study.study["seed"]))),
+                        f"[[{spec.kind}]] '{spec.series[0]}'")
+        except ConfigError as exc:
+            raise ConfigError(f"{study.source}: {exc}") from None
+
+
 # -- one run (in a worker process) -------------------------------------------------
 
 def _init_worker(threads):
@@ -454,8 +467,9 @@ def run_study(study, outdir=None, quick=False, jobs=None):
     from toystar.study_findings import compute_findings, findings_markdown
     from toystar.study_plots import convergence_plot, energy_plot, pareto_plot
 
-    outdir = prepare_outdir(outdir or study.output["dir"])
     specs = sorted(expand(study, quick), key=RunSpec.cost_estimate, reverse=True)
+    check_scenes(study, specs)
+    outdir = prepare_outdir(outdir or study.output["dir"])
     cpus = available_cpus()
     jobs = max(1, min(jobs or cpus, len(specs)))
     threads = max(1, cpus // jobs)
