@@ -23,9 +23,32 @@ def first_non_finite(x, v, a):
     return -1
 
 
+@njit(cache=True)
+def _mass_moments(x, v, m):
+    """One serial pass (a fixed summation order, so any thread count gives the same
+    figures): mass, centre of mass (3,), momentum (3,), kinetic energy, and a second
+    pass for the largest distance from the centre of mass."""
+    mass = 0.0
+    mx = np.zeros(3)
+    mv = np.zeros(3)
+    kinetic = 0.0
+    for i in range(x.shape[0]):
+        mass += m[i]
+        for d in range(3):
+            mx[d] += m[i] * x[i, d]
+            mv[d] += m[i] * v[i, d]
+            kinetic += 0.5 * m[i] * v[i, d] * v[i, d]
+    com = mx / mass
+    outer2 = 0.0
+    for i in range(x.shape[0]):
+        r2 = (x[i, 0] - com[0]) ** 2 + (x[i, 1] - com[1]) ** 2 + (x[i, 2] - com[2]) ** 2
+        outer2 = max(outer2, r2)
+    return com, mv, kinetic, np.sqrt(outer2)
+
+
 def energies(state, effects):
     """{'kinetic', 'internal', 'potential', 'total'}: E = sum m v^2/2 + sum m u + sum m lambda r^2/2."""
-    e = {"kinetic": float(0.5 * np.sum(state.m * np.sum(state.v ** 2, axis=1))),
+    e = {"kinetic": float(_mass_moments(state.x, state.v, state.m)[2]),
          "internal": 0.0, "potential": 0.0}
     for effect in effects:
         for key, value in effect.energies(state).items():
@@ -37,11 +60,8 @@ def energies(state, effects):
 def moments(state):
     """Centre of mass (3,), total momentum (3,), outer radius (the largest distance of a
     particle from the centre of mass)."""
-    mass = np.sum(state.m)
-    com = np.sum(state.m[:, None] * state.x, axis=0) / mass
-    momentum = np.sum(state.m[:, None] * state.v, axis=0)
-    outer = float(np.sqrt(np.max(np.sum((state.x - com) ** 2, axis=1))))
-    return com, momentum, outer
+    com, momentum, _, outer = _mass_moments(state.x, state.v, state.m)
+    return com, momentum, float(outer)
 
 
 def density_error(x, rho, star, lam, r_max):
