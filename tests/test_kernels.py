@@ -5,7 +5,8 @@ from math import pi
 import numpy as np
 import pytest
 
-from toystar.kernels import CUBIC_SPLINE, KERNELS, kernel_dwdr, kernel_w
+from toystar.kernels import (CUBIC_SPLINE, KERNEL_NORM, KERNELS, kernel_dwdr, kernel_shape,
+                             kernel_shape_dq, kernel_w)
 
 H = 0.2
 
@@ -55,3 +56,19 @@ def test_cubic_spline_matches_the_design_formula():
     expected = np.where(q <= 0.5, sigma * (6 * q ** 3 - 6 * q ** 2 + 1), 2 * sigma * (1 - q) ** 3)
     assert np.allclose(w(q * H, CUBIC_SPLINE), expected, rtol=1e-14)
     assert w(0.0, CUBIC_SPLINE)[0] == pytest.approx(8 / (pi * H ** 3))
+
+
+@pytest.mark.parametrize("name", KERNELS)
+def test_branch_free_shapes_are_the_kernels(name):
+    """The compiled SPH loops use kernel_shape/kernel_shape_dq: they must be W and
+    dW/dr, including exactly 0 at and beyond the support (the Verlet list holds
+    particles out to h + skin)."""
+    k = KERNELS[name]
+    q = np.concatenate([np.linspace(0.0, 1.0, 401), [1.0 + 1e-12, 1.25, 3.0]])
+    norm = KERNEL_NORM[k]
+    shape = np.array([kernel_shape(s, k) for s in q]) * norm / H ** 3
+    shape_dq = np.array([kernel_shape_dq(s, k) for s in q]) * norm / H ** 4
+    assert np.allclose(shape, w(q * H, k), rtol=1e-13, atol=1e-13 * w(0.0, k)[0])
+    scale = np.max(np.abs(dwdr(q * H, k)))
+    assert np.allclose(shape_dq, dwdr(q * H, k), rtol=1e-13, atol=1e-13 * scale)
+    assert np.all(shape[q >= 1.0] == 0.0) and np.all(shape_dq[q >= 1.0] == 0.0)

@@ -1,22 +1,35 @@
-"""The cell list / Verlet list finds exactly the pairs the O(N^2) loop finds."""
+"""The cell-sorted Verlet list finds exactly the pairs the O(N^2) loop finds, and is
+a deterministic function of the positions it was built from."""
 
 import numpy as np
 import pytest
 
-from toystar.neighbours import VerletList, brute_force_pairs, build_verlet_list
+from toystar.neighbours import VerletList, brute_force_pairs, build_verlet_list, grid_period
 from toystar.polytrope import sample_ball
 
 
-def pair_set(start, index):
-    return {(i, int(j)) for i in range(len(start) - 1) for j in index[start[i]:start[i + 1]]}
+def pair_set(perm, start, index):
+    """The list's pairs in the original particle numbering."""
+    return {(int(perm[k]), int(perm[j])) for k in range(len(start) - 1)
+            for j in index[start[k]:start[k + 1]]}
 
 
-@pytest.mark.parametrize("radius", [0.05, 0.2, 0.5, 2.0])
+def reference_pairs(x, radius):
+    start, index = brute_force_pairs(x, radius)
+    return {(i, int(j)) for i in range(len(x)) for j in index[start[i]:start[i + 1]]}
+
+
+@pytest.mark.parametrize("radius", [0.03, 0.2, 0.5, 2.0])
 def test_cell_list_finds_exactly_the_brute_force_pairs(radius):
+    # 0.03: the ball spans 50 cells, far more than the grid period of 8, so cells alias
+    # onto shared buckets; 2.0: every pair is a neighbour
     x, _, _ = sample_ball(1500, 0.75, 2.0, seed=1)
-    fast = pair_set(*build_verlet_list(x, radius))
-    assert fast == pair_set(*brute_force_pairs(x, radius))
+    perm, start, index = build_verlet_list(x, radius)
+    fast = pair_set(perm, start, index)
+    assert fast == reference_pairs(x, radius)
+    assert len(fast) == len(index)  # no pair twice
     assert all((j, i) in fast for i, j in fast)  # symmetric
+    assert sorted(perm) == list(range(len(x)))
 
 
 def test_far_flung_and_negative_coordinates(rng):
@@ -24,16 +37,48 @@ def test_far_flung_and_negative_coordinates(rng):
     x[0] = [1e6, -1e6, 3e5]
     x[1] = x[0] + [0.05, 0, 0]
     fast = pair_set(*build_verlet_list(x, 0.2))
-    assert fast == pair_set(*brute_force_pairs(x, 0.2))
+    assert fast == reference_pairs(x, 0.2)
     assert (0, 1) in fast
 
 
-def test_verlet_list_rebuilds_only_after_half_the_skin(rng):
-    x, _, _ = sample_ball(500, 0.75, 2.0, seed=2)
+def test_cell_order_puts_close_particles_close_in_memory():
+    """Neighbours in space sit near each other in the sorted order, which is what keeps
+    the memory traffic per particle flat at large N."""
+    x, _, _ = sample_ball(20000, 0.75, 2.0, seed=5)
+    perm, start, index = build_verlet_list(x, 0.05)
+    k = np.repeat(np.arange(len(x)), np.diff(start))
+    sorted_gap = np.median(np.abs(index.astype(np.int64) - k))
+    random_gap = len(x) / 3  # median |i - j| of two random indices
+    assert grid_period(len(x)) ** 3 * 2 >= len(x)
+    assert sorted_gap < random_gap / 20
+
+
+def test_list_is_a_function_of_the_positions_alone(rng):
+    x, _, _ = sample_ball(800, 0.75, 2.0, seed=3)
+    a = build_verlet_list(x, 0.25)
+    b = build_verlet_list(x.copy(), 0.25)
+    assert all(np.array_equal(u, w) for u, w in zip(a, b))
+
+
+def test_verlet_list_rebuilds_only_after_half_the_skin():
+    x, _, m = sample_ball(500, 0.75, 2.0, seed=2)
     nl = VerletList(h=0.2, skin_fraction=0.25)
-    assert nl.update(x)
+    assert nl.update(x, m)
     moved = x.copy()
     moved[7] += [0.024, 0, 0]  # < skin/2 = 0.025
-    assert not nl.update(moved)
+    assert not nl.update(moved, m)
+    k = int(np.flatnonzero(nl.perm == 7)[0])
+    assert nl.X[k] == moved[7, 0] and nl.m[k] == m[7]  # the sorted copies follow x
     moved[7] += [0.002, 0, 0]
-    assert nl.update(moved)
+    assert nl.update(moved, m)
+    assert nl.builds == 2
+
+
+def test_restored_list_equals_the_original():
+    x, _, m = sample_ball(600, 0.75, 2.0, seed=6)
+    nl = VerletList(h=0.2)
+    nl.update(x, m)
+    again = VerletList(h=0.2)
+    again.restore(nl.x_ref + 0.0)
+    for name in ("perm", "start", "index"):
+        assert np.array_equal(getattr(nl, name), getattr(again, name))

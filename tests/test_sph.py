@@ -1,14 +1,17 @@
-"""Density (eq. 1) and pressure force (eq. 2): fast path against the O(N^2) loops,
-momentum conservation, and a gravity-only orbit."""
+"""Density (eq. 1) and pressure force (eq. 2): the fast path against the O(N^2)
+loops, momentum conservation, and the equation of state."""
 
 import numpy as np
 import pytest
 
+from scenes import TABLE_1
+from toystar.effects import Pressure
 from toystar.kernels import KERNELS
-from toystar.neighbours import build_verlet_list
+from toystar.neighbours import VerletList
 from toystar.polytrope import sample_ball
-from toystar.sph import (density, density_all_pairs, equation_of_state, pressure_acceleration,
+from toystar.sph import (density_all_pairs, density_pass, equation_of_state, force_pass,
                          pressure_acceleration_all_pairs)
+from toystar.state import State
 
 
 def star(n=1000, seed=4):
@@ -16,50 +19,86 @@ def star(n=1000, seed=4):
     return x, m
 
 
-@pytest.mark.parametrize("kernel", list(KERNELS.values()))
-def test_fast_sums_equal_the_all_pairs_reference(kernel):
-    x, m = star()
-    h = 0.2
-    start, index = build_verlet_list(x, 1.25 * h)
-    rho, rho_ref = np.empty(len(m)), np.empty(len(m))
-    density(x, m, h, kernel, start, index, rho)
-    density_all_pairs(x, m, h, kernel, rho_ref)
+def fast_sums(x, m, h, kernel, skin=0.25, K=0.1, gamma=2.0):
+    """rho, p, a from the Verlet-list passes, in the original particle order."""
+    nl = VerletList(h, skin)
+    nl.update(x, m)
+    n = len(m)
+    rho, p, c, p_over_rho2 = (np.empty(n) for _ in range(4))
+    density_pass(nl.X, nl.Y, nl.Z, nl.m, h, kernel, nl.start, nl.index, K, gamma, nl.perm,
+                 rho, p, c, p_over_rho2)
+    a = np.zeros_like(x)
+    force_pass(nl.X, nl.Y, nl.Z, nl.m, p_over_rho2, h, kernel, nl.start, nl.index, nl.perm, a)
+    return rho, p, c, a
+
+
+@pytest.mark.parametrize("kernel", list(KERNELS))
+@pytest.mark.parametrize("skin", [0.0, 0.25, 1.0])
+def test_fast_sums_equal_the_all_pairs_reference(kernel, skin):
+    """Same densities and accelerations to round-off, whatever the skin (the terms
+    between h and h + skin must add exactly nothing)."""
+    x, _ = star()
+    m = np.random.default_rng(1).uniform(0.5, 1.5, len(x)) * 2.0 / len(x)  # unequal masses
+    h, k = 0.2, KERNELS[kernel]
+    rho, p, c, a = fast_sums(x, m, h, k, skin)
+    rho_ref, p_ref, c_ref = (np.empty(len(m)) for _ in range(3))
+    density_all_pairs(x, m, h, k, rho_ref)
+    equation_of_state(rho_ref, 0.1, 2.0, p_ref, c_ref)
+    a_ref = np.zeros_like(x)
+    pressure_acceleration_all_pairs(x, m, rho_ref, p_ref, h, k, a_ref)
     assert np.allclose(rho, rho_ref, rtol=1e-13, atol=0)
-    p, c = np.empty_like(rho), np.empty_like(rho)
-    equation_of_state(rho, 0.1, 2.0, p, c)
-    a, a_ref = np.zeros_like(x), np.zeros_like(x)
-    pressure_acceleration(x, m, rho, p, h, kernel, start, index, a)
-    pressure_acceleration_all_pairs(x, m, rho, p, h, kernel, a_ref)
+    assert np.allclose(p, p_ref, rtol=1e-13, atol=0) and np.allclose(c, c_ref, rtol=1e-13, atol=0)
     assert np.allclose(a, a_ref, rtol=1e-12, atol=1e-12 * np.abs(a_ref).max())
+
+
+def test_pressure_effect_equals_its_all_pairs_reference():
+    """The effect as a scene builds it, with neighbours = 'verlet' and 'all_pairs'."""
+    x, m = star(700, seed=8)
+    star_params = TABLE_1["star"]
+    out = {}
+    for mode in ("verlet", "all_pairs"):
+        effect = Pressure({"h": 0.2, "kernel": "cubic_spline", "neighbours": mode, "skin": 0.25},
+                          star_params)
+        state = State(x=x, v=np.zeros_like(x), m=m, ids=np.arange(len(m)))
+        effect.accelerate(state, state.a)
+        out[mode] = state
+    fast, ref = out["verlet"], out["all_pairs"]
+    for name in ("density", "pressure", "sound_speed"):
+        assert np.allclose(fast.fields[name], ref.fields[name], rtol=1e-13, atol=0)
+    assert np.allclose(fast.a, ref.a, rtol=1e-12, atol=1e-12 * np.abs(ref.a).max())
 
 
 def test_density_includes_self_and_isolated_particle_has_its_own_kernel_mass():
     x = np.array([[0.0, 0, 0], [5.0, 0, 0]])
     m = np.array([1.0, 2.0])
-    start, index = build_verlet_list(x, 0.25)
-    rho = np.empty(2)
-    density(x, m, 0.2, 0, start, index, rho)
+    rho, _, _, a = fast_sums(x, m, 0.2, KERNELS["cubic_spline"])
     w0 = 8 / (np.pi * 0.2 ** 3)
     assert rho == pytest.approx([1.0 * w0, 2.0 * w0])
+    assert np.all(a == 0.0)
+
+
+def test_coincident_particles_feel_no_force_from_each_other():
+    """grad W is defined as 0 at r = 0: two particles on the same spot, a third apart."""
+    x = np.array([[0.0, 0, 0], [0.0, 0, 0], [0.1, 0, 0]])
+    m = np.ones(3)
+    rho, _, _, a = fast_sums(x, m, 0.2, KERNELS["cubic_spline"])
+    assert np.all(np.isfinite(a)) and np.all(np.isfinite(rho))
+    assert a[0] == pytest.approx(a[1], abs=0) and a[0, 0] < 0 < a[2, 0]
 
 
 def test_equation_of_state():
     rho = np.array([0.5, 1.0, 2.829])
-    p, c = np.empty(3), np.empty(3)
-    equation_of_state(rho, 0.1, 2.0, p, c)
-    assert np.allclose(p, 0.1 * rho ** 2)
-    assert np.allclose(c, np.sqrt(2.0 * p / rho))
+    for gamma in (2.0, 5.0 / 3.0):
+        p, c = np.empty(3), np.empty(3)
+        equation_of_state(rho, 0.1, gamma, p, c)
+        assert np.allclose(p, 0.1 * rho ** gamma, rtol=1e-15)
+        assert np.allclose(c, np.sqrt(gamma * p / rho), rtol=1e-15)
 
 
 def test_pressure_force_conserves_momentum_to_round_off():
     x, _ = star(800, seed=9)
     m = np.random.default_rng(0).uniform(0.5, 1.5, len(x)) * 2.0 / len(x)  # unequal masses
-    start, index = build_verlet_list(x, 0.25)
-    rho, p, c = (np.empty(len(m)) for _ in range(3))
-    density(x, m, 0.2, 0, start, index, rho)
-    equation_of_state(rho, 0.1, 2.0, p, c)
-    a = np.zeros_like(x)
-    pressure_acceleration(x, m, rho, p, 0.2, 0, start, index, a)
+    _, _, _, a = fast_sums(x, m, 0.2, KERNELS["cubic_spline"])
     total = np.sum(m[:, None] * a, axis=0)
     scale = np.sum(m[:, None] * np.abs(a), axis=0)
     assert np.all(np.abs(total) < 1e-13 * scale)

@@ -17,7 +17,7 @@ from toystar.kernels import KERNEL_HELP, KERNELS
 from toystar.neighbours import VerletList
 from toystar.polytrope import linear_gravity_constant
 from toystar.schema import Param, non_negative, one_of, positive
-from toystar.sph import (density, density_all_pairs, equation_of_state, pressure_acceleration,
+from toystar.sph import (density_all_pairs, density_pass, equation_of_state, force_pass,
                          pressure_acceleration_all_pairs)
 
 
@@ -92,6 +92,7 @@ class Pressure(Effect):
     def _allocate(self, state):
         if self.rho is None or self.rho.shape[0] != state.n:
             self.rho, self.p, self.c = (np.empty(state.n) for _ in range(3))
+            self._p_over_rho2 = np.empty(state.n)  # in the neighbour list's cell order
         state.fields.update(density=self.rho, pressure=self.p, sound_speed=self.c)
 
     def accelerate(self, state, a):
@@ -103,12 +104,13 @@ class Pressure(Effect):
             pressure_acceleration_all_pairs(x, m, self.rho, self.p, self.h, self.kernel, a)
             self.pair_evaluations += 2 * state.n * state.n
             return
-        self.verlet.update(x)
-        start, index = self.verlet.start, self.verlet.index
-        density(x, m, self.h, self.kernel, start, index, self.rho)
-        equation_of_state(self.rho, self.K, self.gamma, self.p, self.c)
-        pressure_acceleration(x, m, self.rho, self.p, self.h, self.kernel, start, index, a)
-        self.pair_evaluations += 2 * index.shape[0]
+        nl = self.verlet
+        nl.update(x, m)  # also copies x and m into the list's cell order: nl.X, nl.Y, nl.Z, nl.m
+        density_pass(nl.X, nl.Y, nl.Z, nl.m, self.h, self.kernel, nl.start, nl.index, self.K,
+                     self.gamma, nl.perm, self.rho, self.p, self.c, self._p_over_rho2)
+        force_pass(nl.X, nl.Y, nl.Z, nl.m, self._p_over_rho2, self.h, self.kernel, nl.start,
+                   nl.index, nl.perm, a)
+        self.pair_evaluations += 2 * nl.pairs
 
     def energies(self, state):
         u = self.K * self.rho ** (self.gamma - 1.0) / (self.gamma - 1.0)

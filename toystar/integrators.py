@@ -10,21 +10,55 @@ from math import exp
 
 from numba import njit, prange
 
+# Below this many particles a serial loop is faster than a parallel launch (~6 us on
+# 2 threads); each element is computed by the same expression either way, so the
+# choice never changes a result.
+PARALLEL_MIN_PARTICLES = 20000
+_CHUNK = 4096
 
-@njit(parallel=True, cache=True)
-def kick(v, a, dt, damp_before, damp_after):
-    """v <- damp_after (damp_before v + dt a)."""
-    for i in prange(v.shape[0]):
+
+@njit(cache=True)
+def _kick_rows(v, a, dt, damp_before, damp_after, lo, hi):
+    for i in range(lo, hi):
         for d in range(3):
             v[i, d] = damp_after * (damp_before * v[i, d] + dt * a[i, d])
 
 
-@njit(parallel=True, cache=True)
-def drift(x, v, dt):
-    """x <- x + dt v."""
-    for i in prange(x.shape[0]):
+@njit(cache=True)
+def _drift_rows(x, v, dt, lo, hi):
+    for i in range(lo, hi):
         for d in range(3):
             x[i, d] += dt * v[i, d]
+
+
+@njit(parallel=True, cache=True)
+def _kick_parallel(v, a, dt, damp_before, damp_after):
+    n = v.shape[0]
+    for c in prange((n + _CHUNK - 1) // _CHUNK):
+        _kick_rows(v, a, dt, damp_before, damp_after, c * _CHUNK, min(n, (c + 1) * _CHUNK))
+
+
+@njit(parallel=True, cache=True)
+def _drift_parallel(x, v, dt):
+    n = x.shape[0]
+    for c in prange((n + _CHUNK - 1) // _CHUNK):
+        _drift_rows(x, v, dt, c * _CHUNK, min(n, (c + 1) * _CHUNK))
+
+
+def kick(v, a, dt, damp_before, damp_after):
+    """v <- damp_after (damp_before v + dt a)."""
+    if v.shape[0] >= PARALLEL_MIN_PARTICLES:
+        _kick_parallel(v, a, dt, damp_before, damp_after)
+    else:
+        _kick_rows(v, a, dt, damp_before, damp_after, 0, v.shape[0])
+
+
+def drift(x, v, dt):
+    """x <- x + dt v."""
+    if x.shape[0] >= PARALLEL_MIN_PARTICLES:
+        _drift_parallel(x, v, dt)
+    else:
+        _drift_rows(x, v, dt, 0, x.shape[0])
 
 
 def euler(state, system, dt):

@@ -1,11 +1,22 @@
 """The SPH sums of the exercise sheet: density (eq. 1), equation of state, and the
 pressure acceleration (eq. 2).
 
-Each sum loops over a particle's neighbour list (CSR arrays ``start``, ``index`` from
-:mod:`toystar.neighbours`); every thread writes only the particles it owns, and
-each particle's terms are added in the fixed order of its list, so the result does
-not depend on the number of threads. The ``*_all_pairs`` functions are the plain
-O(N^2) double loops that the fast path is tested and benchmarked against.
+:func:`density_sum` and :func:`pressure_sum` are eq. (1) and eq. (2) for one
+particle over its neighbour list (CSR arrays ``start``, ``index`` from
+:mod:`toystar.neighbours`, into the particles in cell order ``X``, ``Y``, ``Z``,
+``m``). :func:`density_pass` and :func:`force_pass` run them for every particle in
+parallel; each thread writes only the particles it owns, and each particle's terms
+are added in the fixed order of its list, so the result does not depend on the
+number of threads. The ``*_all_pairs`` functions are the plain O(N^2) double loops
+that the fast path is tested and benchmarked against.
+
+The sums run over the Verlet list, which also holds particles between h and h + skin;
+the kernels' branch-free forms (:func:`toystar.kernels.kernel_shape`) are zero there,
+so those terms add exactly 0 and the loops have no data-dependent branch. They are
+compiled with SIMD_FASTMATH, which lets LLVM add a particle's terms in SIMD lanes
+(a fixed, different order: results change at round-off, ~1e-16 relative) and fuse
+multiply-adds. It leaves NaN and Inf semantics alone, so a NaN still propagates to
+the driver's watchdog.
 """
 
 from math import sqrt
@@ -13,64 +24,102 @@ from math import sqrt
 import numpy as np
 from numba import njit, prange
 
-from toystar.kernels import kernel_dwdr, kernel_w
+from toystar.kernels import KERNEL_NORM, kernel_dwdr, kernel_shape, kernel_shape_dq, kernel_w
+
+# never 'nnan', 'ninf' or 'fast': they would let the compiler assume NaN/Inf away
+SIMD_FASTMATH = {"reassoc", "contract", "nsz"}
+
+# guards 1/r at r = 0 (coincident particles): every kernel's dW/dq is 0 there, so the
+# term is 0, as grad W is defined to be
+_R_TINY = 1e-300
 
 
-@njit(parallel=True, cache=True)
-def density(x, m, h, kernel, start, index, rho):
-    """Eq. (1): rho_i = sum_j m_j W_ij, the particle itself (W(0)) included.
+@njit(fastmath=SIMD_FASTMATH, cache=True, inline="always")
+def density_sum(k, X, Y, Z, m, inv_h, kernel, start, index):
+    """Eq. (1) for particle k, in units of the kernel's norm/h^3:
+    sum_j m_j kernel_shape(r_kj / h), the particle itself (q = 0) included."""
+    s = m[k] * kernel_shape(0.0, kernel)
+    for t in range(start[k], start[k + 1]):
+        j = index[t]
+        dx = X[k] - X[j]
+        dy = Y[k] - Y[j]
+        dz = Z[k] - Z[j]
+        s += m[j] * kernel_shape(sqrt(dx * dx + dy * dy + dz * dz) * inv_h, kernel)
+    return s
 
-    x (N, 3) positions, m (N,) masses, h support radius, kernel id,
-    start/index the neighbour list; writes rho (N,).
+
+@njit(fastmath=SIMD_FASTMATH, cache=True, inline="always")
+def pressure_sum(k, X, Y, Z, m, p_over_rho2, inv_h, kernel, start, index):
+    """Eq. (2) for particle k, in units of -norm/h^4:
+    sum_j m_j (p_k/rho_k^2 + p_j/rho_j^2) kernel_shape_dq(q) (x_k - x_j)/r_kj."""
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    for t in range(start[k], start[k + 1]):
+        j = index[t]
+        dx = X[k] - X[j]
+        dy = Y[k] - Y[j]
+        dz = Z[k] - Z[j]
+        r = sqrt(dx * dx + dy * dy + dz * dz)
+        f = m[j] * (p_over_rho2[k] + p_over_rho2[j]) * kernel_shape_dq(r * inv_h, kernel) / max(r, _R_TINY)
+        ax += f * dx
+        ay += f * dy
+        az += f * dz
+    return ax, ay, az
+
+
+@njit(cache=True, inline="always")
+def polytrope(rho, K, gamma):
+    """p = K rho^gamma and c = sqrt(gamma p / rho)."""
+    # rho * rho for the sheet's n = 1: pow() would cost as much as the pressure sum
+    p = K * rho * rho if gamma == 2.0 else K * rho ** gamma
+    return p, sqrt(gamma * p / rho)
+
+
+@njit(parallel=True, fastmath=SIMD_FASTMATH, cache=True)
+def density_pass(X, Y, Z, m, h, kernel, start, index, K, gamma, perm, rho, p, c, p_over_rho2):
+    """Eq. (1) and the equation of state for every particle.
+
+    X, Y, Z, m (N,) positions and masses in cell order, h the support radius,
+    kernel id, start/index the neighbour list, K and gamma of p = K rho^gamma, perm
+    the cell order (sorted particle k is particle perm[k]). Writes rho, p, c (N,) in
+    the original order and p_over_rho2 = p/rho^2 (N,) in cell order.
     """
-    w0 = kernel_w(0.0, h, kernel)
-    for i in prange(x.shape[0]):
-        rho_i = m[i] * w0
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            r = sqrt((x[i, 0] - x[j, 0]) ** 2 + (x[i, 1] - x[j, 1]) ** 2 + (x[i, 2] - x[j, 2]) ** 2)
-            if r < h:
-                rho_i += m[j] * kernel_w(r, h, kernel)
-        rho[i] = rho_i
+    norm = KERNEL_NORM[kernel] / (h * h * h)
+    inv_h = 1.0 / h
+    for k in prange(X.shape[0]):
+        rho_k = norm * density_sum(k, X, Y, Z, m, inv_h, kernel, start, index)
+        p_k, c_k = polytrope(rho_k, K, gamma)
+        i = perm[k]
+        rho[i] = rho_k
+        p[i] = p_k
+        c[i] = c_k
+        p_over_rho2[k] = p_k / (rho_k * rho_k)
+
+
+@njit(parallel=True, fastmath=SIMD_FASTMATH, cache=True)
+def force_pass(X, Y, Z, m, p_over_rho2, h, kernel, start, index, perm, a):
+    """Eq. (2), dv_i/dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij, added to
+    a (N, 3) in the original order; the other arguments as for density_pass.
+
+    The symmetric form makes the pair forces equal and opposite, so total momentum
+    is conserved to round-off. grad_i W_ij = dW/dr (x_i - x_j)/r, taken as 0 at r = 0.
+    """
+    scale = -KERNEL_NORM[kernel] / (h * h * h * h)
+    inv_h = 1.0 / h
+    for k in prange(X.shape[0]):
+        ax, ay, az = pressure_sum(k, X, Y, Z, m, p_over_rho2, inv_h, kernel, start, index)
+        i = perm[k]
+        a[i, 0] += scale * ax
+        a[i, 1] += scale * ay
+        a[i, 2] += scale * az
 
 
 @njit(parallel=True, cache=True)
 def equation_of_state(rho, K, gamma, p, c):
     """Polytropic pressure p = K rho^gamma and sound speed c = sqrt(gamma p / rho)."""
     for i in prange(rho.shape[0]):
-        p[i] = K * rho[i] ** gamma
-        c[i] = sqrt(gamma * p[i] / rho[i])
-
-
-@njit(parallel=True, cache=True)
-def pressure_acceleration(x, m, rho, p, h, kernel, start, index, a):
-    """Eq. (2): dv_i/dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij, added to a.
-
-    The symmetric form makes the pair forces equal and opposite, so total momentum
-    is conserved to round-off. grad_i W_ij = dW/dr (x_i - x_j)/r, taken as 0 at r = 0.
-    """
-    n = x.shape[0]
-    p_over_rho2 = np.empty(n)
-    for i in prange(n):
-        p_over_rho2[i] = p[i] / (rho[i] * rho[i])
-    for i in prange(n):
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            dx = x[i, 0] - x[j, 0]
-            dy = x[i, 1] - x[j, 1]
-            dz = x[i, 2] - x[j, 2]
-            r = sqrt(dx * dx + dy * dy + dz * dz)
-            if 0.0 < r < h:
-                f = m[j] * (p_over_rho2[i] + p_over_rho2[j]) * kernel_dwdr(r, h, kernel) / r
-                ax -= f * dx
-                ay -= f * dy
-                az -= f * dz
-        a[i, 0] += ax
-        a[i, 1] += ay
-        a[i, 2] += az
+        p[i], c[i] = polytrope(rho[i], K, gamma)
 
 
 @njit(cache=True)
