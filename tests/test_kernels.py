@@ -5,8 +5,15 @@ from math import pi
 import numpy as np
 import pytest
 
-from toystar.kernels import (CUBIC_SPLINE, KERNEL_NORM, KERNELS, kernel_dwdr, kernel_shape,
-                             kernel_shape_dq, kernel_w)
+from toystar.kernels import (
+    CUBIC_SPLINE,
+    KERNEL_NORM,
+    KERNELS,
+    kernel_dwdr,
+    kernel_shape,
+    kernel_shape_dq,
+    kernel_w,
+)
 
 H = 0.2
 

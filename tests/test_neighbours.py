@@ -25,6 +25,8 @@ def test_cell_list_finds_exactly_the_brute_force_pairs(radius):
     # onto shared buckets; 2.0: every pair is a neighbour
     x, _, _ = sample_ball(1500, 0.75, 2.0, seed=1)
     perm, start, index = build_verlet_list(x, radius)
+    counted_first = build_verlet_list(x, radius, single_pass_max=0)  # the large-N way
+    assert all(np.array_equal(u, w) for u, w in zip((perm, start, index), counted_first))
     fast = pair_set(perm, start, index)
     assert fast == reference_pairs(x, radius)
     assert len(fast) == len(index)  # no pair twice
@@ -45,7 +47,7 @@ def test_cell_order_puts_close_particles_close_in_memory():
     """Neighbours in space sit near each other in the sorted order, which is what keeps
     the memory traffic per particle flat at large N."""
     x, _, _ = sample_ball(20000, 0.75, 2.0, seed=5)
-    perm, start, index = build_verlet_list(x, 0.05)
+    _, start, index = build_verlet_list(x, 0.05)
     k = np.repeat(np.arange(len(x)), np.diff(start))
     sorted_gap = np.median(np.abs(index.astype(np.int64) - k))
     random_gap = len(x) / 3  # median |i - j| of two random indices

@@ -3,19 +3,24 @@ loops, momentum conservation, and the equation of state."""
 
 import numpy as np
 import pytest
-
 from scenes import TABLE_1
+
 from toystar.effects import Pressure
 from toystar.kernels import KERNELS
 from toystar.neighbours import VerletList
 from toystar.polytrope import sample_ball
-from toystar.sph import (density_all_pairs, density_pass, equation_of_state, force_pass,
-                         pressure_acceleration_all_pairs)
+from toystar.sph import (
+    density_all_pairs,
+    density_pass,
+    equation_of_state,
+    force_pass,
+    pressure_acceleration_all_pairs,
+)
 from toystar.state import State
 
 
 def star(n=1000, seed=4):
-    x, v, m = sample_ball(n, 0.75, 2.0, seed)
+    x, _, m = sample_ball(n, 0.75, 2.0, seed)
     return x, m
 
 

@@ -17,6 +17,9 @@ EXAMPLES = {
     "run": "examples:\n  toystar run params.toml\n  toystar run harmonic -o out-harmonic\n"
            "  toystar run --resume output",
     "scenes": "example:\n  toystar scenes",
+    "bench": "examples:\n  toystar bench                  # every figure (a few minutes)\n"
+             "  toystar bench --quick          # a smoke test in seconds\n"
+             "  toystar bench --long --plot docs/performance_scaling.png",
 }
 
 
@@ -57,6 +60,11 @@ def cmd_scenes(args):
     return 0
 
 
+def cmd_bench(args):
+    from toystar.bench import run_bench
+    return run_bench(args)
+
+
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="toystar", description="SPH simulation of a polytropic toy star.",
@@ -79,6 +87,9 @@ def build_parser():
     p.add_argument("-o", "--output", help="output folder (default: the scene's [output] dir)")
     p.add_argument("--resume", metavar="OUTDIR", help="continue the run in OUTDIR from its last snapshot")
     add("scenes", "list the built-in scenes", cmd_scenes)
+    from toystar.bench import add_arguments as add_bench_arguments
+    add_bench_arguments(add("bench", "measure speed: production run, O(N^2) reference, scaling to "
+                                     "N = 1e6, whole-process time, memory", cmd_bench))
     return parser
 
 

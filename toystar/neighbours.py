@@ -53,9 +53,11 @@ def _cell(x, inv_size):
 def sort_into_cells(x, cell_size):
     """Counting sort of the particles by bucket.
 
-    Returns (perm, cell_start, P): the sorted particle k is particle perm[k] of x;
+    Returns (perm, cell_start, P, bucket): the sorted particle k is particle perm[k]
+    of x and lies in bucket[k];
     the particles of bucket b are the sorted ones cell_start[b]:cell_start[b+1]
-    (in increasing original index); P is the grid period.
+    (in increasing original index); P is the grid period. Bucket b holds the cells
+    (cx, cy, cz) with b = ((cz mod P) P + (cy mod P)) P + (cx mod P).
     """
     n = x.shape[0]
     period = grid_period(n)
@@ -72,50 +74,116 @@ def sort_into_cells(x, cell_size):
         cell_start[b + 1] += cell_start[b]
     fill = cell_start[:-1].copy()
     perm = np.empty(n, dtype=np.int64)
+    sorted_bucket = np.empty(n, dtype=np.int64)
     for i in range(n):
         perm[fill[bucket[i]]] = i
+        sorted_bucket[fill[bucket[i]]] = bucket[i]
         fill[bucket[i]] += 1
-    return perm, cell_start, period
+    return perm, cell_start, period, sorted_bucket
 
 
 @njit(cache=True)
-def _runs(xi, yi, zi, inv, cell_start, period, lo, hi):
-    """The runs of sorted particles in the 27 cells around a point: fills lo/hi
-    (at least 27 slots) and returns how many runs there are (9, or more where a row
-    wraps around the periodic grid)."""
+def _gather_candidates(b, X, Y, Z, cell_start, period, CX, CY, CZ, CJ):
+    """Copy the particles of the 27 buckets around bucket b (those of every particle in
+    b: the buckets fold the cells onto the periodic grid) into the contiguous
+    buffers CX, CY, CZ (positions) and CJ (sorted indices); return how many.
+
+    Row by row (dz, dy), each row's three buckets cx-1, cx, cx+1 are one run of the
+    sorted particles unless the row wraps around the grid. Every bucket is visited
+    once: the 27 are distinct because P >= 4.
+    """
     mask = period - 1
-    cx = _cell(xi, inv)
-    bx = cx & mask
-    cy = _cell(yi, inv)
-    cz = _cell(zi, inv)
-    nruns = 0
+    bx = b & mask
+    by = (b // period) & mask
+    bz = b // (period * period)
+    c = 0
     for dz in range(-1, 2):
         for dy in range(-1, 2):
-            row = (((cz + dz) & mask) * period + ((cy + dy) & mask)) * period
-            if 0 < bx < mask:  # the row's three cells are adjacent buckets
-                lo[nruns] = cell_start[row + bx - 1]
-                hi[nruns] = cell_start[row + bx + 2]
-                nruns += 1
-            else:
+            row = (((bz + dz) & mask) * period + ((by + dy) & mask)) * period
+            for dx in range(-1, 2) if bx == 0 or bx == mask else range(0, 1):
+                if bx == 0 or bx == mask:
+                    lo = cell_start[row + ((bx + dx) & mask)]
+                    hi = cell_start[row + ((bx + dx) & mask) + 1]
+                else:  # the row's three buckets are adjacent
+                    lo = cell_start[row + bx - 1]
+                    hi = cell_start[row + bx + 2]
+                for j in range(lo, hi):
+                    CX[c] = X[j]
+                    CY[c] = Y[j]
+                    CZ[c] = Z[j]
+                    CJ[c] = j
+                    c += 1
+    return c
+
+
+@njit(cache=True)
+def _distances(k, X, Y, Z, ncand, CX, CY, CZ, d2):
+    """d2[t] = |x_k - x_t|^2 for the candidates: one contiguous loop, vectorised."""
+    xi, yi, zi = X[k], Y[k], Z[k]
+    for t in range(ncand):
+        d2[t] = (xi - CX[t]) ** 2 + (yi - CY[t]) ** 2 + (zi - CZ[t]) ** 2
+
+
+@njit(cache=True)
+def _count_closer(ncand, d2, r2max):
+    found = 0
+    for t in range(ncand):
+        found += d2[t] < r2max
+    return found - 1  # the particle itself is a candidate, at distance 0
+
+
+@njit(cache=True)
+def _write_closer(k, ncand, d2, CJ, r2max, row):
+    """Write the candidates closer than sqrt(r2max), k excluded, into row (room for
+    ncand + 1); return how many. Branch-free: every candidate is stored, and the slot
+    advances only for a neighbour."""
+    o = 0
+    for t in range(ncand):
+        row[o] = CJ[t]
+        o += (d2[t] < r2max) & (CJ[t] != k)
+    return o
+
+
+# a build writes each particle's neighbours in one pass into rows of fixed width when
+# those rows take at most this many entries (64 MiB); beyond, it counts them first
+SINGLE_PASS_MAX_ENTRIES = 1 << 24
+_BUILD_CHUNK = 256
+
+
+@njit(cache=True)
+def _most_candidates(cell_start, period):
+    """The largest number of particles in the 27 buckets around any bucket."""
+    mask = period - 1
+    most = 0
+    nb = cell_start.shape[0] - 1
+    for b in range(nb):
+        if cell_start[b + 1] == cell_start[b]:
+            continue
+        bx = b & mask
+        by = (b // period) & mask
+        bz = b // (period * period)
+        c = 0
+        for dz in range(-1, 2):
+            for dy in range(-1, 2):
+                row = (((bz + dz) & mask) * period + ((by + dy) & mask)) * period
                 for dx in range(-1, 2):
-                    b = row + ((cx + dx) & mask)
-                    lo[nruns] = cell_start[b]
-                    hi[nruns] = cell_start[b + 1]
-                    nruns += 1
-    return nruns
+                    bb = row + ((bx + dx) & mask)
+                    c += cell_start[bb + 1] - cell_start[bb]
+        most = max(most, c)
+    return most
 
 
 @njit(parallel=True, cache=True)
-def build_verlet_list(x, radius):
+def build_verlet_list(x, radius, single_pass_max=SINGLE_PASS_MAX_ENTRIES):
     """All pairs closer than radius, in cell order.
 
     x (N, 3) positions. Returns (perm, start, index): the sorted particle k is
     particle perm[k] of x; its neighbours are the sorted particles
-    index[start[k]:start[k+1]] (uint32; never k itself).
+    index[start[k]:start[k+1]] (uint32; never k itself). The list is the same
+    whichever way it is built (single_pass_max only chooses the way).
     """
     n = x.shape[0]
-    perm, cell_start, period = sort_into_cells(x, radius)
-    inv = 1.0 / radius
+    perm, cell_start, period, bucket = sort_into_cells(x, radius)
     r2max = radius * radius
     X = np.empty(n)
     Y = np.empty(n)
@@ -124,45 +192,56 @@ def build_verlet_list(x, radius):
         X[k] = x[perm[k], 0]
         Y[k] = x[perm[k], 1]
         Z[k] = x[perm[k], 2]
-    # pass 1: count each particle's neighbours (and its candidates, to size pass 2's rows)
-    chunk = 256
-    nchunks = (n + chunk - 1) // chunk
+    nchunks = (n + _BUILD_CHUNK - 1) // _BUILD_CHUNK
+    width = _most_candidates(cell_start, period) + 1
     counts = np.empty(n, dtype=np.int64)
-    candidates = np.empty(n, dtype=np.int64)
-    for c in prange(nchunks):
-        lo = np.empty(27, dtype=np.int64)
-        hi = np.empty(27, dtype=np.int64)
-        for k in range(c * chunk, min(n, (c + 1) * chunk)):
-            xi, yi, zi = X[k], Y[k], Z[k]
-            nruns = _runs(xi, yi, zi, inv, cell_start, period, lo, hi)
-            found = 0
-            seen = 0
-            for r in range(nruns):
-                seen += hi[r] - lo[r]
-                for j in range(lo[r], hi[r]):
-                    found += ((xi - X[j]) ** 2 + (yi - Y[j]) ** 2 + (zi - Z[j]) ** 2) < r2max
-            counts[k] = found - 1  # k itself was counted (distance 0)
-            candidates[k] = seen
     start = np.zeros(n + 1, dtype=np.int64)
+    single_pass = n * width <= single_pass_max
+    rows = np.empty((n if single_pass else 0, width), dtype=np.uint32)
+    # pass 1: the candidates of each bucket, copied once for all its particles; then
+    # each particle's distances to them, and its neighbours written into its row
+    # (single pass) or counted
+    for c in prange(nchunks):
+        CX = np.empty(width)
+        CY = np.empty(width)
+        CZ = np.empty(width)
+        CJ = np.empty(width, dtype=np.int64)
+        d2 = np.empty(width)
+        ncand = 0
+        last = -1
+        for k in range(c * _BUILD_CHUNK, min(n, (c + 1) * _BUILD_CHUNK)):
+            if bucket[k] != last:
+                last = bucket[k]
+                ncand = _gather_candidates(last, X, Y, Z, cell_start, period, CX, CY, CZ, CJ)
+            _distances(k, X, Y, Z, ncand, CX, CY, CZ, d2)
+            if single_pass:
+                counts[k] = _write_closer(k, ncand, d2, CJ, r2max, rows[k])
+            else:
+                counts[k] = _count_closer(ncand, d2, r2max)
     for k in range(n):
         start[k + 1] = start[k] + counts[k]
     index = np.empty(start[n], dtype=np.uint32)
-    # pass 2: write them, branch-free into a scratch row (every candidate is stored,
-    # the slot advances only for a neighbour), then copy the row into the list
-    width = (candidates.max() if n else 0) + 1
+    # pass 2: pack the rows into the list, or (large N) find the neighbours again and
+    # write them at their final place
     for c in prange(nchunks):
-        lo = np.empty(27, dtype=np.int64)
-        hi = np.empty(27, dtype=np.int64)
+        CX = np.empty(width)
+        CY = np.empty(width)
+        CZ = np.empty(width)
+        CJ = np.empty(width, dtype=np.int64)
+        d2 = np.empty(width)
         row = np.empty(width, dtype=np.uint32)
-        for k in range(c * chunk, min(n, (c + 1) * chunk)):
-            xi, yi, zi = X[k], Y[k], Z[k]
-            nruns = _runs(xi, yi, zi, inv, cell_start, period, lo, hi)
-            o = 0
-            for r in range(nruns):
-                for j in range(lo[r], hi[r]):
-                    row[o] = j
-                    o += (((xi - X[j]) ** 2 + (yi - Y[j]) ** 2 + (zi - Z[j]) ** 2) < r2max) & (j != k)
-            for t in range(o):
+        ncand = 0
+        last = -1
+        for k in range(c * _BUILD_CHUNK, min(n, (c + 1) * _BUILD_CHUNK)):
+            if single_pass:
+                for t in range(counts[k]):
+                    index[start[k] + t] = rows[k, t]
+                continue
+            if bucket[k] != last:
+                last = bucket[k]
+                ncand = _gather_candidates(last, X, Y, Z, cell_start, period, CX, CY, CZ, CJ)
+            _distances(k, X, Y, Z, ncand, CX, CY, CZ, d2)
+            for t in range(_write_closer(k, ncand, d2, CJ, r2max, row)):
                 index[start[k] + t] = row[t]
     return perm, start, index
 
@@ -190,6 +269,18 @@ def brute_force_pairs(x, radius):
                 index[k] = j
                 k += 1
     return counts, index
+
+
+@njit(cache=True)
+def count_pairs_within(X, Y, Z, start, index, radius):
+    """How many entries of the list (in cell order, as VerletList keeps it) are
+    closer than radius: the neighbours within h, without the skin."""
+    found = 0
+    for k in range(X.shape[0]):
+        for t in range(start[k], start[k + 1]):
+            j = index[t]
+            found += (X[k] - X[j]) ** 2 + (Y[k] - Y[j]) ** 2 + (Z[k] - Z[j]) ** 2 < radius * radius
+    return found
 
 
 @njit(cache=True)

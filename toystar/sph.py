@@ -21,7 +21,6 @@ the driver's watchdog.
 
 from math import sqrt
 
-import numpy as np
 from numba import njit, prange
 
 from toystar.kernels import KERNEL_NORM, kernel_dwdr, kernel_shape, kernel_shape_dq, kernel_w

@@ -1,0 +1,92 @@
+"""The fast path's guarantees: results that do not depend on the number of threads,
+a resumed run that continues bit for bit, and a benchmark that runs.
+
+(Speed itself is measured by `toystar bench`, never by a test.)
+"""
+
+import json
+import shutil
+import tomllib
+
+import numba
+import numpy as np
+import pytest
+
+from scenes import scene
+from toystar.bench import scaled_h
+from toystar.cli import main
+from toystar.config import dump_toml, parse_scene
+from toystar.driver import Run, make_initial_state, resume_run, run_scene
+from toystar.snapshots import load_snapshot
+
+two_threads = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
+                                 reason="needs numba to have at least 2 threads")
+
+
+def evolve(n, steps, threads):
+    """`steps` leapfrog steps of the Table-1 physics from the N-particle ball (h scaled
+    as the benchmark scales it), on `threads` numba threads."""
+    s = scene(initial={"N": n, "seed": 7})
+    s["effects"]["pressure"]["h"] = scaled_h(n)
+    parsed = parse_scene(tomllib.loads(dump_toml(s)), "<test>")
+    state = make_initial_state(parsed)
+    run = Run(parsed, "", ".")
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        run.system.accelerate(state)
+        for _ in range(steps):
+            run.integrator(state, run.system, parsed.time["dt"])
+    finally:
+        numba.set_num_threads(before)
+    return state, run.system.find("pressure").verlet.builds
+
+
+@two_threads
+@pytest.mark.parametrize("n, steps", [(1500, 40), (50_000, 3)])
+def test_results_do_not_depend_on_the_thread_count(n, steps):
+    """Bit for bit the same with 1 and 2 threads: N = 1500 over several list rebuilds;
+    N = 50000 takes the parallel gather/kick/drift and the two-pass list build."""
+    one, builds = evolve(n, steps, 1)
+    two, _ = evolve(n, steps, 2)
+    assert builds >= 2
+    for name in ("x", "v", "a"):
+        assert np.array_equal(getattr(one, name), getattr(two, name)), name
+    for name in ("density", "pressure", "sound_speed"):
+        assert np.array_equal(one.fields[name], two.fields[name]), name
+
+
+def test_resumed_run_continues_bit_for_bit(tmp_path):
+    """Resume from a snapshot taken between two list rebuilds: the restored neighbour
+    list (from the reference positions the snapshot stores) must be the same list, or
+    the sums would be added in another order and the runs would drift apart."""
+    s = scene(initial={"N": 400, "seed": 3}, time={"t_end": 1.0},
+              output={"snapshot_interval": 0.1})
+    full = run_scene(s, outdir=tmp_path / "full")
+    snaps = sorted((tmp_path / "full").glob("snapshot_*.hdf5"))[1:-1]
+    between = [p for p in snaps if not np.array_equal(
+        load_snapshot(p).restart["neighbour_reference_positions"], load_snapshot(p)["Coordinates"])]
+    assert between, "no snapshot falls between two rebuilds"
+    part = tmp_path / "part"
+    shutil.copytree(tmp_path / "full", part)
+    for p in sorted(part.glob("snapshot_*.hdf5")) + [part / "final.hdf5"]:
+        if p.name > between[0].name:
+            p.unlink()
+    resumed = resume_run(part)
+    assert resumed.state.step == full.state.step
+    for name in ("x", "v", "a"):
+        assert np.array_equal(getattr(resumed.state, name), getattr(full.state, name)), name
+    assert np.array_equal(resumed.state.fields["density"], full.state.fields["density"])
+
+
+def test_bench_quick_runs_and_writes_its_figures(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--no-process", "--no-memory", "--sizes", "1000,3000",
+                 "--out", str(out), "--plot", str(tmp_path / "scaling.png")]) == 0
+    figures = json.loads(out.read_text())
+    assert figures["production"]["speedup"] > 0
+    assert [s["N"] for s in figures["scaling"]] == [1000, 3000]
+    for s in figures["scaling"]:
+        assert s["step"]["median"] > 0 and 10 < s["neighbours_per_particle"] < 40
+    assert (tmp_path / "scaling.png").read_bytes()[:4] == b"\x89PNG"
+    assert "speed-up" in capsys.readouterr().out

@@ -1,0 +1,362 @@
+"""``toystar bench``: how fast toystar is on this machine.
+
+Measures (each figure is explained in README "Performance"):
+
+* the production run (Table 1: N = 1000, h = 0.2, dt = 0.01, 2000 leapfrog steps)
+  warm: the time loop as the run reports it (snapshots included), median and best of
+  several repeats, and the same run with the O(N^2) all-pairs reference in the same
+  process, and their ratio;
+* time per particle-step, neighbours per particle and pair interactions per second
+  for N = 10^3 ... 10^6 with h = 0.2 (1000/N)^(1/3), a few steps each from a
+  mk_ini-style ball, and the time of one neighbour-list build;
+* the whole-process wall time of ``toystar run params.toml``, cold (empty numba
+  cache) and warm, and the time the process spends importing;
+* peak RSS per particle at N = 10^6, in a child process;
+* optionally (``--long``) a full N = 10^5 run to t = 20.
+
+Timings on a shared machine are noisy: every figure is the median (and best) of
+repeats, and the table says how many. The JSON holds every raw timing.
+"""
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+# numpy and numba are imported where they are used, so that building the command
+# line (which registers this command's options) stays cheap
+TABLE_1 = {
+    "title": "toystar",
+    "star": {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0},
+    "initial": {"file": "random_distribution.dat", "N": 1000, "seed": 42},
+    "time": {"t_end": 20.0, "dt": 0.01, "integrator": "leapfrog"},
+    "output": {"dir": "output", "snapshot_interval": 1.0, "plot": True},
+    "effects": {"pressure": {"h": 0.2, "kernel": "cubic_spline"},
+                "linear_gravity": {"lambda": "auto"}, "damping": {"nu": 0.1}},
+}
+SIZES = (1000, 10_000, 100_000, 1_000_000)
+TARGETS = {
+    "production_s": 0.25, "speedup": 20.0, "flatness": 2.0, "step_1e6_s": 0.5,
+    "long_run_s": 60.0, "process_warm_s": 3.0, "process_cold_s": 20.0, "rss_per_particle": 1024.0,
+}
+
+
+def scaled_h(n):
+    """h = 0.2 (1000/N)^(1/3): the neighbour count stays that of the production run."""
+    return 0.2 * (1000.0 / n) ** (1.0 / 3.0)
+
+
+def _scene(n=1000, h=0.2, t_end=20.0, neighbours="verlet", snapshot_interval=1.0, outdir="output"):
+    scene = json.loads(json.dumps(TABLE_1))
+    scene["initial"] = {"N": n, "seed": 42}  # the mk_ini ball, generated in memory
+    scene["time"]["t_end"] = t_end
+    scene["output"].update(dir=str(outdir), snapshot_interval=snapshot_interval, plot=False)
+    scene["effects"]["pressure"].update(h=h, neighbours=neighbours)
+    return scene
+
+
+def _stats(times):
+    import numpy as np
+    return {"median": float(np.median(times)), "best": float(np.min(times)),
+            "repeats": len(times), "all": [float(t) for t in times]}
+
+
+def production(workdir, repeats, reference_steps, t_end=20.0):
+    """The production run warm (compute as the run reports it) and the O(N^2) reference."""
+    from toystar.driver import run_scene
+    out = Path(workdir) / "production"
+    run_scene(_scene(outdir=out, t_end=t_end))  # compiles or loads every kernel
+    runs = [run_scene(_scene(outdir=out, t_end=t_end)).summary for _ in range(repeats)]
+    fast = _stats([s["compute_seconds"] for s in runs])
+    fast.update(steps=runs[0]["steps"], density_rms_error=runs[0]["density_rms_error"],
+                neighbour_list_builds=runs[0]["neighbour_list_builds"])
+    t_ref = TABLE_1["time"]["dt"] * reference_steps
+    ref_scene = _scene(outdir=out, neighbours="all_pairs", t_end=t_ref)
+    ref = run_scene(ref_scene).summary
+    # the reference costs the same every step: scale a shortened run to 2000 steps
+    ref_seconds = ref["compute_seconds"] * fast["steps"] / ref["steps"]
+    return {"fast": fast, "reference": {"compute_seconds": ref_seconds, "steps_run": ref["steps"],
+                                        "density_rms_error": ref["density_rms_error"]},
+            "speedup": ref_seconds / fast["median"]}
+
+
+def scaling(n, steps):
+    """Steps of the Table-1 physics at N particles, h scaled: time per step (median
+    of `steps`, after one warm-up step), neighbours, and one list build."""
+    import tomllib
+
+    import numpy as np
+
+    from toystar.config import dump_toml, parse_scene
+    from toystar.driver import Run, make_initial_state
+    from toystar.neighbours import count_pairs_within
+    h = scaled_h(n)
+    scene = parse_scene(tomllib.loads(dump_toml(_scene(n=n, h=h))), "<bench>")
+    state = make_initial_state(scene)
+    run = Run(scene, "", tempfile.gettempdir())
+    system, integrate, dt = run.system, run.integrator, scene.time["dt"]
+    pressure = system.find("pressure")
+    system.accelerate(state)
+    integrate(state, system, dt)  # warm-up: the first list build, caches warm
+    times, evaluations = [], []
+    for _ in range(steps):
+        before = pressure.pair_evaluations
+        t0 = time.perf_counter()
+        integrate(state, system, dt)
+        times.append(time.perf_counter() - t0)
+        evaluations.append(pressure.pair_evaluations - before)
+    nl = pressure.verlet
+    builds = []
+    for _ in range(max(1, min(3, steps))):
+        t0 = time.perf_counter()
+        nl.restore(state.x)
+        builds.append(time.perf_counter() - t0)
+    nl.update(state.x, state.m)
+    within = count_pairs_within(nl.X, nl.Y, nl.Z, nl.start, nl.index, h)
+    step = float(np.median(times))
+    return {"N": n, "h": h, "step": _stats(times), "per_particle_step": step / n,
+            "neighbours_per_particle": within / n, "list_entries_per_particle": nl.pairs / n,
+            "pair_terms_per_second": float(np.median(evaluations)) / step,
+            "neighbour_pairs_per_second": 2 * within / step,
+            "list_build": _stats(builds)}
+
+
+def _run_process(args, cwd, env):
+    t0 = time.perf_counter()
+    done = subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - t0
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(args)} failed: {done.stderr.strip()[-500:]}")
+    return wall, done
+
+
+def whole_process(workdir, repeats, cold=True):
+    """`toystar run params.toml` in a fresh folder: cold (empty numba cache), then warm
+    (without `cold`, warm with the numba cache this process uses)."""
+    from toystar.config import dump_toml
+    folder = Path(workdir) / "process"
+    cache = Path(workdir) / "numba-cache"
+    folder.mkdir()
+    (folder / "params.toml").write_text(dump_toml(TABLE_1))
+    env = dict(os.environ, MPLBACKEND="Agg")
+    if cold:
+        env["NUMBA_CACHE_DIR"] = str(cache)
+    cmd = [sys.executable, "-m", "toystar", "run", "-q", "params.toml"]
+    cold = _run_process(cmd, folder, env)[0] if cold else None
+    warm = [_run_process(cmd, folder, env)[0] for _ in range(repeats)]
+    summary = json.loads((folder / "output" / "summary.json").read_text())
+    imports = [_run_process([sys.executable, "-c", "import toystar.driver, toystar.plots"], folder,
+                            env)[0] for _ in range(repeats)]
+    bare = [_run_process([sys.executable, "-c", "pass"], folder, env)[0] for _ in range(repeats)]
+    return {"cold": cold, "warm": _stats(warm), "compute_seconds_last_warm": summary["compute_seconds"],
+            "import": _stats(imports), "interpreter": _stats(bare)}
+
+
+def _rss_child(n, steps):
+    """Run in a child: N particles, a few steps; print the peak RSS in bytes."""
+    scaling(n, steps)
+    print(json.dumps({"peak_rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}))
+
+
+def peak_memory(n, steps):
+    env = dict(os.environ)
+    done = subprocess.run([sys.executable, "-m", "toystar.bench", "--rss-child", str(n), str(steps)],
+                          capture_output=True, text=True, env=env, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"memory child failed: {done.stderr.strip()[-500:]}")
+    rss = json.loads(done.stdout.strip().splitlines()[-1])["peak_rss"]
+    return {"N": n, "peak_rss_bytes": rss, "bytes_per_particle": rss / n}
+
+
+def long_run(workdir, n=100_000):
+    """A full run to t = 20 at N = 1e5 (h scaled), snapshots every 1.0 included."""
+    from toystar.driver import run_scene
+    t0 = time.perf_counter()
+    summary = run_scene(_scene(n=n, h=scaled_h(n), outdir=Path(workdir) / "long")).summary
+    return {"N": n, "wall": time.perf_counter() - t0, "compute_seconds": summary["compute_seconds"],
+            "steps": summary["steps"], "neighbour_list_builds": summary["neighbour_list_builds"],
+            "density_rms_error": summary["density_rms_error"]}
+
+
+def machine():
+    import numba
+    import numpy as np
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "numba_threads": numba.get_num_threads(),
+            "threading_layer": _threading_layer(), "python": platform.python_version(),
+            "numba": numba.__version__, "numpy": np.__version__, "platform": platform.platform()}
+
+
+def _threading_layer():
+    import numba
+    try:
+        return numba.threading_layer()
+    except ValueError:  # no parallel function has run yet
+        return "not initialised"
+
+
+def _fmt_s(t):
+    return f"{t * 1e3:.1f} ms" if t < 1 else f"{t:.2f} s"
+
+
+def report(results):
+    """The table the command prints (and the README shows)."""
+    m = results["machine"]
+    out = []
+    add = out.append
+    add(f"machine: {m['cpu']}, {m['cores']} cores, numba {m['numba']} with "
+        f"{m['numba_threads']} threads ({m['threading_layer']}), Python {m['python']}")
+    if "production" in results:
+        p = results["production"]
+        f, r = p["fast"], p["reference"]
+        scaled = f" (from {r['steps_run']} steps, scaled)" if r["steps_run"] != f["steps"] else ""
+        add("")
+        add(f"production run (N = 1000, {f['steps']} steps), time loop incl. snapshots, warm"
+            + (" (--quick: shortened)" if results.get("quick") else "") + ":")
+        add(f"  toystar (Verlet list)   median {_fmt_s(f['median'])}, best {_fmt_s(f['best'])} "
+            f"of {f['repeats']}   (target <= {TARGETS['production_s']} s)")
+        add(f"  O(N^2) reference        {_fmt_s(r['compute_seconds'])}{scaled}")
+        add(f"  speed-up                {p['speedup']:.1f}x   (target >= {TARGETS['speedup']:g}x)")
+        add(f"  interior density error  {100 * f['density_rms_error']:.2f} % rms "
+            f"(reference {100 * r['density_rms_error']:.2f} %), {f['neighbour_list_builds']} list builds")
+    if results.get("scaling"):
+        add("")
+        add("scaling, h = 0.2 (1000/N)^(1/3), mk_ini ball, median of the steps:")
+        add(f"  {'N':>9} {'step':>10} {'per particle-step':>18} {'neighbours':>10} "
+            f"{'list/particle':>13} {'pair terms/s':>13} {'list build':>11}")
+        for s in results["scaling"]:
+            add(f"  {s['N']:>9} {_fmt_s(s['step']['median']):>10} "
+                f"{s['per_particle_step'] * 1e9:>15.0f} ns {s['neighbours_per_particle']:>10.1f} "
+                f"{s['list_entries_per_particle']:>13.1f} {s['pair_terms_per_second']:>13.3g} "
+                f"{_fmt_s(s['list_build']['median']):>11}")
+        big = [s["per_particle_step"] for s in results["scaling"] if s["N"] >= 10_000]
+        if len(big) >= 2:
+            add(f"  cost per particle-step, max/min over N >= 1e4: {max(big) / min(big):.2f} "
+                f"(target <= {TARGETS['flatness']:g})")
+    if "process" in results:
+        q = results["process"]
+        add("")
+        add("`toystar run params.toml`, whole process (plot and HDF5 included):")
+        if q["cold"] is not None:
+            add(f"  cold (empty numba cache) {_fmt_s(q['cold'])}   "
+                f"(target <= {TARGETS['process_cold_s']:g} s)")
+        add(f"  warm  median {_fmt_s(q['warm']['median'])}, best {_fmt_s(q['warm']['best'])} of "
+            f"{q['warm']['repeats']}   (target <= {TARGETS['process_warm_s']:g} s)")
+        add(f"  of which: interpreter start {_fmt_s(q['interpreter']['median'])}, importing toystar + "
+            f"numba + matplotlib + h5py {_fmt_s(q['import']['median'])}, time loop "
+            f"{_fmt_s(q['compute_seconds_last_warm'])}")
+    if "memory" in results:
+        mem = results["memory"]
+        add("")
+        add(f"peak RSS at N = {mem['N']}: {mem['peak_rss_bytes'] / 2 ** 20:.0f} MiB = "
+            f"{mem['bytes_per_particle']:.0f} bytes per particle   (target <= {TARGETS['rss_per_particle']:g})")
+    if "long_run" in results:
+        lr = results["long_run"]
+        add("")
+        add(f"full run N = {lr['N']} to t = 20 ({lr['steps']} steps, {lr['neighbour_list_builds']} list "
+            f"builds): {_fmt_s(lr['wall'])} wall, time loop {_fmt_s(lr['compute_seconds'])}   "
+            f"(target <= {TARGETS['long_run_s']:g} s)")
+    return "\n".join(out)
+
+
+def scaling_plot(results, path):
+    """Log-log plot of the time per step against N, with the O(N) line through N = 1e4."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    rows = results["scaling"]
+    n = np.array([s["N"] for s in rows], dtype=float)
+    step = np.array([s["step"]["median"] for s in rows])
+    fig, ax = plt.subplots(figsize=(5.5, 4.0), dpi=110)
+    ax.loglog(n, step, "o-", label="toystar step (median)")
+    anchor = n.tolist().index(10_000) if 10_000 in n else 0
+    ax.loglog(n, step[anchor] * n / n[anchor], "k:", label="O(N)")
+    ax.loglog(n, np.full_like(n, TARGETS["step_1e6_s"]), lw=0)  # keep the target in view
+    ax.plot([1e6], [TARGETS["step_1e6_s"]], "rv", label="target at N = 1e6")
+    if "production" in results:
+        p = results["production"]
+        steps = p["fast"]["steps"]
+        ax.plot([1000], [p["reference"]["compute_seconds"] / steps], "s", color="tab:red",
+                label=f"O(N²) reference, N = 1000 ({p['speedup']:.0f}x slower)")
+    ax.set_xlabel("N particles (h = 0.2 (1000/N)^(1/3))")
+    ax.set_ylabel("wall time per leapfrog step [s]")
+    m = results["machine"]
+    ax.set_title(f"{m['cores']} cores, {m['numba_threads']} numba threads", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def run_bench(args):
+    results = {"machine": machine(), "quick": args.quick,
+               "when": time.strftime("%Y-%m-%d %H:%M:%S")}
+    sizes = [int(float(s)) for s in args.sizes.split(",")] if args.sizes else (
+        [1000, 10_000] if args.quick else list(SIZES))
+    with tempfile.TemporaryDirectory(prefix="toystar-bench-") as work:
+        say = (lambda *a: None) if args.json_only else (lambda msg: print(msg, file=sys.stderr, flush=True))
+        say("production run ...")
+        if args.quick:  # 200 steps, and 20 of the reference
+            results["production"] = production(work, 1, 20, t_end=2.0)
+        else:
+            results["production"] = production(work, args.repeats, 2000)
+        results["machine"]["threading_layer"] = _threading_layer()
+        results["scaling"] = []
+        for n in sizes:
+            say(f"N = {n} ...")
+            results["scaling"].append(scaling(n, 2 if args.quick else args.steps))
+        if not args.no_process:
+            say("whole process, cold and warm ...")
+            results["process"] = whole_process(work, 1 if args.quick else 3, cold=not args.quick)
+        if not args.no_memory:
+            n_mem = 20_000 if args.quick else 1_000_000
+            say(f"peak memory at N = {n_mem} ...")
+            results["memory"] = peak_memory(n_mem, 2)
+        if args.long:
+            say("full N = 1e5 run to t = 20 ...")
+            results["long_run"] = long_run(work)
+    Path(args.out).write_text(json.dumps(results, indent=2) + "\n")
+    if args.plot:
+        scaling_plot(results, args.plot)
+    if not args.json_only:
+        print(report(results))
+        print(f"raw figures in {args.out}" + (f", plot in {args.plot}" if args.plot else ""))
+    return 0
+
+
+def add_arguments(p):
+    p.add_argument("--quick", action="store_true",
+                   help="a smoke test in seconds (N = 1e3 and 1e4, few steps): not the real figures")
+    p.add_argument("--out", default="bench.json", help="JSON file for every raw figure (default bench.json)")
+    p.add_argument("--plot", metavar="PNG", help="also draw the time per step against N (log-log)")
+    p.add_argument("--repeats", type=int, default=5, help="repeats of the production run (default 5)")
+    p.add_argument("--steps", type=int, default=5, help="timed steps at each N (default 5)")
+    p.add_argument("--sizes", help="comma-separated N (default 1e3,1e4,1e5,1e6)")
+    p.add_argument("--long", action="store_true", help="also a full N = 1e5 run to t = 20 (about a minute)")
+    p.add_argument("--no-process", action="store_true", help="skip the cold/warm `toystar run` timings")
+    p.add_argument("--no-memory", action="store_true", help="skip the peak-memory child at N = 1e6")
+    p.add_argument("--json-only", action="store_true", help="print nothing; write only the JSON")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 4 and sys.argv[1] == "--rss-child":
+        _rss_child(int(sys.argv[2]), int(sys.argv[3]))
+    else:
+        parser = argparse.ArgumentParser(prog="python -m toystar.bench")
+        add_arguments(parser)
+        sys.exit(run_bench(parser.parse_args()))
