@@ -4,7 +4,13 @@ a deterministic function of the positions it was built from."""
 import numpy as np
 import pytest
 
-from toystar.neighbours import VerletList, brute_force_pairs, build_verlet_list, grid_period
+from toystar.neighbours import (
+    VerletList,
+    adapted_skin,
+    brute_force_pairs,
+    build_verlet_list,
+    grid_period,
+)
 from toystar.polytrope import sample_ball
 
 
@@ -23,7 +29,7 @@ def reference_pairs(x, radius):
 def test_cell_list_finds_exactly_the_brute_force_pairs(radius):
     # 0.03: the ball spans 50 cells, far more than the grid period of 8, so cells alias
     # onto shared buckets; 2.0: every pair is a neighbour
-    x, _, _ = sample_ball(1500, 0.75, 2.0, seed=1)
+    x, _, _ = sample_ball(1500 if radius < 1 else 400, 0.75, 2.0, seed=1)
     perm, start, index = build_verlet_list(x, radius)
     counted_first = build_verlet_list(x, radius, single_pass_max=0)  # the large-N way
     assert all(np.array_equal(u, w) for u, w in zip((perm, start, index), counted_first))
@@ -78,9 +84,28 @@ def test_verlet_list_rebuilds_only_after_half_the_skin():
 
 def test_restored_list_equals_the_original():
     x, _, m = sample_ball(600, 0.75, 2.0, seed=6)
-    nl = VerletList(h=0.2)
+    nl = VerletList(h=0.2, skin_fraction="auto")
     nl.update(x, m)
-    again = VerletList(h=0.2)
-    again.restore(nl.x_ref + 0.0)
-    for name in ("perm", "start", "index"):
-        assert np.array_equal(getattr(nl, name), getattr(again, name))
+    rng = np.random.default_rng(0)
+    for step in range(1, 4):  # move on, so that the skin has adapted
+        x = x + rng.normal(0.0, 0.01, x.shape)
+        nl.update(x, m, step)
+    saved = {k: np.array(v) for k, v in nl.state().items()}
+    again = VerletList(h=0.2, skin_fraction="auto")
+    again.restore(saved)
+    for name in ("perm", "start", "index", "skin", "built_at"):
+        assert np.array_equal(getattr(nl, name), getattr(again, name)), name
+    assert nl.skin != 0.25 * 0.2
+
+
+def test_adapted_skin_minimises_the_cost_model():
+    """adapted_skin(rate) against a brute-force minimum of
+    cost(s) = (1+s)^3 (1 + 2 b rate / s) over s in (0, 0.5], or 0 (rebuild each step,
+    cost 1 + b) where that is cheaper."""
+    b = 2.0
+    s = np.linspace(1e-4, 0.5, 200001)
+    for rate in (1e-4, 1e-3, 0.01, 0.022, 0.03, 0.05, 0.2):
+        cost = (1 + s) ** 3 * (1 + 2 * b * rate / s)
+        best = 0.0 if cost.min() >= 1 + b else s[np.argmin(cost)]
+        assert adapted_skin(rate, b) == pytest.approx(best, abs=1e-3)
+    assert adapted_skin(0.2) == 0.0 and 0.1 < adapted_skin(0.022) < 0.2

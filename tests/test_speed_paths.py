@@ -11,8 +11,8 @@ import tomllib
 import numba
 import numpy as np
 import pytest
-
 from scenes import scene
+
 from toystar.bench import scaled_h
 from toystar.cli import main
 from toystar.config import dump_toml, parse_scene
@@ -37,6 +37,7 @@ def evolve(n, steps, threads):
         run.system.accelerate(state)
         for _ in range(steps):
             run.integrator(state, run.system, parsed.time["dt"])
+            state.step += 1
     finally:
         numba.set_num_threads(before)
     return state, run.system.find("pressure").verlet.builds
@@ -56,12 +57,15 @@ def test_results_do_not_depend_on_the_thread_count(n, steps):
         assert np.array_equal(one.fields[name], two.fields[name]), name
 
 
-def test_resumed_run_continues_bit_for_bit(tmp_path):
+@pytest.mark.parametrize("skin", [0.25, "auto"])
+def test_resumed_run_continues_bit_for_bit(tmp_path, skin):
     """Resume from a snapshot taken between two list rebuilds: the restored neighbour
-    list (from the reference positions the snapshot stores) must be the same list, or
-    the sums would be added in another order and the runs would drift apart."""
-    s = scene(initial={"N": 400, "seed": 3}, time={"t_end": 1.0},
-              output={"snapshot_interval": 0.1})
+    list (from the reference positions, skin and build step the snapshot stores) must
+    be the same list, or the sums would be added in another order and the runs would
+    drift apart."""
+    s = scene(initial={"N": 400, "seed": 3}, time={"t_end": 3.0},
+              output={"snapshot_interval": 0.25})
+    s["effects"]["pressure"]["skin"] = skin
     full = run_scene(s, outdir=tmp_path / "full")
     snaps = sorted((tmp_path / "full").glob("snapshot_*.hdf5"))[1:-1]
     between = [p for p in snaps if not np.array_equal(

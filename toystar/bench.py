@@ -104,24 +104,29 @@ def scaling(n, steps):
     pressure = system.find("pressure")
     system.accelerate(state)
     integrate(state, system, dt)  # warm-up: the first list build, caches warm
-    times, evaluations = [], []
+    state.step += 1
+    times, evaluations, builds = [], [], pressure.verlet.builds
     for _ in range(steps):
         before = pressure.pair_evaluations
         t0 = time.perf_counter()
         integrate(state, system, dt)
         times.append(time.perf_counter() - t0)
+        state.step += 1
         evaluations.append(pressure.pair_evaluations - before)
+    rebuilds = pressure.verlet.builds - builds
     nl = pressure.verlet
+    skin = nl.skin / h
     builds = []
     for _ in range(max(1, min(3, steps))):
         t0 = time.perf_counter()
-        nl.restore(state.x)
+        nl.build(state.x, state.step)
         builds.append(time.perf_counter() - t0)
-    nl.update(state.x, state.m)
+    nl.update(state.x, state.m, state.step)
     within = count_pairs_within(nl.X, nl.Y, nl.Z, nl.start, nl.index, h)
     step = float(np.median(times))
     return {"N": n, "h": h, "step": _stats(times), "per_particle_step": step / n,
             "neighbours_per_particle": within / n, "list_entries_per_particle": nl.pairs / n,
+            "skin": skin, "rebuilds_in_timed_steps": rebuilds,
             "pair_terms_per_second": float(np.median(evaluations)) / step,
             "neighbour_pairs_per_second": 2 * within / step,
             "list_build": _stats(builds)}

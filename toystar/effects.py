@@ -76,7 +76,8 @@ class Pressure(Effect):
         "neighbours": Param("str", "verlet", "neighbour search: 'verlet' (cell list + "
                             "Verlet list, O(N)) or 'all_pairs' (the O(N^2) reference)",
                             one_of("verlet", "all_pairs")),
-        "skin": Param("float", 0.25, "Verlet-list skin as a fraction of h", non_negative),
+        "skin": Param(("float", "auto"), "auto", "Verlet-list skin as a fraction of h, or \"auto\": "
+                      "chosen at each rebuild from how fast the particles move", non_negative),
     }
 
     def __init__(self, values, star):
@@ -105,7 +106,7 @@ class Pressure(Effect):
             self.pair_evaluations += 2 * state.n * state.n
             return
         nl = self.verlet
-        nl.update(x, m)  # also copies x and m into the list's cell order: nl.X, nl.Y, nl.Z, nl.m
+        nl.update(x, m, state.step)  # also copies x, m into the list's cell order: nl.X, .Y, .Z, .m
         density_pass(nl.X, nl.Y, nl.Z, nl.m, self.h, self.kernel, nl.start, nl.index, self.K,
                      self.gamma, nl.perm, self.rho, self.p, self.c, self._p_over_rho2)
         force_pass(nl.X, nl.Y, nl.Z, nl.m, self._p_over_rho2, self.h, self.kernel, nl.start,
@@ -127,11 +128,13 @@ class Pressure(Effect):
     def restart_data(self):
         if self.verlet is None or self.verlet.x_ref is None:
             return {}
-        return {"neighbour_reference_positions": self.verlet.x_ref}
+        # the list is a function of these alone: a resumed run rebuilds the same list
+        return {f"neighbour_{k}": v for k, v in self.verlet.state().items()}
 
     def restore(self, data):
-        if self.verlet is not None and "neighbour_reference_positions" in data:
-            self.verlet.restore(data["neighbour_reference_positions"])
+        state = {k[len("neighbour_"):]: v for k, v in data.items() if k.startswith("neighbour_")}
+        if self.verlet is not None and "reference_positions" in state:
+            self.verlet.restore(state)
 
 
 @njit(parallel=True, cache=True)

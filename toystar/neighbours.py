@@ -25,7 +25,7 @@ reproduces the uninterrupted run bit for bit. Parallel loops write only their ow
 particles' entries.
 """
 
-from math import floor
+from math import floor, sqrt
 
 import numpy as np
 from numba import njit, prange
@@ -96,15 +96,16 @@ def _gather_candidates(b, X, Y, Z, cell_start, period, CX, CY, CZ, CJ):
     bx = b & mask
     by = (b // period) & mask
     bz = b // (period * period)
+    wraps = bx == 0 or bx == mask
     c = 0
     for dz in range(-1, 2):
         for dy in range(-1, 2):
             row = (((bz + dz) & mask) * period + ((by + dy) & mask)) * period
-            for dx in range(-1, 2) if bx == 0 or bx == mask else range(0, 1):
-                if bx == 0 or bx == mask:
-                    lo = cell_start[row + ((bx + dx) & mask)]
-                    hi = cell_start[row + ((bx + dx) & mask) + 1]
-                else:  # the row's three buckets are adjacent
+            for dx in range(3 if wraps else 1):
+                if wraps:  # three separate runs, bx-1, bx, bx+1 folded onto the grid
+                    lo = cell_start[row + ((bx + dx - 1) & mask)]
+                    hi = cell_start[row + ((bx + dx - 1) & mask) + 1]
+                else:
                     lo = cell_start[row + bx - 1]
                     hi = cell_start[row + bx + 2]
                 for j in range(lo, hi):
@@ -316,40 +317,87 @@ def gather_sorted_parallel(x, m, x_ref, perm, X, Y, Z, ms):
     return d2.max() if nchunks else 0.0
 
 
+def adapted_skin(rate, build_cost=2.0, largest=0.5):
+    """The skin (as a fraction of h) that makes a step cheapest when the fastest
+    particle moves `rate` h per step.
+
+    A list of skin s holds (1+s)^3 times the pairs within h, and lasts s/(2 rate)
+    steps; a step costs the two passes over it, plus a rebuild (`build_cost` times the
+    passes) every s/(2 rate) steps:  cost(s) = (1+s)^3 (1 + c/s), c = 2 build_cost rate.
+    Its minimum solves 3 s^2 + 2 c s - c = 0; when even that costs more than
+    rebuilding a list of skin 0 every step (1 + build_cost), the skin is 0.
+    build_cost = 2 is what a build costs against the two passes on the development
+    machine (1.5 at N = 1e3, 2 at N = 1e5).
+    """
+    if rate <= 0.0:
+        return largest
+    c = 2.0 * build_cost * rate
+    s = (sqrt(c * c + 3.0 * c) - c) / 3.0
+    if (1.0 + s) ** 3 * (1.0 + c / s) >= 1.0 + build_cost:
+        return 0.0
+    return min(s, largest)
+
+
 class VerletList:
     """A neighbour list of radius h + skin, in cell order, that rebuilds itself only
     when needed.
 
-    ``update(x, m)`` copies the positions and masses into cell order (``X``, ``Y``,
-    ``Z``, ``m``) and rebuilds the list first if some particle has moved more than
-    skin/2 from ``x_ref``, the positions the list was built from; it returns True when
-    it rebuilt. ``restore(x_ref)`` rebuilds the identical list on resume.
+    ``update(x, m, step)`` copies the positions and masses into cell order (``X``,
+    ``Y``, ``Z``, ``m``) and rebuilds the list first if some particle has moved more
+    than skin/2 from ``x_ref``, the positions the list was built from; it returns True
+    when it rebuilt. With ``skin_fraction = "auto"`` each rebuild picks the next skin
+    from how fast the particles moved since the last one (:func:`adapted_skin`): a
+    wide skin for a settling star, none when particles cross a fair part of h every
+    step.
+
+    Everything the next steps depend on (x_ref, the skin, the step it was built at)
+    is in :meth:`state`; :meth:`restore` rebuilds the identical list from it on resume.
     """
 
     def __init__(self, h, skin_fraction=0.25):
         self.h = h
-        self.skin = skin_fraction * h
+        self.adaptive = skin_fraction == "auto"
+        self.skin = (0.25 if self.adaptive else skin_fraction) * h
+        self.built_at = 0  # the step the list was built at
         self.x_ref = None
         self.perm = self.start = self.index = None
         self.X = self.Y = self.Z = self.m = None
         self.builds = 0
 
-    def restore(self, x_ref):
+    def build(self, x_ref, step=0):
+        """Build the list of radius h + skin from the positions x_ref."""
         self.x_ref = np.array(x_ref, dtype=np.float64)
         self.perm, self.start, self.index = build_verlet_list(self.x_ref, self.h + self.skin)
+        self.built_at = step
         n = self.x_ref.shape[0]
         if self.X is None or self.X.shape[0] != n:
             self.X, self.Y, self.Z, self.m = (np.empty(n) for _ in range(4))
         self.builds += 1
 
-    def update(self, x, m):
+    def state(self):
+        """The arrays that determine the list and its next rebuilds."""
+        return {"reference_positions": self.x_ref, "skin": np.array([self.skin]),
+                "built_at": np.array([self.built_at])}
+
+    def restore(self, state):
+        """Rebuild the list saved by state() (a snapshot's copy of it)."""
+        if "skin" in state:
+            self.skin = float(np.asarray(state["skin"]).reshape(-1)[0])
+        built_at = int(np.asarray(state["built_at"]).reshape(-1)[0]) if "built_at" in state else 0
+        self.build(state["reference_positions"], built_at)
+
+    def update(self, x, m, step=0):
         rebuilt = False
         if self.x_ref is None or self.x_ref.shape != x.shape:
-            self.restore(x)
+            self.build(x, step)
             rebuilt = True
         gather = gather_sorted_parallel if x.shape[0] >= PARALLEL_MIN_PARTICLES else gather_sorted
-        if gather(x, m, self.x_ref, self.perm, self.X, self.Y, self.Z, self.m) > (0.5 * self.skin) ** 2:
-            self.restore(x)
+        moved2 = gather(x, m, self.x_ref, self.perm, self.X, self.Y, self.Z, self.m)
+        if moved2 > (0.5 * self.skin) ** 2:
+            if self.adaptive:
+                steps = max(1, step - self.built_at)
+                self.skin = adapted_skin(sqrt(moved2) / (steps * self.h)) * self.h
+            self.build(x, step)
             gather(x, m, self.x_ref, self.perm, self.X, self.Y, self.Z, self.m)
             rebuilt = True
         return rebuilt
