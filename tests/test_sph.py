@@ -7,7 +7,7 @@ from scenes import TABLE_1
 
 from toystar.effects import Pressure
 from toystar.kernels import KERNELS
-from toystar.neighbours import VerletList
+from toystar.neighbours import VerletList, scatter_sorted
 from toystar.polytrope import sample_ball
 from toystar.sph import (
     density_all_pairs,
@@ -29,11 +29,13 @@ def fast_sums(x, m, h, kernel, skin=0.25, K=0.1, gamma=2.0):
     nl = VerletList(h, skin)
     nl.update(x, m)
     n = len(m)
-    rho, p, c, p_over_rho2 = (np.empty(n) for _ in range(4))
-    density_pass(nl.X, nl.Y, nl.Z, nl.m, h, kernel, nl.start, nl.index, K, gamma, nl.perm,
-                 rho, p, c, p_over_rho2)
-    a = np.zeros_like(x)
-    force_pass(nl.X, nl.Y, nl.Z, nl.m, p_over_rho2, h, kernel, nl.start, nl.index, nl.perm, a)
+    rho_s, p_s, c_s, p_over_rho2 = (np.empty(n) for _ in range(4))
+    density_pass(nl.X, nl.Y, nl.Z, nl.m, h, kernel, nl.start, nl.index, K, gamma,
+                 rho_s, p_s, c_s, p_over_rho2)
+    a_s = np.empty_like(x)
+    force_pass(nl.X, nl.Y, nl.Z, nl.m, p_over_rho2, h, kernel, nl.start, nl.index, a_s)
+    rho, p, c, a = np.empty(n), np.empty(n), np.empty(n), np.zeros_like(x)
+    scatter_sorted(nl.perm, rho_s, p_s, c_s, a_s, rho, p, c, a)
     return rho, p, c, a
 
 

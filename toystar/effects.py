@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit, prange
 
 from toystar.kernels import KERNEL_HELP, KERNELS
-from toystar.neighbours import VerletList
+from toystar.neighbours import PARALLEL_MIN_PARTICLES, VerletList, scatter_sorted, scatter_sorted_parallel
 from toystar.polytrope import linear_gravity_constant
 from toystar.schema import Param, non_negative, one_of, positive
 from toystar.sph import (density_all_pairs, density_pass, equation_of_state, force_pass,
@@ -93,7 +93,8 @@ class Pressure(Effect):
     def _allocate(self, state):
         if self.rho is None or self.rho.shape[0] != state.n:
             self.rho, self.p, self.c = (np.empty(state.n) for _ in range(3))
-            self._p_over_rho2 = np.empty(state.n)  # in the neighbour list's cell order
+            # the same, p/rho^2 and the acceleration, in the neighbour list's cell order
+            self._sorted = [np.empty(state.n) for _ in range(4)] + [np.empty((state.n, 3))]
         state.fields.update(density=self.rho, pressure=self.p, sound_speed=self.c)
 
     def accelerate(self, state, a):
@@ -107,10 +108,12 @@ class Pressure(Effect):
             return
         nl = self.verlet
         nl.update(x, m, state.step)  # also copies x, m into the list's cell order: nl.X, .Y, .Z, .m
+        rho_s, p_s, c_s, p_over_rho2, a_s = self._sorted
         density_pass(nl.X, nl.Y, nl.Z, nl.m, self.h, self.kernel, nl.start, nl.index, self.K,
-                     self.gamma, nl.perm, self.rho, self.p, self.c, self._p_over_rho2)
-        force_pass(nl.X, nl.Y, nl.Z, nl.m, self._p_over_rho2, self.h, self.kernel, nl.start,
-                   nl.index, nl.perm, a)
+                     self.gamma, rho_s, p_s, c_s, p_over_rho2)
+        force_pass(nl.X, nl.Y, nl.Z, nl.m, p_over_rho2, self.h, self.kernel, nl.start, nl.index, a_s)
+        scatter = scatter_sorted_parallel if state.n >= PARALLEL_MIN_PARTICLES else scatter_sorted
+        scatter(nl.perm, rho_s, p_s, c_s, a_s, self.rho, self.p, self.c, a)
         self.pair_evaluations += 2 * nl.pairs
 
     def energies(self, state):

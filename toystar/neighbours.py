@@ -317,6 +317,35 @@ def gather_sorted_parallel(x, m, x_ref, perm, X, Y, Z, ms):
     return d2.max() if nchunks else 0.0
 
 
+@njit(cache=True)
+def _scatter_rows(perm, rho_s, p_s, c_s, a_s, rho, p, c, a, lo, hi):
+    for k in range(lo, hi):
+        i = perm[k]
+        rho[i] = rho_s[k]
+        p[i] = p_s[k]
+        c[i] = c_s[k]
+        a[i, 0] += a_s[k, 0]
+        a[i, 1] += a_s[k, 1]
+        a[i, 2] += a_s[k, 2]
+
+
+@njit(cache=True)
+def scatter_sorted(perm, rho_s, p_s, c_s, a_s, rho, p, c, a):
+    """The inverse of gather_sorted for the SPH results: rho[perm[k]] = rho_s[k] (and
+    p, c), a[perm[k]] += a_s[k]. A loop of its own: at N = 1e6 these random writes,
+    done inside the force loop, made it 2.6 times slower."""
+    _scatter_rows(perm, rho_s, p_s, c_s, a_s, rho, p, c, a, 0, perm.shape[0])
+
+
+@njit(parallel=True, cache=True)
+def scatter_sorted_parallel(perm, rho_s, p_s, c_s, a_s, rho, p, c, a):
+    """scatter_sorted in parallel chunks (perm is a permutation: no two writes meet)."""
+    n = perm.shape[0]
+    chunk = 4096
+    for q in prange((n + chunk - 1) // chunk):
+        _scatter_rows(perm, rho_s, p_s, c_s, a_s, rho, p, c, a, q * chunk, min(n, (q + 1) * chunk))
+
+
 def adapted_skin(rate, build_cost=2.0, largest=0.5):
     """The skin (as a fraction of h) that makes a step cheapest when the fastest
     particle moves `rate` h per step.

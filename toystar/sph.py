@@ -76,30 +76,28 @@ def polytrope(rho, K, gamma):
 
 
 @njit(parallel=True, fastmath=SIMD_FASTMATH, cache=True)
-def density_pass(X, Y, Z, m, h, kernel, start, index, K, gamma, perm, rho, p, c, p_over_rho2):
-    """Eq. (1) and the equation of state for every particle.
+def density_pass(X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c, p_over_rho2):
+    """Eq. (1) and the equation of state for every particle, in cell order.
 
     X, Y, Z, m (N,) positions and masses in cell order, h the support radius,
-    kernel id, start/index the neighbour list, K and gamma of p = K rho^gamma, perm
-    the cell order (sorted particle k is particle perm[k]). Writes rho, p, c (N,) in
-    the original order and p_over_rho2 = p/rho^2 (N,) in cell order.
+    kernel id, start/index the neighbour list, K and gamma of p = K rho^gamma.
+    Writes rho, p, c and p_over_rho2 = p/rho^2 (N,), in cell order.
     """
     norm = KERNEL_NORM[kernel] / (h * h * h)
     inv_h = 1.0 / h
     for k in prange(X.shape[0]):
         rho_k = norm * density_sum(k, X, Y, Z, m, inv_h, kernel, start, index)
         p_k, c_k = polytrope(rho_k, K, gamma)
-        i = perm[k]
-        rho[i] = rho_k
-        p[i] = p_k
-        c[i] = c_k
+        rho[k] = rho_k
+        p[k] = p_k
+        c[k] = c_k
         p_over_rho2[k] = p_k / (rho_k * rho_k)
 
 
 @njit(parallel=True, fastmath=SIMD_FASTMATH, cache=True)
-def force_pass(X, Y, Z, m, p_over_rho2, h, kernel, start, index, perm, a):
-    """Eq. (2), dv_i/dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij, added to
-    a (N, 3) in the original order; the other arguments as for density_pass.
+def force_pass(X, Y, Z, m, p_over_rho2, h, kernel, start, index, a):
+    """Eq. (2), dv_i/dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij, into
+    a (N, 3), in cell order; the other arguments as for density_pass.
 
     The symmetric form makes the pair forces equal and opposite, so total momentum
     is conserved to round-off. grad_i W_ij = dW/dr (x_i - x_j)/r, taken as 0 at r = 0.
@@ -108,10 +106,9 @@ def force_pass(X, Y, Z, m, p_over_rho2, h, kernel, start, index, perm, a):
     inv_h = 1.0 / h
     for k in prange(X.shape[0]):
         ax, ay, az = pressure_sum(k, X, Y, Z, m, p_over_rho2, inv_h, kernel, start, index)
-        i = perm[k]
-        a[i, 0] += scale * ax
-        a[i, 1] += scale * ay
-        a[i, 2] += scale * az
+        a[k, 0] = scale * ax
+        a[k, 1] = scale * ay
+        a[k, 2] = scale * az
 
 
 @njit(parallel=True, cache=True)
