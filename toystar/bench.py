@@ -87,8 +87,14 @@ def production(workdir, repeats, reference_steps, t_end=20.0):
 
 
 def scaling(n, steps):
-    """Steps of the Table-1 physics at N particles, h scaled: time per step (median
-    of `steps`, after one warm-up step), neighbours, and one list build."""
+    """The Table-1 physics at N particles, h scaled, from the mk_ini ball.
+
+    With skin 0 (what the "auto" skin picks for N >= 1e5 here: the ball's particles
+    cross a fifth of h per step at dt = 0.01) every step rebuilds the list, so each N
+    is timed the same way: `steps` leapfrog steps after a warm-up step (median), one
+    force evaluation on the list as it stands (the step without the rebuild), and
+    one list build.
+    """
     import tomllib
 
     import numpy as np
@@ -97,25 +103,30 @@ def scaling(n, steps):
     from toystar.driver import Run, make_initial_state
     from toystar.neighbours import count_pairs_within
     h = scaled_h(n)
-    scene = parse_scene(tomllib.loads(dump_toml(_scene(n=n, h=h))), "<bench>")
+    raw = _scene(n=n, h=h)
+    raw["effects"]["pressure"]["skin"] = 0.0
+    scene = parse_scene(tomllib.loads(dump_toml(raw)), "<bench>")
     state = make_initial_state(scene)
     run = Run(scene, "", tempfile.gettempdir())
     system, integrate, dt = run.system, run.integrator, scene.time["dt"]
     pressure = system.find("pressure")
+    nl = pressure.verlet
     system.accelerate(state)
-    integrate(state, system, dt)  # warm-up: the first list build, caches warm
+    integrate(state, system, dt)  # warm-up: caches warm
     state.step += 1
-    times, evaluations, builds = [], [], pressure.verlet.builds
+    times, builds0 = [], nl.builds
     for _ in range(steps):
-        before = pressure.pair_evaluations
         t0 = time.perf_counter()
         integrate(state, system, dt)
         times.append(time.perf_counter() - t0)
         state.step += 1
-        evaluations.append(pressure.pair_evaluations - before)
-    rebuilds = pressure.verlet.builds - builds
-    nl = pressure.verlet
-    skin = nl.skin / h
+    rebuilds = nl.builds - builds0
+    forces = []
+    for _ in range(steps):  # the positions have not moved: no rebuild
+        t0 = time.perf_counter()
+        system.accelerate(state)
+        forces.append(time.perf_counter() - t0)
+    assert nl.builds == builds0 + rebuilds
     builds = []
     for _ in range(max(1, min(3, steps))):
         t0 = time.perf_counter()
@@ -123,13 +134,11 @@ def scaling(n, steps):
         builds.append(time.perf_counter() - t0)
     nl.update(state.x, state.m, state.step)
     within = count_pairs_within(nl.X, nl.Y, nl.Z, nl.start, nl.index, h)
-    step = float(np.median(times))
+    step, force = float(np.median(times)), float(np.median(forces))
     return {"N": n, "h": h, "step": _stats(times), "per_particle_step": step / n,
+            "rebuilds_in_timed_steps": rebuilds, "force_evaluation": _stats(forces),
             "neighbours_per_particle": within / n, "list_entries_per_particle": nl.pairs / n,
-            "skin": skin, "rebuilds_in_timed_steps": rebuilds,
-            "pair_terms_per_second": float(np.median(evaluations)) / step,
-            "neighbour_pairs_per_second": 2 * within / step,
-            "list_build": _stats(builds)}
+            "pair_terms_per_second": 2 * nl.pairs / force, "list_build": _stats(builds)}
 
 
 def _run_process(args, cwd, env):
@@ -239,14 +248,14 @@ def report(results):
             f"(reference {100 * r['density_rms_error']:.2f} %), {f['neighbour_list_builds']} list builds")
     if results.get("scaling"):
         add("")
-        add("scaling, h = 0.2 (1000/N)^(1/3), mk_ini ball, median of the steps:")
-        add(f"  {'N':>9} {'step':>10} {'per particle-step':>18} {'neighbours':>10} "
-            f"{'list/particle':>13} {'pair terms/s':>13} {'list build':>11}")
+        add("scaling, h = 0.2 (1000/N)^(1/3), mk_ini ball, list rebuilt every step, medians:")
+        add(f"  {'N':>9} {'step':>10} {'per particle-step':>18} {'of which list build':>20} "
+            f"{'neighbours':>10} {'pair terms/s':>13}")
         for s in results["scaling"]:
+            build = s["list_build"]["median"]
             add(f"  {s['N']:>9} {_fmt_s(s['step']['median']):>10} "
-                f"{s['per_particle_step'] * 1e9:>15.0f} ns {s['neighbours_per_particle']:>10.1f} "
-                f"{s['list_entries_per_particle']:>13.1f} {s['pair_terms_per_second']:>13.3g} "
-                f"{_fmt_s(s['list_build']['median']):>11}")
+                f"{s['per_particle_step'] * 1e9:>15.0f} ns {build / s['N'] * 1e9:>17.0f} ns "
+                f"{s['neighbours_per_particle']:>10.1f} {s['pair_terms_per_second']:>13.3g}")
         big = [s["per_particle_step"] for s in results["scaling"] if s["N"] >= 10_000]
         if len(big) >= 2:
             add(f"  cost per particle-step, max/min over N >= 1e4: {max(big) / min(big):.2f} "
@@ -286,12 +295,13 @@ def scaling_plot(results, path):
     rows = results["scaling"]
     n = np.array([s["N"] for s in rows], dtype=float)
     step = np.array([s["step"]["median"] for s in rows])
+    force = np.array([s["force_evaluation"]["median"] for s in rows])
     fig, ax = plt.subplots(figsize=(5.5, 4.0), dpi=110)
-    ax.loglog(n, step, "o-", label="toystar step (median)")
+    ax.loglog(n, step, "o-", label="leapfrog step, list rebuilt (median)")
+    ax.loglog(n, force, "s--", ms=4, label="force evaluation on a standing list")
     anchor = n.tolist().index(10_000) if 10_000 in n else 0
-    ax.loglog(n, step[anchor] * n / n[anchor], "k:", label="O(N)")
-    ax.loglog(n, np.full_like(n, TARGETS["step_1e6_s"]), lw=0)  # keep the target in view
-    ax.plot([1e6], [TARGETS["step_1e6_s"]], "rv", label="target at N = 1e6")
+    ax.loglog(n, step[anchor] * n / n[anchor], "k:", label="O(N) through N = 1e4")
+    ax.plot([1e6], [TARGETS["step_1e6_s"]], "rv", label="target: one step at N = 1e6")
     if "production" in results:
         p = results["production"]
         steps = p["fast"]["steps"]

@@ -174,18 +174,45 @@ def _most_candidates(cell_start, period):
     return most
 
 
-@njit(parallel=True, cache=True)
-def build_verlet_list(x, radius, single_pass_max=SINGLE_PASS_MAX_ENTRIES):
-    """All pairs closer than radius, in cell order.
+@njit(cache=True)
+def _list_chunk(first, last, X, Y, Z, cell_start, period, bucket, r2max, width, out, start, counts,
+                rows):
+    """The neighbours of the sorted particles first:last. The candidates of a bucket
+    are copied once for all its particles; then each particle's distances to them.
+    With `start` empty, count them into `counts` (and with `rows`, write them there
+    too); else write them at index[start[k]:] (`out` is the list)."""
+    CX = np.empty(width)
+    CY = np.empty(width)
+    CZ = np.empty(width)
+    CJ = np.empty(width, dtype=np.int64)
+    d2 = np.empty(width)
+    row = np.empty(width, dtype=np.uint32)
+    ncand = 0
+    current = -1
+    for k in range(first, last):
+        if bucket[k] != current:
+            current = bucket[k]
+            ncand = _gather_candidates(current, X, Y, Z, cell_start, period, CX, CY, CZ, CJ)
+        _distances(k, X, Y, Z, ncand, CX, CY, CZ, d2)
+        if start.shape[0] == 0 and rows.shape[0] == 0:
+            counts[k] = _count_closer(ncand, d2, r2max)
+        elif start.shape[0] == 0:
+            counts[k] = _write_closer(k, ncand, d2, CJ, r2max, rows[k])
+        else:
+            for t in range(_write_closer(k, ncand, d2, CJ, r2max, row)):
+                out[start[k] + t] = row[t]
 
-    x (N, 3) positions. Returns (perm, start, index): the sorted particle k is
-    particle perm[k] of x; its neighbours are the sorted particles
-    index[start[k]:start[k+1]] (uint32; never k itself). The list is the same
-    whichever way it is built (single_pass_max only chooses the way).
-    """
+
+@njit(cache=True)
+def _pack_rows(first, last, rows, counts, start, out):
+    for k in range(first, last):
+        for t in range(counts[k]):
+            out[start[k] + t] = rows[k, t]
+
+
+@njit(cache=True)
+def _sorted_copy(x, perm):
     n = x.shape[0]
-    perm, cell_start, period, bucket = sort_into_cells(x, radius)
-    r2max = radius * radius
     X = np.empty(n)
     Y = np.empty(n)
     Z = np.empty(n)
@@ -193,57 +220,58 @@ def build_verlet_list(x, radius, single_pass_max=SINGLE_PASS_MAX_ENTRIES):
         X[k] = x[perm[k], 0]
         Y[k] = x[perm[k], 1]
         Z[k] = x[perm[k], 2]
-    nchunks = (n + _BUILD_CHUNK - 1) // _BUILD_CHUNK
+    return X, Y, Z
+
+
+@njit(parallel=True, cache=True)
+def _list_pass(X, Y, Z, cell_start, period, bucket, r2max, width, out, start, counts, rows):
+    """_list_chunk over all particles, in parallel chunks (each writes its own rows)."""
+    n = X.shape[0]
+    for c in prange((n + _BUILD_CHUNK - 1) // _BUILD_CHUNK):
+        _list_chunk(c * _BUILD_CHUNK, min(n, (c + 1) * _BUILD_CHUNK), X, Y, Z, cell_start, period,
+                    bucket, r2max, width, out, start, counts, rows)
+
+
+@njit(parallel=True, cache=True)
+def _pack_pass(rows, counts, start, out):
+    n = counts.shape[0]
+    for c in prange((n + _BUILD_CHUNK - 1) // _BUILD_CHUNK):
+        _pack_rows(c * _BUILD_CHUNK, min(n, (c + 1) * _BUILD_CHUNK), rows, counts, start, out)
+
+
+def build_verlet_list(x, radius, single_pass_max=SINGLE_PASS_MAX_ENTRIES):
+    """All pairs closer than radius, in cell order.
+
+    x (N, 3) positions. Returns (perm, start, index): the sorted particle k is
+    particle perm[k] of x; its neighbours are the sorted particles
+    index[start[k]:start[k+1]] (uint32; never k itself). The list is the same
+    whichever way it is built (single_pass_max only chooses the way).
+
+    (Plain Python around small compiled passes: one parallel function holding the
+    whole build took 6 s to compile, these take 1.)
+    """
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    n = x.shape[0]
+    perm, cell_start, period, bucket = sort_into_cells(x, radius)
+    X, Y, Z = _sorted_copy(x, perm)
+    r2max = radius * radius
     width = _most_candidates(cell_start, period) + 1
     counts = np.empty(n, dtype=np.int64)
-    start = np.zeros(n + 1, dtype=np.int64)
+    no_start = np.empty(0, dtype=np.int64)
+    # small N: one pass over the distances writes each particle's neighbours into a
+    # row of its own, then the rows are packed; large N: count first, write second,
+    # so that no more than the list itself is ever allocated
     single_pass = n * width <= single_pass_max
     rows = np.empty((n if single_pass else 0, width), dtype=np.uint32)
-    # pass 1: the candidates of each bucket, copied once for all its particles; then
-    # each particle's distances to them, and its neighbours written into its row
-    # (single pass) or counted
-    for c in prange(nchunks):
-        CX = np.empty(width)
-        CY = np.empty(width)
-        CZ = np.empty(width)
-        CJ = np.empty(width, dtype=np.int64)
-        d2 = np.empty(width)
-        ncand = 0
-        last = -1
-        for k in range(c * _BUILD_CHUNK, min(n, (c + 1) * _BUILD_CHUNK)):
-            if bucket[k] != last:
-                last = bucket[k]
-                ncand = _gather_candidates(last, X, Y, Z, cell_start, period, CX, CY, CZ, CJ)
-            _distances(k, X, Y, Z, ncand, CX, CY, CZ, d2)
-            if single_pass:
-                counts[k] = _write_closer(k, ncand, d2, CJ, r2max, rows[k])
-            else:
-                counts[k] = _count_closer(ncand, d2, r2max)
-    for k in range(n):
-        start[k + 1] = start[k] + counts[k]
+    _list_pass(X, Y, Z, cell_start, period, bucket, r2max, width, np.empty(0, dtype=np.uint32),
+               no_start, counts, rows)
+    start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=start[1:])
     index = np.empty(start[n], dtype=np.uint32)
-    # pass 2: pack the rows into the list, or (large N) find the neighbours again and
-    # write them at their final place
-    for c in prange(nchunks):
-        CX = np.empty(width)
-        CY = np.empty(width)
-        CZ = np.empty(width)
-        CJ = np.empty(width, dtype=np.int64)
-        d2 = np.empty(width)
-        row = np.empty(width, dtype=np.uint32)
-        ncand = 0
-        last = -1
-        for k in range(c * _BUILD_CHUNK, min(n, (c + 1) * _BUILD_CHUNK)):
-            if single_pass:
-                for t in range(counts[k]):
-                    index[start[k] + t] = rows[k, t]
-                continue
-            if bucket[k] != last:
-                last = bucket[k]
-                ncand = _gather_candidates(last, X, Y, Z, cell_start, period, CX, CY, CZ, CJ)
-            _distances(k, X, Y, Z, ncand, CX, CY, CZ, d2)
-            for t in range(_write_closer(k, ncand, d2, CJ, r2max, row)):
-                index[start[k] + t] = row[t]
+    if single_pass:
+        _pack_pass(rows, counts, start, index)
+    else:
+        _list_pass(X, Y, Z, cell_start, period, bucket, r2max, width, index, start, counts, rows)
     return perm, start, index
 
 
