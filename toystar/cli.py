@@ -6,7 +6,6 @@ exit code 2; no traceback.
 
 import argparse
 import logging
-import os
 import sys
 
 from toystar import __version__
@@ -95,10 +94,6 @@ def build_parser():
 
 
 def main(argv=None):
-    # numba's OpenMP threads fall asleep between parallel loops; toystar's loops are
-    # ~0.1 ms apart, about what waking a thread costs. Spinning a little (~0.1 ms)
-    # before sleeping halves the production run on 2 idle cores (README "Performance").
-    os.environ.setdefault("GOMP_SPINCOUNT", "30000")
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
