@@ -10,10 +10,11 @@ from math import exp
 
 from numba import njit, prange
 
-# Below this many particles a serial loop is faster than a parallel launch (~6 us on
-# 2 threads); each element is computed by the same expression either way, so the
-# choice never changes a result.
-PARALLEL_MIN_PARTICLES = 20000
+# Below PARALLEL_MIN_PARTICLES a serial loop is faster than a parallel launch; each
+# element is computed by the same expression either way, so the choice never changes
+# a result.
+from toystar.neighbours import PARALLEL_MIN_PARTICLES
+
 _CHUNK = 4096
 
 

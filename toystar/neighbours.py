@@ -30,9 +30,14 @@ from math import floor, sqrt
 import numpy as np
 from numba import njit, prange
 
-# elementwise loops (gather, displacement) run serially below this many particles:
-# there a parallel launch (~6 us on 2 threads) costs more than the loop itself
+# Elementwise loops (gather, scatter, kick, drift) run serially below this many
+# particles: there a parallel launch costs more than the loop itself.
 PARALLEL_MIN_PARTICLES = 20000
+# The list build and the SPH sums run on one thread below this many particles: a pass
+# then takes ~0.1 ms, and waking numba's second OpenMP thread for it costs about as
+# much (measured: the production run took 1.4 s on 2 threads, 1.0 s on one). The
+# choice depends on N alone, never on the number of threads.
+PARALLEL_SUMS_MIN_PARTICLES = 4000
 
 
 @njit(cache=True)
@@ -263,15 +268,23 @@ def build_verlet_list(x, radius, single_pass_max=SINGLE_PASS_MAX_ENTRIES):
     # so that no more than the list itself is ever allocated
     single_pass = n * width <= single_pass_max
     rows = np.empty((n if single_pass else 0, width), dtype=np.uint32)
-    _list_pass(X, Y, Z, cell_start, period, bucket, r2max, width, np.empty(0, dtype=np.uint32),
-               no_start, counts, rows)
+    parallel = n >= PARALLEL_SUMS_MIN_PARTICLES  # by N alone: the list is the same either way
+    args = (X, Y, Z, cell_start, period, bucket, r2max, width)
+    if parallel:
+        _list_pass(*args, np.empty(0, dtype=np.uint32), no_start, counts, rows)
+    else:
+        _list_chunk(0, n, *args, np.empty(0, dtype=np.uint32), no_start, counts, rows)
     start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=start[1:])
     index = np.empty(start[n], dtype=np.uint32)
-    if single_pass:
+    if single_pass and parallel:
         _pack_pass(rows, counts, start, index)
+    elif single_pass:
+        _pack_rows(0, n, rows, counts, start, index)
+    elif parallel:
+        _list_pass(*args, index, start, counts, rows)
     else:
-        _list_pass(X, Y, Z, cell_start, period, bucket, r2max, width, index, start, counts, rows)
+        _list_chunk(0, n, *args, index, start, counts, rows)
     return perm, start, index
 
 

@@ -7,7 +7,7 @@ particle over its neighbour list (CSR arrays ``start``, ``index`` from
 ``m``). :func:`density_pass` and :func:`force_pass` run them for every particle in
 parallel; each thread writes only the particles it owns, and each particle's terms
 are added in the fixed order of its list, so the result does not depend on the
-number of threads. The ``*_all_pairs`` functions are the plain O(N^2) double loops
+number of threads (and small N runs on one). The ``*_all_pairs`` functions are the plain O(N^2) double loops
 that the fast path is tested and benchmarked against.
 
 The sums run over the Verlet list, which also holds particles between h and h + skin;
@@ -24,6 +24,7 @@ from math import sqrt
 from numba import njit, prange
 
 from toystar.kernels import KERNEL_NORM, kernel_dwdr, kernel_shape, kernel_shape_dq, kernel_w
+from toystar.neighbours import PARALLEL_SUMS_MIN_PARTICLES
 
 # never 'nnan', 'ninf' or 'fast': they would let the compiler assume NaN/Inf away
 SIMD_FASTMATH = {"reassoc", "contract", "nsz"}
@@ -75,17 +76,12 @@ def polytrope(rho, K, gamma):
     return p, sqrt(gamma * p / rho)
 
 
-@njit(parallel=True, fastmath=SIMD_FASTMATH, cache=True)
-def density_pass(X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c, p_over_rho2):
-    """Eq. (1) and the equation of state for every particle, in cell order.
-
-    X, Y, Z, m (N,) positions and masses in cell order, h the support radius,
-    kernel id, start/index the neighbour list, K and gamma of p = K rho^gamma.
-    Writes rho, p, c and p_over_rho2 = p/rho^2 (N,), in cell order.
-    """
+@njit(fastmath=SIMD_FASTMATH, cache=True)
+def _density_rows(first, last, X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c,
+                  p_over_rho2):
     norm = KERNEL_NORM[kernel] / (h * h * h)
     inv_h = 1.0 / h
-    for k in prange(X.shape[0]):
+    for k in range(first, last):
         rho_k = norm * density_sum(k, X, Y, Z, m, inv_h, kernel, start, index)
         p_k, c_k = polytrope(rho_k, K, gamma)
         rho[k] = rho_k
@@ -94,7 +90,52 @@ def density_pass(X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c, p_ove
         p_over_rho2[k] = p_k / (rho_k * rho_k)
 
 
-@njit(parallel=True, fastmath=SIMD_FASTMATH, cache=True)
+@njit(fastmath=SIMD_FASTMATH, cache=True)
+def _force_rows(first, last, X, Y, Z, m, p_over_rho2, h, kernel, start, index, a):
+    scale = -KERNEL_NORM[kernel] / (h * h * h * h)
+    inv_h = 1.0 / h
+    for k in range(first, last):
+        ax, ay, az = pressure_sum(k, X, Y, Z, m, p_over_rho2, inv_h, kernel, start, index)
+        a[k, 0] = scale * ax
+        a[k, 1] = scale * ay
+        a[k, 2] = scale * az
+
+
+_CHUNK = 512
+
+
+@njit(parallel=True, cache=True)
+def _density_parallel(X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c, p_over_rho2):
+    n = X.shape[0]
+    for q in prange((n + _CHUNK - 1) // _CHUNK):
+        _density_rows(q * _CHUNK, min(n, (q + 1) * _CHUNK), X, Y, Z, m, h, kernel, start, index,
+                      K, gamma, rho, p, c, p_over_rho2)
+
+
+@njit(parallel=True, cache=True)
+def _force_parallel(X, Y, Z, m, p_over_rho2, h, kernel, start, index, a):
+    n = X.shape[0]
+    for q in prange((n + _CHUNK - 1) // _CHUNK):
+        _force_rows(q * _CHUNK, min(n, (q + 1) * _CHUNK), X, Y, Z, m, p_over_rho2, h, kernel,
+                    start, index, a)
+
+
+def density_pass(X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c, p_over_rho2):
+    """Eq. (1) and the equation of state for every particle, in cell order.
+
+    X, Y, Z, m (N,) positions and masses in cell order, h the support radius,
+    kernel id, start/index the neighbour list, K and gamma of p = K rho^gamma.
+    Writes rho, p, c and p_over_rho2 = p/rho^2 (N,), in cell order. In parallel
+    chunks from PARALLEL_SUMS_MIN_PARTICLES on (the choice depends on N alone, never
+    on the number of threads).
+    """
+    if X.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
+        _density_parallel(X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c, p_over_rho2)
+    else:
+        _density_rows(0, X.shape[0], X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c,
+                      p_over_rho2)
+
+
 def force_pass(X, Y, Z, m, p_over_rho2, h, kernel, start, index, a):
     """Eq. (2), dv_i/dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij, into
     a (N, 3), in cell order; the other arguments as for density_pass.
@@ -102,13 +143,10 @@ def force_pass(X, Y, Z, m, p_over_rho2, h, kernel, start, index, a):
     The symmetric form makes the pair forces equal and opposite, so total momentum
     is conserved to round-off. grad_i W_ij = dW/dr (x_i - x_j)/r, taken as 0 at r = 0.
     """
-    scale = -KERNEL_NORM[kernel] / (h * h * h * h)
-    inv_h = 1.0 / h
-    for k in prange(X.shape[0]):
-        ax, ay, az = pressure_sum(k, X, Y, Z, m, p_over_rho2, inv_h, kernel, start, index)
-        a[k, 0] = scale * ax
-        a[k, 1] = scale * ay
-        a[k, 2] = scale * az
+    if X.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
+        _force_parallel(X, Y, Z, m, p_over_rho2, h, kernel, start, index, a)
+    else:
+        _force_rows(0, X.shape[0], X, Y, Z, m, p_over_rho2, h, kernel, start, index, a)
 
 
 @njit(parallel=True, cache=True)
