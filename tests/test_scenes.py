@@ -54,13 +54,12 @@ def test_typo_in_a_scene_is_one_line_error(in_tmp, bad, message):
 def test_scene_without_pressure_does_no_density_sum_and_no_neighbour_search(in_tmp, monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("a scene without pressure called the SPH machinery")
-    for module, names in ((toystar.neighbours, ("build_verlet_list", "build_cells")),
-                          (toystar.sph, ("density", "pressure_acceleration", "equation_of_state"))):
+    for module, names in ((toystar.neighbours, ("build_verlet_list", "sort_into_cells")),
+                          (toystar.sph, ("density_pass", "force_pass", "equation_of_state"))):
         for name in names:
             monkeypatch.setattr(module, name, forbidden)
-    monkeypatch.setattr(toystar.effects, "VerletList", forbidden)
-    monkeypatch.setattr(toystar.effects, "density", forbidden)
-    monkeypatch.setattr(toystar.effects, "pressure_acceleration", forbidden)
+    for name in ("VerletList", "density_pass", "force_pass", "density_all_pairs"):
+        monkeypatch.setattr(toystar.effects, name, forbidden)
     result = run_scene("damped-harmonic", outdir="out")
     assert result.state.fields == {}
     assert "density_rms_error" not in result.summary

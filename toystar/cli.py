@@ -26,6 +26,9 @@ EXAMPLES = {
               "ready to email",
     "study": "examples:\n  toystar study                 # the built-in study (a few minutes)\n"
              "  toystar study --quick -o quick\n  toystar study my-study.toml -j 2",
+    "bench": "examples:\n  toystar bench                  # every figure (a few minutes)\n"
+             "  toystar bench --quick          # a smoke test in seconds\n"
+             "  toystar bench --long --plot docs/performance_scaling.png",
 }
 
 
@@ -117,6 +120,9 @@ def _positive_int(text):
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
     return value
+def cmd_bench(args):
+    from toystar.bench import run_bench
+    return run_bench(args)
 
 
 def build_parser():
@@ -168,6 +174,9 @@ def build_parser():
     p.add_argument("-o", "--output", help="output folder (default: the study's [output] dir)")
     p.add_argument("-j", "--jobs", type=_positive_int, default=None,
                    help="runs at a time, each in its own process (default: one per CPU core)")
+    from toystar.bench import add_arguments as add_bench_arguments
+    add_bench_arguments(add("bench", "measure speed: production run, O(N^2) reference, scaling to "
+                                     "N = 1e6, whole-process time, memory", cmd_bench))
     return parser
 
 

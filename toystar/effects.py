@@ -14,10 +14,10 @@ import numpy as np
 from numba import njit, prange
 
 from toystar.kernels import KERNEL_HELP, KERNELS
-from toystar.neighbours import VerletList
+from toystar.neighbours import PARALLEL_MIN_PARTICLES, VerletList, scatter_sorted, scatter_sorted_parallel
 from toystar.polytrope import linear_gravity_constant
 from toystar.schema import Param, non_negative, one_of, positive
-from toystar.sph import (density, density_all_pairs, equation_of_state, pressure_acceleration,
+from toystar.sph import (density_all_pairs, density_pass, equation_of_state, force_pass,
                          pressure_acceleration_all_pairs)
 
 
@@ -76,7 +76,8 @@ class Pressure(Effect):
         "neighbours": Param("str", "verlet", "neighbour search: 'verlet' (cell list + "
                             "Verlet list, O(N)) or 'all_pairs' (the O(N^2) reference)",
                             one_of("verlet", "all_pairs")),
-        "skin": Param("float", 0.25, "Verlet-list skin as a fraction of h", non_negative),
+        "skin": Param(("float", "auto"), "auto", "Verlet-list skin as a fraction of h, or \"auto\": "
+                      "chosen at each rebuild from how fast the particles move", non_negative),
     }
 
     def __init__(self, values, star):
@@ -92,6 +93,8 @@ class Pressure(Effect):
     def _allocate(self, state):
         if self.rho is None or self.rho.shape[0] != state.n:
             self.rho, self.p, self.c = (np.empty(state.n) for _ in range(3))
+            # the same, p/rho^2 and the acceleration, in the neighbour list's cell order
+            self._sorted = [np.empty(state.n) for _ in range(4)] + [np.empty((state.n, 3))]
         state.fields.update(density=self.rho, pressure=self.p, sound_speed=self.c)
 
     def accelerate(self, state, a):
@@ -103,12 +106,15 @@ class Pressure(Effect):
             pressure_acceleration_all_pairs(x, m, self.rho, self.p, self.h, self.kernel, a)
             self.pair_evaluations += 2 * state.n * state.n
             return
-        self.verlet.update(x)
-        start, index = self.verlet.start, self.verlet.index
-        density(x, m, self.h, self.kernel, start, index, self.rho)
-        equation_of_state(self.rho, self.K, self.gamma, self.p, self.c)
-        pressure_acceleration(x, m, self.rho, self.p, self.h, self.kernel, start, index, a)
-        self.pair_evaluations += 2 * index.shape[0]
+        nl = self.verlet
+        nl.update(x, m, state.step)  # also copies x, m into the list's cell order: nl.X, .Y, .Z, .m
+        rho_s, p_s, c_s, p_over_rho2, a_s = self._sorted
+        density_pass(nl.X, nl.Y, nl.Z, nl.m, self.h, self.kernel, nl.start, nl.index, self.K,
+                     self.gamma, rho_s, p_s, c_s, p_over_rho2)
+        force_pass(nl.X, nl.Y, nl.Z, nl.m, p_over_rho2, self.h, self.kernel, nl.start, nl.index, a_s)
+        scatter = scatter_sorted_parallel if state.n >= PARALLEL_MIN_PARTICLES else scatter_sorted
+        scatter(nl.perm, rho_s, p_s, c_s, a_s, self.rho, self.p, self.c, a)
+        self.pair_evaluations += 2 * nl.pairs
 
     def energies(self, state):
         u = self.K * self.rho ** (self.gamma - 1.0) / (self.gamma - 1.0)
@@ -125,11 +131,13 @@ class Pressure(Effect):
     def restart_data(self):
         if self.verlet is None or self.verlet.x_ref is None:
             return {}
-        return {"neighbour_reference_positions": self.verlet.x_ref}
+        # the list is a function of these alone: a resumed run rebuilds the same list
+        return {f"neighbour_{k}": v for k, v in self.verlet.state().items()}
 
     def restore(self, data):
-        if self.verlet is not None and "neighbour_reference_positions" in data:
-            self.verlet.restore(data["neighbour_reference_positions"])
+        state = {k[len("neighbour_"):]: v for k, v in data.items() if k.startswith("neighbour_")}
+        if self.verlet is not None and "reference_positions" in state:
+            self.verlet.restore(state)
 
 
 @njit(parallel=True, cache=True)
