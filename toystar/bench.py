@@ -44,6 +44,7 @@ SIZES = (1000, 10_000, 100_000, 1_000_000)
 TARGETS = {
     "production_s": 0.25, "speedup": 20.0, "flatness": 2.0, "step_1e6_s": 0.5,
     "long_run_s": 60.0, "process_warm_s": 3.0, "process_cold_s": 20.0, "rss_per_particle": 1024.0,
+    "scene_cost_ratio": 20.0,
 }
 
 
@@ -198,6 +199,28 @@ def long_run(workdir, n=100_000):
             "density_rms_error": summary["density_rms_error"]}
 
 
+def scene_cost(workdir, n=100_000, steps=20, repeats=3):
+    """Cost follows the scene (issue 4): time per step of the full toy star (pressure,
+    gravity, damping) against gravity + damping alone at the same N, best of repeats."""
+    from toystar.driver import run_scene
+    h = scaled_h(n)
+    scenes = {"full": {"pressure": {"h": h}, "linear_gravity": {}, "damping": {"nu": 0.1}},
+              "gravity_damping": {"linear_gravity": {}, "damping": {"nu": 0.1}}}
+    per_step = {}
+    for label, effects in scenes.items():
+        raw = {"title": f"scene-cost-{label}",
+               "initial": {"bodies": [{"N": n, "R": 0.75, "M": 2.0, "seed": 42}]},
+               "time": {"t_end": steps * 0.01, "dt": 0.01},
+               "output": {"snapshot_interval": 0.0, "plot": False}, "effects": effects}
+        times = []
+        for k in range(repeats):
+            result = run_scene(raw, outdir=Path(workdir) / f"scene-cost-{label}-{k}")
+            times.append(result.summary["compute_seconds"] / result.summary["steps"])
+        per_step[label] = _stats(times)
+    return {"N": n, "steps": steps, "per_step": per_step,
+            "ratio": per_step["full"]["best"] / per_step["gravity_damping"]["best"]}
+
+
 def machine():
     import numba
     import numpy as np
@@ -260,6 +283,15 @@ def report(results):
         if len(big) >= 2:
             add(f"  cost per particle-step, max/min over N >= 1e4: {max(big) / min(big):.2f} "
                 f"(target <= {TARGETS['flatness']:g})")
+    if "scene_cost" in results:
+        sc = results["scene_cost"]
+        full, light = sc["per_step"]["full"]["best"], sc["per_step"]["gravity_damping"]["best"]
+        add("")
+        add(f"cost follows the scene, N = {sc['N']}, best of {sc['per_step']['full']['repeats']} "
+            f"x {sc['steps']} steps:")
+        add(f"  pressure + gravity + damping  {_fmt_s(full)} per step")
+        add(f"  gravity + damping             {_fmt_s(light)} per step")
+        add(f"  ratio                         {sc['ratio']:.0f}x   (target >= {TARGETS['scene_cost_ratio']:g}x)")
     if "process" in results:
         q = results["process"]
         add("")
@@ -335,6 +367,9 @@ def run_bench(args):
         for n in sizes:
             say(f"N = {n} ...")
             results["scaling"].append(scaling(n, 2 if args.quick else args.steps))
+        n_cost = 10_000 if args.quick else 100_000
+        say(f"cost of a scene without pressure, N = {n_cost} ...")
+        results["scene_cost"] = scene_cost(work, n_cost, 5 if args.quick else 20, 1 if args.quick else 3)
         if not args.no_process:
             say("whole process, cold and warm ...")
             results["process"] = whole_process(work, 1 if args.quick else 3, cold=not args.quick)

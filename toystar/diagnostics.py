@@ -46,9 +46,12 @@ def _mass_moments(x, v, m):
     return com, mv, kinetic, np.sqrt(outer2)
 
 
-def energies(state, effects):
-    """{'kinetic', 'internal', 'potential', 'total'}: E = sum m v^2/2 + sum m u + sum m lambda r^2/2."""
-    e = {"kinetic": float(_mass_moments(state.x, state.v, state.m)[2]),
+def energies(state, effects, kinetic=None):
+    """{'kinetic', 'internal', 'potential', 'total'}: E = sum m v^2/2 + sum m u + sum m lambda r^2/2.
+    `kinetic` may be passed in when the caller already has it (from moments)."""
+    if kinetic is None:
+        kinetic = _mass_moments(state.x, state.v, state.m)[2]
+    e = {"kinetic": float(kinetic),
          "internal": 0.0, "potential": 0.0}
     for effect in effects:
         for key, value in effect.energies(state).items():
@@ -57,10 +60,12 @@ def energies(state, effects):
     return e
 
 
-def moments(state):
+def moments(state, with_kinetic=False):
     """Centre of mass (3,), total momentum (3,), outer radius (the largest distance of a
-    particle from the centre of mass)."""
-    com, momentum, _, outer = _mass_moments(state.x, state.v, state.m)
+    particle from the centre of mass), and with_kinetic the kinetic energy too."""
+    com, momentum, kinetic, outer = _mass_moments(state.x, state.v, state.m)
+    if with_kinetic:
+        return com, momentum, float(outer), kinetic
     return com, momentum, float(outer)
 
 

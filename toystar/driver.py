@@ -223,8 +223,8 @@ class Run:
 
     def record(self, state):
         with np.errstate(over="ignore", invalid="ignore"):  # a run blowing up records inf
-            e = energies(state, self.effects)
-            com, momentum, outer = moments(state)
+            com, momentum, outer, kinetic = moments(state, with_kinetic=True)
+            e = energies(state, self.effects, kinetic)
         row = {"t": state.t, "step": state.step, **{f"E_{k}": v for k, v in e.items()},
                "com_x": com[0], "com_y": com[1], "com_z": com[2],
                "p_x": momentum[0], "p_y": momentum[1], "p_z": momentum[2],

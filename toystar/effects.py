@@ -147,6 +147,14 @@ def _add_linear_gravity(x, lam, a):
             a[i, d] -= lam * x[i, d]
 
 
+@njit(cache=True)
+def _sum_m_r2(x, m):
+    s = 0.0  # serial: the same sum whatever the thread count
+    for i in range(x.shape[0]):
+        s += m[i] * (x[i, 0] * x[i, 0] + x[i, 1] * x[i, 1] + x[i, 2] * x[i, 2])
+    return s
+
+
 class LinearGravity(Effect):
     """Linear gravity a = -lambda x toward the origin.
 
@@ -170,13 +178,14 @@ class LinearGravity(Effect):
         _add_linear_gravity(state.x, self.lam, a)
 
     def energies(self, state):
-        return {"potential": float(0.5 * self.lam * np.sum(state.m * np.sum(state.x ** 2, axis=1)))}
+        return {"potential": 0.5 * self.lam * _sum_m_r2(state.x, state.m)}
 
     def time_scales(self, state):
         return {"gravity 1/sqrt(lambda)": 1.0 / sqrt(self.lam)}
 
     def stability_limits(self):
-        # the leapfrog (and its compositions) stays bounded on x'' = -lambda x for dt sqrt(lambda) < 2
+        # the leapfrog stays bounded on x'' = -lambda x for dt sqrt(lambda) < 2; the driver
+        # replaces this by the chosen integrator's own limit (driver.oscillator_limit)
         return {"gravity 2/sqrt(lambda)": 2.0 / sqrt(self.lam)}
 
 
