@@ -8,8 +8,8 @@ from math import sqrt
 import h5py
 import numpy as np
 import pytest
-
 from scenes import ROOT_PARAMS, scene
+
 from toystar.driver import run_scene
 from toystar.particles import read_particles
 from toystar.polytrope import linear_gravity_constant

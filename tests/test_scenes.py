@@ -6,10 +6,10 @@ from math import asin, cos, exp, sin, sqrt
 
 import numpy as np
 import pytest
+from scenes import ROOT_PARAMS
 
 import toystar.neighbours
 import toystar.sph
-from scenes import ROOT_PARAMS
 from toystar.config import builtin_scenes, dump_toml, load_scene
 from toystar.diagnostics import density_error
 from toystar.driver import run_scene

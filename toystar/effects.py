@@ -17,8 +17,13 @@ from toystar.kernels import KERNEL_HELP, KERNELS
 from toystar.neighbours import PARALLEL_MIN_PARTICLES, VerletList, scatter_sorted, scatter_sorted_parallel
 from toystar.polytrope import linear_gravity_constant
 from toystar.schema import Param, non_negative, one_of, positive
-from toystar.sph import (density_all_pairs, density_pass, equation_of_state, force_pass,
-                         pressure_acceleration_all_pairs)
+from toystar.sph import (
+    density_all_pairs,
+    density_pass,
+    equation_of_state,
+    force_pass,
+    pressure_acceleration_all_pairs,
+)
 
 
 class Effect:
@@ -191,7 +196,8 @@ class LinearGravity(Effect):
 
 class Damping(Effect):
     """Linear damping a = -nu v, solved exactly inside every kick
-    (v <- exp(-nu t) v + a (1 - exp(-nu t))/nu), so it is stable for any nu dt. It removes energy at the rate sum_i m_i nu v_i^2."""
+    (v <- exp(-nu t) v + a (1 - exp(-nu t))/nu), so it is stable for any nu dt.
+    It removes energy at the rate sum_i m_i nu v_i^2."""
 
     name = "damping"
     summary = "linear damping a = -nu v (integrated exactly: stable for any nu dt)"

@@ -4,8 +4,9 @@ one-line :class:`ConfigError` naming the file and the key."""
 
 import difflib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from toystar.errors import ConfigError
 

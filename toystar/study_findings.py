@@ -77,7 +77,7 @@ def stability(rows):
         entry = table.setdefault(key, {"stable": [], "failed": []})
         entry["stable" if r["status"] == "ok" else "failed"].append(r["dt"])
     out = []
-    for (kind, integ, kernel, N, h, nu, t_end), e in sorted(table.items(), key=lambda kv: str(kv[0])):
+    for (kind, integ, kernel, N, h, nu, _t_end), e in sorted(table.items(), key=lambda kv: str(kv[0])):
         if len(e["stable"]) + len(e["failed"]) < 3:
             continue  # not a time-step series
         out.append({"kind": kind, "integrator": integ, "kernel": kernel, "N": N, "h": h, "nu": nu,
