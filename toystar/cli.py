@@ -195,6 +195,9 @@ def main(argv=None):
     except ToystarError as exc:
         print(f"toystar: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except KeyboardInterrupt:  # before the time loop's own handler is installed, or after it
+        print("toystar: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":
