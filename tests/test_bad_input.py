@@ -156,3 +156,14 @@ def test_missing_particle_file_with_an_unwritable_output_folder_creates_nothing(
     (project / "blocker").write_text("")
     (project / "s.toml").write_text(scene_text(output='dir = "blocker/out"'))
     fails_cleanly(project, capsys, ["run", "s.toml"], "output folder cannot be created")
+
+
+def test_ctrl_c_outside_the_time_loop_is_one_line_and_exit_130(monkeypatch, capsys):
+    import toystar.cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(toystar.cli, "cmd_scenes", interrupted)
+    assert toystar.cli.main(["scenes"]) == 130
+    err = capsys.readouterr().err
+    assert err == "toystar: interrupted\n"
