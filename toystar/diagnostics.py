@@ -4,23 +4,42 @@ radii, and the density error against the analytic polytrope."""
 import numpy as np
 from numba import njit, prange
 
+from toystar.neighbours import PARALLEL_MIN_PARTICLES
 from toystar.polytrope import analytic_density
 
 
+@njit(cache=True)
+def _first_non_finite_serial(x, v, a):
+    for i in range(x.shape[0]):
+        s = 0.0
+        for d in range(3):
+            s += x[i, d] * 0.0 + v[i, d] * 0.0 + a[i, d] * 0.0  # NaN/Inf survive * 0
+        if s != 0.0:
+            return i
+    return -1
+
+
 @njit(parallel=True, cache=True)
-def first_non_finite(x, v, a):
-    """Index of the first particle with a NaN or Inf in x, v or a, or -1 if none."""
+def _first_non_finite_parallel(x, v, a):
     n = x.shape[0]
     bad = np.full(n, False)
     for i in prange(n):
         s = 0.0
         for d in range(3):
-            s += x[i, d] * 0.0 + v[i, d] * 0.0 + a[i, d] * 0.0  # NaN/Inf survive * 0
+            s += x[i, d] * 0.0 + v[i, d] * 0.0 + a[i, d] * 0.0
         bad[i] = s != 0.0
     for i in range(n):
         if bad[i]:
             return i
     return -1
+
+
+def first_non_finite(x, v, a):
+    """Index of the first particle with a NaN or Inf in x, v or a, or -1 if none
+    (serial below PARALLEL_MIN_PARTICLES, where a parallel launch costs more than the check)."""
+    if x.shape[0] >= PARALLEL_MIN_PARTICLES:
+        return _first_non_finite_parallel(x, v, a)
+    return _first_non_finite_serial(x, v, a)
 
 
 @njit(cache=True)

@@ -145,11 +145,27 @@ class Pressure(Effect):
             self.verlet.restore(state)
 
 
+@njit(cache=True)
+def _add_linear_gravity_serial(x, lam, a):
+    for i in range(x.shape[0]):
+        for d in range(3):
+            a[i, d] -= lam * x[i, d]
+
+
 @njit(parallel=True, cache=True)
-def _add_linear_gravity(x, lam, a):
+def _add_linear_gravity_parallel(x, lam, a):
     for i in prange(x.shape[0]):
         for d in range(3):
             a[i, d] -= lam * x[i, d]
+
+
+def _add_linear_gravity(x, lam, a):
+    # waking the second OpenMP thread costs more than the whole loop below this size
+    # (measured: 95 us a call at N = 1000 in parallel); each element is the same either way
+    if x.shape[0] >= PARALLEL_MIN_PARTICLES:
+        _add_linear_gravity_parallel(x, lam, a)
+    else:
+        _add_linear_gravity_serial(x, lam, a)
 
 
 @njit(cache=True)
