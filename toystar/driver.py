@@ -284,9 +284,8 @@ class Run:
                 landing = target - state.t <= dt * (1.0 + 1e-6)
                 if landing:
                     dt = target - state.t
-                np.copyto(backup.x, state.x)
+                np.copyto(backup.x, state.x)  # backup.a is recomputed from x on a failure
                 np.copyto(backup.v, state.v)
-                np.copyto(backup.a, state.a)
                 backup.t, backup.step = state.t, state.step
                 self.integrator(state, self.system, dt)
                 state.step += 1
