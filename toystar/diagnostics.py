@@ -45,24 +45,23 @@ def first_non_finite(x, v, a):
 @njit(cache=True)
 def _mass_moments(x, v, m):
     """One serial pass (a fixed summation order, so any thread count gives the same
-    figures): mass, centre of mass (3,), momentum (3,), kinetic energy, and a second
-    pass for the largest distance from the centre of mass."""
-    mass = 0.0
-    mx = np.zeros(3)
-    mv = np.zeros(3)
-    kinetic = 0.0
+    figures): centre of mass (3,), momentum (3,), kinetic energy, and a second pass
+    for the largest distance from the centre of mass."""
+    mass = mx = my = mz = px = py = pz = kinetic = 0.0
     for i in range(x.shape[0]):
         mass += m[i]
-        for d in range(3):
-            mx[d] += m[i] * x[i, d]
-            mv[d] += m[i] * v[i, d]
-            kinetic += 0.5 * m[i] * v[i, d] * v[i, d]
-    com = mx / mass
+        mx += m[i] * x[i, 0]
+        my += m[i] * x[i, 1]
+        mz += m[i] * x[i, 2]
+        px += m[i] * v[i, 0]
+        py += m[i] * v[i, 1]
+        pz += m[i] * v[i, 2]
+        kinetic += 0.5 * m[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
+    cx, cy, cz = mx / mass, my / mass, mz / mass
     outer2 = 0.0
     for i in range(x.shape[0]):
-        r2 = (x[i, 0] - com[0]) ** 2 + (x[i, 1] - com[1]) ** 2 + (x[i, 2] - com[2]) ** 2
-        outer2 = max(outer2, r2)
-    return com, mv, kinetic, np.sqrt(outer2)
+        outer2 = max(outer2, (x[i, 0] - cx) ** 2 + (x[i, 1] - cy) ** 2 + (x[i, 2] - cz) ** 2)
+    return np.array([cx, cy, cz]), np.array([px, py, pz]), kinetic, np.sqrt(outer2)
 
 
 def energies(state, effects, kinetic=None):
