@@ -89,3 +89,14 @@ def test_run_warns_when_the_particle_mass_differs_from_M(in_tmp, caplog):
     with caplog.at_level("WARNING", logger="toystar"):
         run_scene(scene(initial={"file": "right.dat", "N": None, "seed": None}, time={"t_end": 0.02}))
     assert not any("differs" in r.message for r in caplog.records)
+
+
+def test_a_snapshot_lands_on_t_end_when_the_interval_divides_it_up_to_round_off(in_tmp):
+    # 3 x 0.2 = 0.6000000000000001 > 0.6: the last snapshot must still be written, at t_end
+    s = scene(effects={"linear_gravity": {"lambda": "auto"}}, initial={"N": 50},
+              time={"t_end": 0.6, "dt": 0.01}, output={"snapshot_interval": 0.2})
+    run_scene(s)
+    snaps = sorted((in_tmp / "output").glob("snapshot_*.hdf5"))
+    assert [p.name for p in snaps] == [f"snapshot_{k:04d}.hdf5" for k in range(4)]
+    assert [load_snapshot(p).time for p in snaps] == pytest.approx([0.0, 0.2, 0.4, 0.6], abs=1e-15)
+    assert load_snapshot(snaps[-1]).step == 60

@@ -277,7 +277,8 @@ class Run:
         handlers = self._install_signal_handlers()
         try:
             while state.t < t_end:
-                target = min(index * interval, t_end) if index is not None else t_end
+                snap_t = self._snapshot_time(index, interval, t_end)
+                target = min(snap_t, t_end)
                 dt = choose_dt(self.scene, self.effects, state)
                 # land exactly on the target when within round-off of one step (t accumulates
                 # round-off over many steps, which must not cost a sliver of an extra step)
@@ -297,7 +298,7 @@ class Run:
                     self.record(state)
                 if self.progress is not None:
                     self.progress.update(state)
-                if landing and index is not None and target == index * interval:
+                if landing and index is not None and target == snap_t:
                     # the history first: a run killed between the two resumes from the
                     # previous snapshot and takes the rows up to it
                     self.write_diagnostics()
@@ -313,6 +314,15 @@ class Run:
         finally:
             for signum, handler in handlers.items():
                 signal.signal(signum, handler)
+
+    @staticmethod
+    def _snapshot_time(index, interval, t_end):
+        """The time of snapshot `index` (inf without snapshots); one that misses t_end by
+        round-off only (3 x 0.2 = 0.6000000000000001) is taken at t_end."""
+        if index is None:
+            return math.inf
+        t = index * interval
+        return t_end if abs(t - t_end) <= 1e-9 * interval else t
 
     def _dt_guess(self, state):
         dt = choose_dt(self.scene, self.effects, state)
