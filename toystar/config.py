@@ -111,19 +111,24 @@ def resolve_scene(name_or_path):
                       f"(built-in: {', '.join(scenes)})")
 
 
-def load_scene(name_or_path):
-    path = resolve_scene(name_or_path)
+def read_toml(path, what):
+    """(tables, text) of a TOML file; a missing, unreadable or malformed file is a
+    one-line ConfigError naming it (`what`: "scene", "study")."""
     try:
-        text = path.read_text()
+        text = Path(path).read_text()
     except FileNotFoundError:
-        raise ConfigError(f"{path}: scene file not found") from None
+        raise ConfigError(f"{path}: {what} file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read the scene file ({exc})") from None
+        raise ConfigError(f"{path}: cannot read the {what} file ({exc})") from None
     try:
-        raw = tomllib.loads(text)
+        return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML: {exc}") from None
-    return parse_scene(raw, str(path))
+
+
+def load_scene(name_or_path):
+    path = resolve_scene(name_or_path)
+    return parse_scene(read_toml(path, "scene")[0], str(path))
 
 
 def parse_scene(raw, source="<scene>"):

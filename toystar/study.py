@@ -33,7 +33,7 @@ from importlib import resources
 from multiprocessing import get_context
 from pathlib import Path
 
-from toystar.config import dump_toml, parse_scene
+from toystar.config import dump_toml, parse_scene, read_toml
 from toystar.errors import ConfigError, NumericalError, ToystarError
 from toystar.integrators import INTEGRATORS
 from toystar.kernels import KERNELS
@@ -240,16 +240,7 @@ def load_study(path=None):
     """The study of a file (default: the built-in study), checked; ConfigError names
     the file and the key of the first problem."""
     path = Path(path) if path is not None else builtin_study()
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: study file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read the study file ({exc})") from None
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+    raw, text = read_toml(path, "study")
     source = str(path)
     unknown = [k for k in raw if k not in TOP]
     if unknown:
