@@ -111,49 +111,6 @@ def choose_dt(scene, effects, state):
     return scene.time["courant"] * min(scales.values())
 
 
-class _Oscillator:
-    """x'' = -omega^2 x with a drag a = -nu v, as the integrators see a System."""
-
-    def __init__(self, omega, nu):
-        self.omega2 = omega * omega
-        self.drag_rate = nu
-
-    def accelerate(self, state):
-        np.multiply(state.x, -self.omega2, out=state.a)
-
-
-def oscillator_limit(integrator, omega, nu):
-    """The largest dt for which `integrator` keeps x'' = -omega^2 x - nu v bounded: the
-    spectral radius of its one-step map stays <= 1. Found by a scan of omega dt from 1e-4
-    to 1e4 (the first instability, for stability regions need not be intervals) refined
-    by bisection; 0 when the integrator amplifies the oscillation at every dt (explicit
-    Euler without damping), inf when it is stable over the whole scan."""
-    def radius(dt):
-        # the one-step map's columns: the images of (x, v) = (1, 0) and (0, 1)
-        state = State(x=np.array([[1.0, 0, 0], [0, 0, 0]]), v=np.array([[0.0, 0, 0], [1, 0, 0]]),
-                      m=np.ones(2), ids=np.arange(2))
-        system = _Oscillator(omega, nu)
-        system.accelerate(state)
-        integrator(state, system, dt)
-        one_step = np.array([[state.x[0, 0], state.x[1, 0]], [state.v[0, 0], state.v[1, 0]]])
-        return float(np.max(np.abs(np.linalg.eigvals(one_step))))
-
-    def stable(dt):
-        return radius(dt) <= 1.0 + 1e-12
-
-    scan = np.geomspace(1e-4, 1e4, 400) / omega
-    unstable = next((k for k, dt in enumerate(scan) if not stable(dt)), None)
-    if unstable is None:
-        return math.inf
-    if unstable == 0:
-        return 0.0
-    lo, hi = scan[unstable - 1], scan[unstable]
-    for _ in range(50):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
-    return float(lo)
-
-
 # Fixed-dt leapfrog runs of the sheet's star lose their energy (> 10 % by t = 10) from
 # 0.63-0.70 times the smallest pressure time scale on (h = 0.1-0.3, K = 0.1-1; README,
 # "Numerical stability"): the estimate takes half of it.
@@ -162,24 +119,17 @@ PRESSURE_SCALE_SAFETY = 0.5
 
 def stability_report(scene, effects, state):
     """(limit, term): the estimated largest stable fixed dt and what sets it. An effect's
-    stability limit where it knows one (gravity), else PRESSURE_SCALE_SAFETY times its
-    time scales (pressure's sound crossing and acceleration scales); a drag is
+    stability limit for the scene's integrator and drag where it knows one (gravity),
+    else PRESSURE_SCALE_SAFETY times its time scales (pressure's sound crossing and acceleration scales); a drag is
     integrated exactly and sets none."""
     limits = {}
+    integrator, drag_rate = scene.time["integrator"], sum(e.drag_rate for e in effects)
     for effect in effects:
         if effect.drag_rate > 0.0:
             continue
-        known = effect.stability_limits()
+        known = effect.stability_limits(integrator, drag_rate)
         limits.update(known if known else {f"{PRESSURE_SCALE_SAFETY:g} x {term}": PRESSURE_SCALE_SAFETY * scale
                                            for term, scale in effect.time_scales(state).items()})
-    gravity = next((e for e in effects if e.name == "linear_gravity"), None)
-    if gravity is not None:
-        # the effect's 2/sqrt(lambda) is the leapfrog's bound on an undamped oscillator;
-        # measure the chosen integrator's own bound, with the scene's damping
-        limits = {k: v for k, v in limits.items() if not k.startswith("gravity")}
-        name = scene.time["integrator"]
-        limits[f"gravity ({name} on x'' = -lambda x - nu v)"] = oscillator_limit(
-            INTEGRATORS[name], math.sqrt(gravity.lam), sum(e.drag_rate for e in effects))
     if not limits:
         return math.inf, None
     term = min(limits, key=limits.get)

@@ -13,6 +13,7 @@ from math import sqrt
 import numpy as np
 from numba import njit, prange
 
+from toystar.integrators import INTEGRATORS, oscillator_limit
 from toystar.kernels import KERNEL_HELP, KERNELS
 from toystar.neighbours import PARALLEL_MIN_PARTICLES, VerletList, scatter_sorted, scatter_sorted_parallel
 from toystar.polytrope import linear_gravity_constant
@@ -49,8 +50,9 @@ class Effect:
         """{description: seconds}: the scales an adaptive step must resolve."""
         return {}
 
-    def stability_limits(self):
-        """{description: largest stable dt} for a fixed step, where one is known up front."""
+    def stability_limits(self, integrator, drag_rate):
+        """{description: largest stable dt} of a fixed step with `integrator` (a name) under
+        the scene's total linear drag, where one is known up front."""
         return {}
 
     def restart_data(self):
@@ -204,10 +206,11 @@ class LinearGravity(Effect):
     def time_scales(self, state):
         return {"gravity 1/sqrt(lambda)": 1.0 / sqrt(self.lam)}
 
-    def stability_limits(self):
-        # the leapfrog stays bounded on x'' = -lambda x for dt sqrt(lambda) < 2; the driver
-        # replaces this by the chosen integrator's own limit (driver.oscillator_limit)
-        return {"gravity 2/sqrt(lambda)": 2.0 / sqrt(self.lam)}
+    def stability_limits(self, integrator, drag_rate):
+        # the integrator's own bound on x'' = -lambda x - nu v (leapfrog: 2/sqrt(lambda)
+        # without drag), from its one-step map
+        limit = oscillator_limit(INTEGRATORS[integrator], sqrt(self.lam), drag_rate)
+        return {f"gravity ({integrator} on x'' = -lambda x - nu v)": limit}
 
 
 class Damping(Effect):

@@ -10,14 +10,17 @@ right overdamped drift v -> a/rate. Without drag the kicks are the plain v += t 
 On entry and on exit state.a holds the acceleration at state.x.
 """
 
+import math
 from math import exp, expm1
 
+import numpy as np
 from numba import njit, prange
 
 # Below PARALLEL_MIN_PARTICLES a serial loop is faster than a parallel launch; each
 # element is computed by the same expression either way, so the choice never changes
 # a result.
 from toystar.neighbours import PARALLEL_MIN_PARTICLES
+from toystar.state import State
 
 _CHUNK = 4096
 
@@ -112,5 +115,46 @@ def yoshida4(state, system, dt):
 
 
 INTEGRATORS = {"leapfrog": leapfrog, "euler": euler, "yoshida4": yoshida4}
-FORCE_PASSES = {"leapfrog": 1, "euler": 1, "yoshida4": 3}
-ORDER = {"leapfrog": 2, "euler": 1, "yoshida4": 4}
+
+
+class _Oscillator:
+    """x'' = -omega^2 x with a drag a = -nu v, as the integrators see a System."""
+
+    def __init__(self, omega, nu):
+        self.omega2 = omega * omega
+        self.drag_rate = nu
+
+    def accelerate(self, state):
+        np.multiply(state.x, -self.omega2, out=state.a)
+
+
+def oscillator_limit(integrator, omega, nu):
+    """The largest dt for which `integrator` keeps x'' = -omega^2 x - nu v bounded: the
+    spectral radius of its one-step map stays <= 1. Found by a scan of omega dt from 1e-4
+    to 1e4 (the first instability, for stability regions need not be intervals) refined
+    by bisection; 0 when the integrator amplifies the oscillation at every dt (explicit
+    Euler without damping), inf when it is stable over the whole scan."""
+    def radius(dt):
+        # the one-step map's columns: the images of (x, v) = (1, 0) and (0, 1)
+        state = State(x=np.array([[1.0, 0, 0], [0, 0, 0]]), v=np.array([[0.0, 0, 0], [1, 0, 0]]),
+                      m=np.ones(2), ids=np.arange(2))
+        system = _Oscillator(omega, nu)
+        system.accelerate(state)
+        integrator(state, system, dt)
+        one_step = np.array([[state.x[0, 0], state.x[1, 0]], [state.v[0, 0], state.v[1, 0]]])
+        return float(np.max(np.abs(np.linalg.eigvals(one_step))))
+
+    def stable(dt):
+        return radius(dt) <= 1.0 + 1e-12
+
+    scan = np.geomspace(1e-4, 1e4, 400) / omega
+    unstable = next((k for k, dt in enumerate(scan) if not stable(dt)), None)
+    if unstable is None:
+        return math.inf
+    if unstable == 0:
+        return 0.0
+    lo, hi = scan[unstable - 1], scan[unstable]
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return float(lo)
