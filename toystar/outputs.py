@@ -68,18 +68,19 @@ class RunFolder:
             unique.append(snap)
         return unique
 
-    def final_path(self):
-        final = self.path / "final.hdf5"
-        if not final.is_file():
-            raise InputError(f"{self.path}: no final.hdf5; the run has not finished "
+    def _finished_file(self, name):
+        """The path of a file a run writes only when it finishes."""
+        path = self.path / name
+        if not path.is_file():
+            raise InputError(f"{self.path}: no {name}; the run has not finished "
                              f"(continue it with 'toystar run --resume {self.path}')")
-        return final
+        return path
+
+    def final_path(self):
+        return self._finished_file("final.hdf5")
 
     def summary(self):
-        path = self.path / "summary.json"
-        if not path.is_file():
-            raise InputError(f"{self.path}: no summary.json; the run has not finished "
-                             f"(continue it with 'toystar run --resume {self.path}')")
+        path = self._finished_file("summary.json")
         try:
             return json.loads(path.read_text())
         except json.JSONDecodeError as exc:
