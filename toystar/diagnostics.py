@@ -7,61 +7,81 @@ from numba import njit, prange
 from toystar.neighbours import PARALLEL_MIN_PARTICLES
 from toystar.polytrope import analytic_density
 
+# the sums run over fixed chunks of particles whose partial sums are added in chunk
+# order: the same figures on any number of threads, serial or parallel
+SUM_CHUNK = 4096
+
 
 @njit(cache=True)
-def _first_non_finite_serial(x, v, a):
-    for i in range(x.shape[0]):
-        s = 0.0
-        for d in range(3):
-            s += x[i, d] * 0.0 + v[i, d] * 0.0 + a[i, d] * 0.0  # NaN/Inf survive * 0
-        if s != 0.0:
-            return i
-    return -1
+def _moment_rows(x, v, m, lo, hi, out):
+    for i in range(lo, hi):
+        out[0] += m[i]
+        out[1] += m[i] * x[i, 0]
+        out[2] += m[i] * x[i, 1]
+        out[3] += m[i] * x[i, 2]
+        out[4] += m[i] * v[i, 0]
+        out[5] += m[i] * v[i, 1]
+        out[6] += m[i] * v[i, 2]
+        out[7] += 0.5 * m[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
+
+
+@njit(cache=True)
+def _outer2_rows(x, cx, cy, cz, lo, hi):
+    outer2 = 0.0
+    for i in range(lo, hi):
+        outer2 = max(outer2, (x[i, 0] - cx) ** 2 + (x[i, 1] - cy) ** 2 + (x[i, 2] - cz) ** 2)
+    return outer2
+
+
+@njit(cache=True)
+def _chunk(c, n):
+    return c * SUM_CHUNK, min(n, (c + 1) * SUM_CHUNK)
+
+
+@njit(cache=True)
+def _mass_moments_serial(x, v, m):
+    n = x.shape[0]
+    nchunks = (n + SUM_CHUNK - 1) // SUM_CHUNK
+    partial = np.zeros((nchunks, 8))
+    for c in range(nchunks):
+        _moment_rows(x, v, m, *_chunk(c, n), partial[c])
+    total = _ordered_sum(partial)
+    cx, cy, cz = total[1] / total[0], total[2] / total[0], total[3] / total[0]
+    outer2 = 0.0
+    for c in range(nchunks):
+        outer2 = max(outer2, _outer2_rows(x, cx, cy, cz, *_chunk(c, n)))
+    return np.array([cx, cy, cz]), total[4:7].copy(), total[7], np.sqrt(outer2)
 
 
 @njit(parallel=True, cache=True)
-def _first_non_finite_parallel(x, v, a):
+def _mass_moments_parallel(x, v, m):
     n = x.shape[0]
-    bad = np.full(n, False)
-    for i in prange(n):
-        s = 0.0
-        for d in range(3):
-            s += x[i, d] * 0.0 + v[i, d] * 0.0 + a[i, d] * 0.0
-        bad[i] = s != 0.0
-    for i in range(n):
-        if bad[i]:
-            return i
-    return -1
-
-
-def first_non_finite(x, v, a):
-    """Index of the first particle with a NaN or Inf in x, v or a, or -1 if none
-    (serial below PARALLEL_MIN_PARTICLES, where a parallel launch costs more than the check)."""
-    if x.shape[0] >= PARALLEL_MIN_PARTICLES:
-        return _first_non_finite_parallel(x, v, a)
-    return _first_non_finite_serial(x, v, a)
+    nchunks = (n + SUM_CHUNK - 1) // SUM_CHUNK
+    partial = np.zeros((nchunks, 8))
+    for c in prange(nchunks):
+        _moment_rows(x, v, m, *_chunk(c, n), partial[c])
+    total = _ordered_sum(partial)
+    cx, cy, cz = total[1] / total[0], total[2] / total[0], total[3] / total[0]
+    outer2 = np.zeros(nchunks)
+    for c in prange(nchunks):
+        outer2[c] = _outer2_rows(x, cx, cy, cz, *_chunk(c, n))
+    return np.array([cx, cy, cz]), total[4:7].copy(), total[7], np.sqrt(outer2.max())
 
 
 @njit(cache=True)
+def _ordered_sum(partial):
+    total = np.zeros(partial.shape[1])
+    for c in range(partial.shape[0]):
+        total += partial[c]
+    return total
+
+
 def _mass_moments(x, v, m):
-    """One serial pass (a fixed summation order, so any thread count gives the same
-    figures): centre of mass (3,), momentum (3,), kinetic energy, and a second pass
-    for the largest distance from the centre of mass."""
-    mass = mx = my = mz = px = py = pz = kinetic = 0.0
-    for i in range(x.shape[0]):
-        mass += m[i]
-        mx += m[i] * x[i, 0]
-        my += m[i] * x[i, 1]
-        mz += m[i] * x[i, 2]
-        px += m[i] * v[i, 0]
-        py += m[i] * v[i, 1]
-        pz += m[i] * v[i, 2]
-        kinetic += 0.5 * m[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
-    cx, cy, cz = mx / mass, my / mass, mz / mass
-    outer2 = 0.0
-    for i in range(x.shape[0]):
-        outer2 = max(outer2, (x[i, 0] - cx) ** 2 + (x[i, 1] - cy) ** 2 + (x[i, 2] - cz) ** 2)
-    return np.array([cx, cy, cz]), np.array([px, py, pz]), kinetic, np.sqrt(outer2)
+    """Centre of mass (3,), momentum (3,), kinetic energy, and (a second pass) the largest
+    distance from the centre of mass."""
+    if x.shape[0] >= PARALLEL_MIN_PARTICLES:
+        return _mass_moments_parallel(x, v, m)
+    return _mass_moments_serial(x, v, m)
 
 
 def energies(state, effects, kinetic=None):

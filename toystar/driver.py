@@ -20,13 +20,13 @@ import numpy as np
 
 from toystar import __version__
 from toystar.config import dump_toml, load_scene, parse_scene, resolve_scene
-from toystar.diagnostics import density_error, energies, first_non_finite, moments
-from toystar.effects import build_effects
+from toystar.diagnostics import density_error, energies, moments
+from toystar.effects import System, build_effects
 from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
 from toystar.integrators import INTEGRATORS
 from toystar.particles import atomic_write, read_particles, write_particles
 from toystar.polytrope import sample_ball
-from toystar.snapshots import load_snapshot, write_snapshot
+from toystar.snapshots import SnapshotWriter, load_snapshot
 from toystar.source import source_digest
 from toystar.state import State
 
@@ -39,24 +39,6 @@ class Interrupted(ToystarError):
     """SIGINT or SIGTERM: the current state was saved."""
 
     exit_code = 130
-
-
-class System:
-    """The effects a scene names, as the integrators see them."""
-
-    def __init__(self, effects):
-        self.effects = effects
-        self.drag_rate = sum(e.drag_rate for e in effects)
-        self.force_passes = 0
-
-    def accelerate(self, state):
-        state.a.fill(0.0)
-        for effect in self.effects:
-            effect.accelerate(state, state.a)
-        self.force_passes += 1
-
-    def find(self, name):
-        return next((e for e in self.effects if e.name == name), None)
 
 
 @dataclass
@@ -148,28 +130,28 @@ class Run:
         self.integrator = INTEGRATORS[scene.time["integrator"]]
         self.progress = progress
         self.diagnostics = []
+        self._rows_written = 0  # rows of self.diagnostics already in diagnostics.csv
         self.diagnostics_every = None  # steps between diagnostics rows, fixed for the whole run
         self.stop_signal = None
-        pressure = self.system.find("pressure")
-        gravity = self.system.find("linear_gravity")
-        self.h = pressure.h if pressure else None
-        self.lam = gravity.lam if gravity else None
+        # what the effects say of the run: h (the kernel's support), lambda (the
+        # linear gravity an equilibrium profile needs), or neither
+        self.attributes = self.system.attributes()
+        self.h = self.attributes.get("h")
+        self.lam = self.attributes.get("lambda")
+        self.writer = SnapshotWriter(scene, scene_text, self.lam)
 
     # -- outputs -----------------------------------------------------------------
     def extras(self, state):
-        pressure = self.system.find("pressure")
-        u = None
-        if pressure is not None and "density" in state.fields:
-            u = pressure.K * state.fields["density"] ** (pressure.gamma - 1) / (pressure.gamma - 1)
-        restart = {}
+        fields, restart = {}, {}
         for effect in self.effects:
+            fields.update(effect.snapshot_fields(state))
             restart.update(effect.restart_data())
         if self.diagnostics_every is not None:
             restart["diagnostics_every"] = np.int64(self.diagnostics_every)
-        return {"lambda": self.lam, "h": self.h, "internal_energy": u, "restart": restart}
+        return {"lambda": self.lam, "h": self.h, "fields": fields, "restart": restart}
 
     def snapshot(self, state, name):
-        write_snapshot(self.outdir / name, state, self.scene, self.scene_text, self.extras(state))
+        self.writer.write(self.outdir / name, state, self.extras(state))
 
     def record(self, state):
         with np.errstate(over="ignore", invalid="ignore"):  # a run blowing up records inf
@@ -191,25 +173,40 @@ class Run:
             self.diagnostics_every = max(1, round(t_end / (self._dt_guess(state) * 400)))
 
     def read_diagnostics(self, upto_step):
-        """Take back the rows of diagnostics.csv up to a step (for a resumed run)."""
+        """Take back the rows of diagnostics.csv up to a step (for a resumed run); a line
+        cut short by a killed run is skipped. The next write rewrites the file."""
         path = self.outdir / "diagnostics.csv"
         if not path.exists():
             return
         lines = path.read_text().splitlines()
         keys = lines[0].split(",")
         for line in lines[1:]:
-            row = {k: int(v) if k == "step" else float(v) for k, v in zip(keys, line.split(","))}
+            values = line.split(",")
+            try:
+                row = {k: int(v) if k == "step" else float(v) for k, v in zip(keys, values, strict=True)}
+            except ValueError:
+                continue
             if row["step"] <= upto_step:
                 self.diagnostics.append(row)
+        self._rows_written = 0
 
     def write_diagnostics(self):
+        """diagnostics.csv: written whole (atomically) the first time, then the new rows
+        are appended (rewriting it at every snapshot cost O(rows x snapshots))."""
+        path = self.outdir / "diagnostics.csv"
         keys = list(self.diagnostics[0])
-        with atomic_write(self.outdir / "diagnostics.csv") as tmp:
-            with open(tmp, "w") as f:
-                f.write(",".join(keys) + "\n")
-                for row in self.diagnostics:
-                    f.write(",".join(repr(row[k]) if isinstance(row[k], int) else f"{row[k]:.12g}"
-                                     for k in keys) + "\n")
+
+        def lines(rows):
+            return "".join(",".join(repr(row[k]) if isinstance(row[k], int) else f"{row[k]:.12g}"
+                                    for k in keys) + "\n" for row in rows)
+
+        if self._rows_written == 0 or not path.exists():
+            with atomic_write(path) as tmp:
+                tmp.write_text(",".join(keys) + "\n" + lines(self.diagnostics))
+        else:
+            with open(path, "a") as f:
+                f.write(lines(self.diagnostics[self._rows_written:]))
+        self._rows_written = len(self.diagnostics)
 
     # -- the loop ------------------------------------------------------------------
     def _on_signal(self, signum, frame):
@@ -235,13 +232,12 @@ class Run:
                 landing = target - state.t <= dt * (1.0 + 1e-6)
                 if landing:
                     dt = target - state.t
-                np.copyto(backup.x, state.x)  # backup.a is recomputed from x on a failure
-                np.copyto(backup.v, state.v)
+                # the integrator copies x and v into the backup in its first pass (backup.a
+                # is recomputed from x on a failure) and checks them in its last
                 backup.t, backup.step = state.t, state.step
-                self.integrator(state, self.system, dt)
+                bad = self.integrator(state, self.system, dt, backup)
                 state.step += 1
                 state.t = target if landing else state.t + dt
-                bad = first_non_finite(state.x, state.v, state.a)
                 if bad >= 0:
                     self._numerical_failure(state, backup, bad)
                 if state.step % self.diagnostics_every == 0:
@@ -348,8 +344,7 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None):
     state = make_initial_state(scene)
     run = Run(scene, text, outdir, progress)
     # everything that can fail on the input comes before the first byte of output
-    run.system.accelerate(state)
-    bad = first_non_finite(state.x, state.v, state.a)
+    bad = run.system.accelerate(state)
     if bad >= 0:
         raise NumericalError(f"the initial state already has a non-finite position, velocity or "
                              f"acceleration (particle id {state.ids[bad]}): check [star], the "
@@ -436,13 +431,9 @@ def summarize(run, state, compute, steps):
         "outer_radius": outer, "force_passes": run.system.force_passes,
         "code_version": __version__, "source_digest": source_digest(),
     }
-    pressure = run.system.find("pressure")
-    if pressure is not None:
-        summary["central_density"] = float(np.max(state.fields["density"]))
-        summary["pair_evaluations"] = pressure.pair_evaluations
-        if pressure.verlet is not None:
-            summary["neighbour_list_builds"] = pressure.verlet.builds
-    if pressure is not None and run.lam is not None:  # an equilibrium to compare with
+    for effect in run.effects:
+        summary.update(effect.summary_entries(state))
+    if "density" in state.fields and run.lam is not None:  # an equilibrium to compare with
         r_max = 0.8 * scene.star["R"]
         rms, mx = density_error(state.x, state.fields["density"], scene.star, run.lam, r_max)
         summary.update(density_rms_error=rms, density_max_error=mx, density_error_radius=r_max)

@@ -2,17 +2,26 @@
 and run, so a scene without ``pressure`` does no density sum and no neighbour search.
 
 An effect is one small class: its equation and parameters in its docstring and
-``params``, an ``accelerate`` that adds its position-dependent acceleration, and,
-for a linear drag a = -rate v, a ``drag_rate`` the integrators' kicks solve exactly
-(v' = a - rate v at fixed a), which is stable for any rate dt. To add an effect, write the
-class and add it to ``REGISTRY``; the integrators and the driver never name effects.
+``params``. It acts through any of three terms, a = field(x) - k x - rate v:
+
+* ``accelerate(state, a)`` adds a position-dependent acceleration (the pressure force);
+* ``spring_constant`` k of a linear restoring force a = -k x (the linear gravity);
+* ``drag_rate`` of a linear drag a = -rate v (the damping).
+
+The integrators apply the two linear terms inside their own passes over the particles
+(the drag solved exactly, v' = a - rate v at fixed a, stable for any rate dt), so a
+scene of linear effects costs two passes a step. An effect also says what it adds to
+the outputs: ``attributes`` (scalars such as h or lambda), ``snapshot_fields`` (the
+per-particle datasets) and ``summary_entries``. To add an effect, write the class and
+add it to ``REGISTRY``; the integrators and the driver never name effects.
 """
 
 from math import sqrt
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
+from toystar import integrators
 from toystar.integrators import INTEGRATORS, oscillator_limit
 from toystar.kernels import KERNEL_HELP, KERNELS
 from toystar.neighbours import PARALLEL_MIN_PARTICLES, VerletList, scatter_sorted, scatter_sorted_parallel
@@ -28,19 +37,20 @@ from toystar.sph import (
 
 
 class Effect:
-    """Base: no acceleration, no drag, no energy, no time scale."""
+    """Base: no acceleration, no drag, no energy, no time scale, nothing in the outputs."""
 
     name = ""
     summary = ""
     equation = ""
     params: dict = {}
-    drag_rate = 0.0
+    drag_rate = 0.0  # a = -drag_rate v
+    spring_constant = 0.0  # a = -spring_constant x
+    # accelerate(state, a): add the effect's position-dependent acceleration at state.x
+    # to a (N, 3); None for an effect that acts only through its linear terms
+    accelerate = None
 
     def __init__(self, values, star):
         self.values = values
-
-    def accelerate(self, state, a):
-        """Add this effect's acceleration at state.x to a (N, 3)."""
 
     def energies(self, state):
         """{name: energy} this effect stores (potential, internal)."""
@@ -55,12 +65,61 @@ class Effect:
         the scene's total linear drag, where one is known up front."""
         return {}
 
+    def attributes(self):
+        """{name: scalar} describing the run in its outputs (snapshot Parameters, summary)."""
+        return {}
+
+    def snapshot_fields(self, state):
+        """{dataset name: (N,) array} for the snapshots' PartType0 group."""
+        return {}
+
+    def summary_entries(self, state):
+        """{key: value} for summary.json at the end of a run."""
+        return {}
+
     def restart_data(self):
         """Arrays a resumed run needs to continue bit for bit."""
         return {}
 
     def restore(self, data):
         pass
+
+
+class System:
+    """The scene's effects as the integrators see them: the linear terms summed into
+    ``spring_constant`` and ``drag_rate``, the rest as one field acceleration."""
+
+    def __init__(self, effects):
+        self.effects = effects
+        self.drag_rate = sum(e.drag_rate for e in effects)
+        self.spring_constant = sum(e.spring_constant for e in effects)
+        self.field_effects = [e for e in effects if e.accelerate is not None]
+        self.force_passes = 0  # acceleration evaluations
+
+    def field_acceleration(self, state):
+        """state.a <- the sum of the effects' field accelerations at state.x; False (and
+        state.a left alone) when no effect has one."""
+        self.force_passes += 1
+        if not self.field_effects:
+            return False
+        state.a.fill(0.0)
+        for effect in self.field_effects:
+            effect.accelerate(state, state.a)
+        return True
+
+    def accelerate(self, state):
+        """state.a <- the whole acceleration at state.x (drag excluded); returns the first
+        particle with a non-finite x, v or a, or -1."""
+        return integrators.accelerate(state, self)
+
+    def attributes(self):
+        out = {}
+        for effect in self.effects:
+            out.update(effect.attributes())
+        return out
+
+    def find(self, name):
+        return next((e for e in self.effects if e.name == name), None)
 
 
 class Pressure(Effect):
@@ -123,9 +182,27 @@ class Pressure(Effect):
         scatter(nl.perm, rho_s, p_s, c_s, a_s, self.rho, self.p, self.c, a)
         self.pair_evaluations += 2 * nl.pairs
 
+    def internal_energy(self):
+        """u = K rho^(gamma - 1) / (gamma - 1) per unit mass."""
+        return self.K * self.rho ** (self.gamma - 1.0) / (self.gamma - 1.0)
+
     def energies(self, state):
-        u = self.K * self.rho ** (self.gamma - 1.0) / (self.gamma - 1.0)
-        return {"internal": float(np.sum(state.m * u))}
+        return {"internal": float(np.sum(state.m * self.internal_energy()))}
+
+    def attributes(self):
+        return {"h": self.h}
+
+    def snapshot_fields(self, state):
+        if self.rho is None:
+            return {}
+        return {"Density": self.rho, "Pressure": self.p, "SoundSpeed": self.c,
+                "InternalEnergy": self.internal_energy(), "SmoothingLength": np.full(state.n, self.h)}
+
+    def summary_entries(self, state):
+        out = {"central_density": float(np.max(self.rho)), "pair_evaluations": self.pair_evaluations}
+        if self.verlet is not None:
+            out["neighbour_list_builds"] = self.verlet.builds
+        return out
 
     def time_scales(self, state):
         speed = self.c + np.sqrt(np.sum(state.v ** 2, axis=1))
@@ -145,29 +222,6 @@ class Pressure(Effect):
         state = {k[len("neighbour_"):]: v for k, v in data.items() if k.startswith("neighbour_")}
         if self.verlet is not None and "reference_positions" in state:
             self.verlet.restore(state)
-
-
-@njit(cache=True)
-def _add_linear_gravity_serial(x, lam, a):
-    for i in range(x.shape[0]):
-        for d in range(3):
-            a[i, d] -= lam * x[i, d]
-
-
-@njit(parallel=True, cache=True)
-def _add_linear_gravity_parallel(x, lam, a):
-    for i in prange(x.shape[0]):
-        for d in range(3):
-            a[i, d] -= lam * x[i, d]
-
-
-def _add_linear_gravity(x, lam, a):
-    # waking the second OpenMP thread costs more than the whole loop below this size
-    # (measured: 95 us a call at N = 1000 in parallel); each element is the same either way
-    if x.shape[0] >= PARALLEL_MIN_PARTICLES:
-        _add_linear_gravity_parallel(x, lam, a)
-    else:
-        _add_linear_gravity_serial(x, lam, a)
 
 
 @njit(cache=True)
@@ -196,9 +250,10 @@ class LinearGravity(Effect):
         super().__init__(values, star)
         lam = values["lambda"]
         self.lam = linear_gravity_constant(star["M"], star["R"], star["K"], star["n"]) if lam == "auto" else lam
+        self.spring_constant = self.lam
 
-    def accelerate(self, state, a):
-        _add_linear_gravity(state.x, self.lam, a)
+    def attributes(self):
+        return {"lambda": self.lam}
 
     def energies(self, state):
         return {"potential": 0.5 * self.lam * _sum_m_r2(state.x, state.m)}

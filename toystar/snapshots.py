@@ -42,6 +42,7 @@ or ``ds = toystar.snapshots.load_with_yt(path)``, which does exactly that. Then 
 ``yt.ProjectionPlot(ds, "z", ("gas", "density")).save()``.
 """
 
+import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,7 +54,6 @@ from toystar.errors import InputError
 from toystar.particles import atomic_write
 from toystar.source import source_digest
 
-FIELD_NAMES = {"density": "Density", "pressure": "Pressure", "sound_speed": "SoundSpeed"}
 UNIT_NAMES = ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)",
               "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)")
 
@@ -75,19 +75,22 @@ def _flatten(prefix, table, out):
     return out
 
 
+def _box_size(state, h):
+    extent = float(np.max(np.abs(state.x))) if state.n else 0.0
+    box = 2.0 * (extent + (h or 0.0))
+    return box if box > 0 else 1.0
+
+
 def _write_header(header, state, h):
     """The standard GADGET Header attributes (see the module docstring)."""
-    n = state.n
-    counts = np.array([n, 0, 0, 0, 0, 0], dtype=np.uint64)
+    counts = np.array([state.n, 0, 0, 0, 0, 0], dtype=np.uint64)
     header.attrs["NumPart_ThisFile"] = counts.astype(np.int32)
     header.attrs["NumPart_Total"] = (counts & 0xFFFFFFFF).astype(np.uint32)
     header.attrs["NumPart_Total_HighWord"] = (counts >> 32).astype(np.uint32)
     header.attrs["MassTable"] = np.zeros(6)
     header.attrs["Time"] = float(state.t)
     header.attrs["Redshift"] = 0.0
-    extent = float(np.max(np.abs(state.x))) if n else 0.0
-    box = 2.0 * (extent + (h or 0.0))
-    header.attrs["BoxSize"] = box if box > 0 else 1.0
+    header.attrs["BoxSize"] = _box_size(state, h)
     header.attrs["NumFilesPerSnapshot"] = 1
     header.attrs["Omega0"] = 0.0
     header.attrs["OmegaLambda"] = 0.0
@@ -98,51 +101,68 @@ def _write_header(header, state, h):
     header.attrs["Dimension"] = 3
 
 
-def write_snapshot(path, state, scene, scene_text, extras):
-    """Write `state` to `path` atomically. `extras` holds derived values the run knows:
-    'lambda' (or None), 'h' (or None), 'internal_energy' (N,) or None, and
-    'restart' {name: array}."""
-    n = state.n
-    with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
-        _write_header(f.create_group("Header"), state, extras.get("h"))
-        units = f.create_group("Units")
-        for name in UNIT_NAMES:
-            units.attrs[name] = 1.0
+def _write_parameters(params, scene, scene_text, lam):
+    flat = _flatten("", {k: v for k, v in scene.raw.items()}, {})
+    flat.update(_flatten("resolved", {"star": scene.star, "time": scene.time,
+                                      "output": scene.output, "initial": scene.initial,
+                                      "effects": scene.effects}, {}))
+    for key, value in flat.items():
+        params.attrs[key] = value
+    params.attrs["lambda"] = lam if lam is not None else np.nan
+    params.attrs["gamma"] = scene.gamma
+    params.attrs["scene_toml"] = scene_text
+    params.attrs["scene_source"] = scene.source
+    params.attrs["code_version"] = f"toystar {__version__}"
+    params.attrs["code_source_sha256"] = source_digest()
 
-        part = f.create_group("PartType0")
-        part["Coordinates"] = state.x
-        part["Velocities"] = state.v
-        part["Acceleration"] = state.a
-        part["Masses"] = state.m
-        part["ParticleIDs"] = state.ids
-        for key, name in FIELD_NAMES.items():
-            if key in state.fields:
-                part[name] = state.fields[key]
-        if extras.get("internal_energy") is not None:
-            part["InternalEnergy"] = extras["internal_energy"]
-        if extras.get("h") is not None:
-            part["SmoothingLength"] = np.full(n, extras["h"])
 
-        params = f.create_group("Parameters")
-        flat = _flatten("", {k: v for k, v in scene.raw.items()}, {})
-        flat.update(_flatten("resolved", {"star": scene.star, "time": scene.time,
-                                          "output": scene.output, "initial": scene.initial,
-                                          "effects": scene.effects}, {}))
-        for key, value in flat.items():
-            params.attrs[key] = value
-        params.attrs["lambda"] = extras["lambda"] if extras.get("lambda") is not None else np.nan
-        params.attrs["gamma"] = scene.gamma
-        params.attrs["scene_toml"] = scene_text
-        params.attrs["scene_source"] = scene.source
-        params.attrs["code_version"] = f"toystar {__version__}"
-        params.attrs["code_source_sha256"] = source_digest()
+class SnapshotWriter:
+    """Writes the snapshots of one run. The groups every snapshot shares (Header,
+    Units, Parameters: some 70 attributes) are built once in an in-memory HDF5 file and
+    copied into each snapshot by HDF5 itself; set one by one from Python they cost 4 ms
+    a snapshot, a fifth of the production run's compute time."""
 
-        toy = f.create_group("Toystar")
-        toy.attrs["step"] = int(state.step)
-        toy.attrs["time"] = float(state.t)
-        restart = toy.create_group("RestartData")
-        for key, value in extras.get("restart", {}).items():
-            restart[key] = value
+    def __init__(self, scene, scene_text, lam):
+        self.scene, self.scene_text, self.lam = scene, scene_text, lam
+        self._template = None
+
+    def _shared(self, state, h):
+        if self._template is None or self._template["Header"].attrs["NumPart_ThisFile"][0] != state.n:
+            self._template = h5py.File(io.BytesIO(), "w")
+            _write_header(self._template.create_group("Header"), state, h)
+            units = self._template.create_group("Units")
+            for name in UNIT_NAMES:
+                units.attrs[name] = 1.0
+            _write_parameters(self._template.create_group("Parameters"), self.scene, self.scene_text,
+                              self.lam)
+        return self._template
+
+    def write(self, path, state, extras):
+        """Write `state` to `path` atomically. `extras` holds derived values the run knows:
+        'h' (or None), 'fields' {PartType0 dataset name: (N,) array} (the effects'
+        snapshot_fields) and 'restart' {name: array}."""
+        template = self._shared(state, extras.get("h"))
+        with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
+            for group in ("Header", "Units", "Parameters"):
+                template.copy(template[group], f, group)
+            f["Header"].attrs.modify("Time", float(state.t))
+            f["Header"].attrs.modify("BoxSize", _box_size(state, extras.get("h")))
+
+            part = f.create_group("PartType0")
+            part["Coordinates"] = state.x
+            part["Velocities"] = state.v
+            part["Acceleration"] = state.a
+            part["Masses"] = state.m
+            part["ParticleIDs"] = state.ids
+            for name, values in extras.get("fields", {}).items():
+                part[name] = values
+
+            toy = f.create_group("Toystar")
+            toy.attrs["step"] = int(state.step)
+            toy.attrs["time"] = float(state.t)
+            restart = toy.create_group("RestartData")
+            for key, value in extras.get("restart", {}).items():
+                restart[key] = value
 
 
 @dataclass
