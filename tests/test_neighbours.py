@@ -14,10 +14,13 @@ from toystar.neighbours import (
 from toystar.polytrope import sample_ball
 
 
-def pair_set(perm, start, index):
+def pair_set(perm, start, end, index, totals=None):
     """The list's pairs in the original particle numbering."""
-    return {(int(perm[k]), int(perm[j])) for k in range(len(start) - 1)
-            for j in index[start[k]:start[k + 1]]}
+    return {(int(perm[k]), int(perm[j])) for k in range(len(start)) for j in index[start[k]:end[k]]}
+
+
+def rows(perm, start, end, index, totals=None):
+    return [index[start[k]:end[k]].tolist() for k in range(len(start))]
 
 
 def reference_pairs(x, radius):
@@ -30,12 +33,16 @@ def test_cell_list_finds_exactly_the_brute_force_pairs(radius):
     # 0.03: the ball spans 50 cells, far more than the grid period of 8, so cells alias
     # onto shared buckets; 2.0: every pair is a neighbour
     x, _, _ = sample_ball(1500 if radius < 1 else 400, 0.75, 2.0, seed=1)
-    perm, start, index = build_verlet_list(x, radius)
-    counted_first = build_verlet_list(x, radius, single_pass_max=0)  # the large-N way
-    assert all(np.array_equal(u, w) for u, w in zip((perm, start, index), counted_first))
-    fast = pair_set(perm, start, index)
+    built = build_verlet_list(x, radius)
+    perm, start, end, index, totals = built
+    # written in one pass into the room a previous build's totals give each chunk, or
+    # (too little room: half the totals) counted again: the same rows
+    for previous in (totals, totals // 2):
+        again = build_verlet_list(x, radius, previous)
+        assert np.array_equal(again[0], perm) and rows(*again) == rows(*built)
+    fast = pair_set(*built)
     assert fast == reference_pairs(x, radius)
-    assert len(fast) == len(index)  # no pair twice
+    assert len(fast) == totals.sum() == np.sum(end - start)  # no pair twice
     assert all((j, i) in fast for i, j in fast)  # symmetric
     assert sorted(perm) == list(range(len(x)))
 
@@ -53,9 +60,10 @@ def test_cell_order_puts_close_particles_close_in_memory():
     """Neighbours in space sit near each other in the sorted order, which is what keeps
     the memory traffic per particle flat at large N."""
     x, _, _ = sample_ball(20000, 0.75, 2.0, seed=5)
-    _, start, index = build_verlet_list(x, 0.05)
-    k = np.repeat(np.arange(len(x)), np.diff(start))
-    sorted_gap = np.median(np.abs(index.astype(np.int64) - k))
+    _, start, end, index, _ = build_verlet_list(x, 0.05)
+    k = np.repeat(np.arange(len(x)), end - start)
+    j = np.concatenate([index[start[q]:end[q]] for q in range(len(x))]).astype(np.int64)
+    sorted_gap = np.median(np.abs(j - k))
     random_gap = len(x) / 3  # median |i - j| of two random indices
     assert grid_period(len(x)) ** 3 * 2 >= len(x)
     assert sorted_gap < random_gap / 20
@@ -65,7 +73,7 @@ def test_list_is_a_function_of_the_positions_alone(rng):
     x, _, _ = sample_ball(800, 0.75, 2.0, seed=3)
     a = build_verlet_list(x, 0.25)
     b = build_verlet_list(x.copy(), 0.25)
-    assert all(np.array_equal(u, w) for u, w in zip(a, b))
+    assert np.array_equal(a[0], b[0]) and rows(*a) == rows(*b)
 
 
 def test_verlet_list_rebuilds_only_after_half_the_skin():
@@ -93,8 +101,9 @@ def test_restored_list_equals_the_original():
     saved = {k: np.array(v) for k, v in nl.state().items()}
     again = VerletList(h=0.2, skin_fraction="auto")
     again.restore(saved)
-    for name in ("perm", "start", "index", "skin", "built_at"):
+    for name in ("perm", "skin", "built_at"):
         assert np.array_equal(getattr(nl, name), getattr(again, name)), name
+    assert [r.tolist() for r in nl.rows()] == [r.tolist() for r in again.rows()]
     assert nl.skin != 0.25 * 0.2
 
 

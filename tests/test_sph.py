@@ -30,10 +30,10 @@ def fast_sums(x, m, h, kernel, skin=0.25, K=0.1, gamma=2.0):
     nl.update(x, m)
     n = len(m)
     rho_s, p_s, c_s, p_over_rho2 = (np.empty(n) for _ in range(4))
-    density_pass(nl.X, nl.Y, nl.Z, nl.m, h, kernel, nl.start, nl.index, K, gamma,
+    density_pass(nl.X, nl.Y, nl.Z, nl.m, h, kernel, nl.start, nl.end, nl.index, K, gamma,
                  rho_s, p_s, c_s, p_over_rho2)
     a_s = np.empty_like(x)
-    force_pass(nl.X, nl.Y, nl.Z, nl.m, p_over_rho2, h, kernel, nl.start, nl.index, a_s)
+    force_pass(nl.X, nl.Y, nl.Z, nl.m, p_over_rho2, h, kernel, nl.start, nl.end, nl.index, a_s)
     rho, p, c, a = np.empty(n), np.empty(n), np.empty(n), np.zeros_like(x)
     scatter_sorted(nl.perm, rho_s, p_s, c_s, a_s, rho, p, c, a)
     return rho, p, c, a

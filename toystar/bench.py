@@ -134,7 +134,7 @@ def scaling(n, steps):
         nl.build(state.x, state.step)
         builds.append(time.perf_counter() - t0)
     nl.update(state.x, state.m, state.step)
-    within = count_pairs_within(nl.X, nl.Y, nl.Z, nl.start, nl.index, h)
+    within = count_pairs_within(nl.X, nl.Y, nl.Z, nl.start, nl.end, nl.index, h)
     step, force = float(np.median(times)), float(np.median(forces))
     return {"N": n, "h": h, "step": _stats(times), "per_particle_step": step / n,
             "rebuilds_in_timed_steps": rebuilds, "force_evaluation": _stats(forces),

@@ -175,9 +175,9 @@ class Pressure(Effect):
         nl = self.verlet
         nl.update(x, m, state.step)  # also copies x, m into the list's cell order: nl.X, .Y, .Z, .m
         rho_s, p_s, c_s, p_over_rho2, a_s = self._sorted
-        density_pass(nl.X, nl.Y, nl.Z, nl.m, self.h, self.kernel, nl.start, nl.index, self.K,
+        density_pass(nl.X, nl.Y, nl.Z, nl.m, self.h, self.kernel, nl.start, nl.end, nl.index, self.K,
                      self.gamma, rho_s, p_s, c_s, p_over_rho2)
-        force_pass(nl.X, nl.Y, nl.Z, nl.m, p_over_rho2, self.h, self.kernel, nl.start, nl.index, a_s)
+        force_pass(nl.X, nl.Y, nl.Z, nl.m, p_over_rho2, self.h, self.kernel, nl.start, nl.end, nl.index, a_s)
         scatter = scatter_sorted_parallel if state.n >= PARALLEL_MIN_PARTICLES else scatter_sorted
         scatter(nl.perm, rho_s, p_s, c_s, a_s, self.rho, self.p, self.c, a)
         self.pair_evaluations += 2 * nl.pairs

@@ -10,10 +10,13 @@ and the three cells cx-1, cx, cx+1 of a row are one contiguous run of the sorted
 particles, so a particle's 27 neighbouring cells are 9 runs.
 
 Verlet list. For every particle (numbered in cell order), all others closer than
-``radius`` = h + skin, in CSR form: ``index[start[k]:start[k+1]]``, uint32, in the
-fixed order of the runs. It stays valid until some particle has moved more than
-skin/2 from where it was when the list was built (``x_ref``): no pair further apart
-than h + skin can then have come closer than h.
+``radius`` = h + skin, as rows ``index[start[k]:end[k]]`` (uint32) in the fixed order
+of the runs. The rows are written in one pass over the distances into regions of the
+list that each chunk of 256 particles owns, sized from the previous build (so the rows
+need ``end`` as well as ``start``); only the first build, or one where a chunk
+outgrows its room, counts the neighbours first. It stays valid until some particle has
+moved more than skin/2 from where it was when the list was built (``x_ref``): no pair
+further apart than h + skin can then have come closer than h.
 
 Sorting by cell puts particles that are neighbours in space next to each other in
 memory, which is what keeps the cost per particle flat up to N = 10^6 (the SPH loops
@@ -33,11 +36,12 @@ from numba import njit, prange
 # Elementwise loops (gather, scatter, kick, drift) run serially below this many
 # particles: there a parallel launch costs more than the loop itself.
 PARALLEL_MIN_PARTICLES = 20000
-# The list build and the SPH sums run on one thread below this many particles: a pass
-# then takes ~0.1 ms, and waking numba's second OpenMP thread for it costs about as
-# much (measured: the production run took 1.4 s on 2 threads, 1.0 s on one). The
+# The list build and the SPH sums run on one thread below this many particles (below
+# 1000 there are too few chunks to share). At N = 1000 a pass takes ~0.1 ms and runs
+# 1.5 times faster on 2 threads, as long as they are spinning, not asleep (see
+# toystar/__init__.py): the production run takes 0.68 s so, 0.95 s on one thread. The
 # choice depends on N alone, never on the number of threads.
-PARALLEL_SUMS_MIN_PARTICLES = 4000
+PARALLEL_SUMS_MIN_PARTICLES = 1000
 
 
 @njit(cache=True)
@@ -123,36 +127,23 @@ def _gather_candidates(b, X, Y, Z, cell_start, period, CX, CY, CZ, CJ):
 
 
 @njit(cache=True)
-def _distances(k, X, Y, Z, ncand, CX, CY, CZ, d2):
-    """d2[t] = |x_k - x_t|^2 for the candidates: one contiguous loop, vectorised."""
+def _mask_closer(k, X, Y, Z, ncand, CX, CY, CZ, CJ, r2max, mask):
+    """mask[t] = 1 for the candidates closer than sqrt(r2max), k itself excluded; returns
+    how many. A loop without stores that depend on the mask, so it vectorises; computing
+    the mask inside the compaction loop made the build 3 times slower there."""
     xi, yi, zi = X[k], Y[k], Z[k]
-    for t in range(ncand):
-        d2[t] = (xi - CX[t]) ** 2 + (yi - CY[t]) ** 2 + (zi - CZ[t]) ** 2
-
-
-@njit(cache=True)
-def _count_closer(ncand, d2, r2max):
     found = 0
     for t in range(ncand):
-        found += d2[t] < r2max
-    return found - 1  # the particle itself is a candidate, at distance 0
+        close = (np.int64(((xi - CX[t]) ** 2 + (yi - CY[t]) ** 2 + (zi - CZ[t]) ** 2) < r2max)
+                 * np.int64(CJ[t] != k))
+        mask[t] = close
+        found += close
+    return found
 
 
-@njit(cache=True)
-def _write_closer(k, ncand, d2, CJ, r2max, row):
-    """Write the candidates closer than sqrt(r2max), k excluded, into row (room for
-    ncand + 1); return how many. Branch-free: every candidate is stored, and the slot
-    advances only for a neighbour."""
-    o = 0
-    for t in range(ncand):
-        row[o] = CJ[t]
-        o += (d2[t] < r2max) & (CJ[t] != k)
-    return o
-
-
-# a build writes each particle's neighbours in one pass into rows of fixed width when
-# those rows take at most this many entries (64 MiB); beyond, it counts them first
-SINGLE_PASS_MAX_ENTRIES = 1 << 24
+# a build runs over chunks of this many sorted particles (in parallel from
+# PARALLEL_SUMS_MIN_PARTICLES on); each chunk writes its rows into a region of the
+# list of its own
 _BUILD_CHUNK = 256
 
 
@@ -180,77 +171,106 @@ def _most_candidates(cell_start, period):
 
 
 @njit(cache=True)
-def _list_chunk(first, last, X, Y, Z, cell_start, period, bucket, r2max, width, out, start, counts,
-                rows):
-    """The neighbours of the sorted particles first:last. The candidates of a bucket
-    are copied once for all its particles; then each particle's distances to them.
-    With `start` empty, count them into `counts` (and with `rows`, write them there
-    too); else write them at index[start[k]:] (`out` is the list)."""
+def _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index, start, end):
+    """The neighbours of the sorted particles of chunk c. The candidates of a bucket are
+    copied once for all its particles; then each particle's distances to them.
+
+    With `index` empty, only count: end[k] = how many, and return the chunk's total.
+    Else write row k at index[start[k]:end[k]], the rows one after another from
+    base[c]; return the chunk's total, or -1 (rows left unfinished) when they would
+    not fit in its cap[c] entries (one more than the rows: the compaction writes a slot
+    past the row it fills)."""
+    first, last = c * _BUILD_CHUNK, min(X.shape[0], (c + 1) * _BUILD_CHUNK)
     CX = np.empty(width)
     CY = np.empty(width)
     CZ = np.empty(width)
     CJ = np.empty(width, dtype=np.int64)
-    d2 = np.empty(width)
-    row = np.empty(width, dtype=np.uint32)
+    mask = np.empty(width, dtype=np.int64)
+    counting = index.shape[0] == 0
+    o = base[c] if not counting else 0
+    stop = o + cap[c] if not counting else 0
+    total = 0
     ncand = 0
     current = -1
     for k in range(first, last):
         if bucket[k] != current:
             current = bucket[k]
             ncand = _gather_candidates(current, X, Y, Z, cell_start, period, CX, CY, CZ, CJ)
-        _distances(k, X, Y, Z, ncand, CX, CY, CZ, d2)
-        if start.shape[0] == 0 and rows.shape[0] == 0:
-            counts[k] = _count_closer(ncand, d2, r2max)
-        elif start.shape[0] == 0:
-            counts[k] = _write_closer(k, ncand, d2, CJ, r2max, rows[k])
-        else:
-            for t in range(_write_closer(k, ncand, d2, CJ, r2max, row)):
-                out[start[k] + t] = row[t]
+        found = _mask_closer(k, X, Y, Z, ncand, CX, CY, CZ, CJ, r2max, mask)
+        total += found
+        if counting:
+            end[k] = found
+            continue
+        if o + found >= stop:  # the compaction also writes one slot past the row
+            return -1
+        start[k] = o
+        for t in range(ncand):  # branch-free compaction: the slot advances for a neighbour
+            index[o] = CJ[t]
+            o += mask[t]
+        end[k] = o
+    return total
 
 
 @njit(cache=True)
-def _pack_rows(first, last, rows, counts, start, out):
-    for k in range(first, last):
-        for t in range(counts[k]):
-            out[start[k] + t] = rows[k, t]
+def _list_serial(X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index, start, end, totals):
+    for c in range(totals.shape[0]):
+        totals[c] = _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index,
+                                start, end)
+
+
+@njit(parallel=True, cache=True)
+def _list_parallel(X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index, start, end,
+                   totals):
+    for c in prange(totals.shape[0]):
+        totals[c] = _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index,
+                                start, end)
 
 
 @njit(cache=True)
-def _sorted_copy(x, perm):
-    n = x.shape[0]
-    X = np.empty(n)
-    Y = np.empty(n)
-    Z = np.empty(n)
-    for k in range(n):
+def _sorted_copy_rows(x, perm, X, Y, Z, lo, hi):
+    for k in range(lo, hi):
         X[k] = x[perm[k], 0]
         Y[k] = x[perm[k], 1]
         Z[k] = x[perm[k], 2]
+
+
+@njit(parallel=True, cache=True)
+def _sorted_copy_parallel(x, perm, X, Y, Z):
+    n = x.shape[0]
+    chunk = 4096
+    for c in prange((n + chunk - 1) // chunk):
+        _sorted_copy_rows(x, perm, X, Y, Z, c * chunk, min(n, (c + 1) * chunk))
+
+
+def sorted_copy(x, perm):
+    """X[k], Y[k], Z[k] = x[perm[k]]: the positions in cell order."""
+    n = x.shape[0]
+    X, Y, Z = np.empty(n), np.empty(n), np.empty(n)
+    if n >= PARALLEL_MIN_PARTICLES:
+        _sorted_copy_parallel(x, perm, X, Y, Z)
+    else:
+        _sorted_copy_rows(x, perm, X, Y, Z, 0, n)
     return X, Y, Z
 
 
-@njit(parallel=True, cache=True)
-def _list_pass(X, Y, Z, cell_start, period, bucket, r2max, width, out, start, counts, rows):
-    """_list_chunk over all particles, in parallel chunks (each writes its own rows)."""
-    n = X.shape[0]
-    for c in prange((n + _BUILD_CHUNK - 1) // _BUILD_CHUNK):
-        _list_chunk(c * _BUILD_CHUNK, min(n, (c + 1) * _BUILD_CHUNK), X, Y, Z, cell_start, period,
-                    bucket, r2max, width, out, start, counts, rows)
+# a chunk's room in a rebuilt list: this many times its entries in the previous build,
+# plus one candidate set (so that any single particle fits)
+CAPACITY_MARGIN = 1.25
 
 
-@njit(parallel=True, cache=True)
-def _pack_pass(rows, counts, start, out):
-    n = counts.shape[0]
-    for c in prange((n + _BUILD_CHUNK - 1) // _BUILD_CHUNK):
-        _pack_rows(c * _BUILD_CHUNK, min(n, (c + 1) * _BUILD_CHUNK), rows, counts, start, out)
-
-
-def build_verlet_list(x, radius, single_pass_max=SINGLE_PASS_MAX_ENTRIES):
+def build_verlet_list(x, radius, previous_totals=None, out=None):
     """All pairs closer than radius, in cell order.
 
-    x (N, 3) positions. Returns (perm, start, index): the sorted particle k is
-    particle perm[k] of x; its neighbours are the sorted particles
-    index[start[k]:start[k+1]] (uint32; never k itself). The list is the same
-    whichever way it is built (single_pass_max only chooses the way).
+    x (N, 3) positions. Returns (perm, start, end, index, totals): the sorted particle k
+    is particle perm[k] of x; its neighbours are the sorted particles
+    index[start[k]:end[k]] (uint32; never k itself), in a fixed order; totals[c] is
+    the number of entries of build chunk c.
+
+    The rows are written in one pass over the distances when `previous_totals` (the
+    totals of the previous build) says how much room each chunk needs (with
+    CAPACITY_MARGIN), so chunks may leave gaps between them; else, or when a chunk
+    outgrows its room, a first pass counts the neighbours. The rows are the same
+    either way. `out`, the previous list's index array, is reused when large enough.
 
     (Plain Python around small compiled passes: one parallel function holding the
     whole build took 6 s to compile, these take 1.)
@@ -258,34 +278,34 @@ def build_verlet_list(x, radius, single_pass_max=SINGLE_PASS_MAX_ENTRIES):
     x = np.ascontiguousarray(x, dtype=np.float64)
     n = x.shape[0]
     perm, cell_start, period, bucket = sort_into_cells(x, radius)
-    X, Y, Z = _sorted_copy(x, perm)
+    X, Y, Z = sorted_copy(x, perm)
     r2max = radius * radius
     width = _most_candidates(cell_start, period) + 1
-    counts = np.empty(n, dtype=np.int64)
-    no_start = np.empty(0, dtype=np.int64)
-    # small N: one pass over the distances writes each particle's neighbours into a
-    # row of its own, then the rows are packed; large N: count first, write second,
-    # so that no more than the list itself is ever allocated
-    single_pass = n * width <= single_pass_max
-    rows = np.empty((n if single_pass else 0, width), dtype=np.uint32)
-    parallel = n >= PARALLEL_SUMS_MIN_PARTICLES  # by N alone: the list is the same either way
+    nchunks = (n + _BUILD_CHUNK - 1) // _BUILD_CHUNK
+    start = np.empty(n, dtype=np.int64)
+    end = np.empty(n, dtype=np.int64)
+    totals = np.empty(nchunks, dtype=np.int64)
+    passes = _list_parallel if n >= PARALLEL_SUMS_MIN_PARTICLES else _list_serial  # by N alone
     args = (X, Y, Z, cell_start, period, bucket, r2max, width)
-    if parallel:
-        _list_pass(*args, np.empty(0, dtype=np.uint32), no_start, counts, rows)
+    no_index = np.empty(0, dtype=np.uint32)
+    if previous_totals is not None and previous_totals.shape[0] == nchunks:
+        cap = (np.ceil(CAPACITY_MARGIN * previous_totals) + width).astype(np.int64)
     else:
-        _list_chunk(0, n, *args, np.empty(0, dtype=np.uint32), no_start, counts, rows)
-    start = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(counts, out=start[1:])
-    index = np.empty(start[n], dtype=np.uint32)
-    if single_pass and parallel:
-        _pack_pass(rows, counts, start, index)
-    elif single_pass:
-        _pack_rows(0, n, rows, counts, start, index)
-    elif parallel:
-        _list_pass(*args, index, start, counts, rows)
-    else:
-        _list_chunk(0, n, *args, index, start, counts, rows)
-    return perm, start, index
+        cap = None
+    for _ in range(2):
+        if cap is None:  # count first: the exact room
+            unused = np.zeros(nchunks, dtype=np.int64)
+            passes(*args, unused, unused, no_index, start, end, totals)
+            cap = totals + 1
+        base = np.zeros(nchunks, dtype=np.int64)
+        np.cumsum(cap[:-1], out=base[1:])
+        size = int(base[-1] + cap[-1]) if nchunks else 0
+        index = out if out is not None and out.shape[0] >= size else np.empty(size, dtype=np.uint32)
+        passes(*args, base, cap, index, start, end, totals)
+        if nchunks == 0 or totals.min() >= 0:
+            return perm, start, end, index, totals
+        cap = None  # some chunk outgrew its room: count, then write again
+    raise AssertionError("a counted build cannot overflow")
 
 
 @njit(cache=True)
@@ -314,12 +334,12 @@ def brute_force_pairs(x, radius):
 
 
 @njit(cache=True)
-def count_pairs_within(X, Y, Z, start, index, radius):
+def count_pairs_within(X, Y, Z, start, end, index, radius):
     """How many entries of the list (in cell order, as VerletList keeps it) are
     closer than radius: the neighbours within h, without the skin."""
     found = 0
     for k in range(X.shape[0]):
-        for t in range(start[k], start[k + 1]):
+        for t in range(start[k], end[k]):
             j = index[t]
             found += (X[k] - X[j]) ** 2 + (Y[k] - Y[j]) ** 2 + (Z[k] - Z[j]) ** 2 < radius * radius
     return found
@@ -430,14 +450,18 @@ class VerletList:
         self.skin = (0.25 if self.adaptive else skin_fraction) * h
         self.built_at = 0  # the step the list was built at
         self.x_ref = None
-        self.perm = self.start = self.index = None
+        self.perm = self.start = self.end = self.index = None
+        self.totals = None  # entries per build chunk, the room the next build gives them
+        self.entries = 0
         self.X = self.Y = self.Z = self.m = None
         self.builds = 0
 
     def build(self, x_ref, step=0):
         """Build the list of radius h + skin from the positions x_ref."""
         self.x_ref = np.array(x_ref, dtype=np.float64)
-        self.perm, self.start, self.index = build_verlet_list(self.x_ref, self.h + self.skin)
+        self.perm, self.start, self.end, self.index, self.totals = build_verlet_list(
+            self.x_ref, self.h + self.skin, self.totals, self.index)
+        self.entries = int(self.totals.sum())
         self.built_at = step
         n = self.x_ref.shape[0]
         if self.X is None or self.X.shape[0] != n:
@@ -474,4 +498,9 @@ class VerletList:
 
     @property
     def pairs(self):
-        return 0 if self.index is None else self.index.shape[0]
+        """Entries of the list (each pair twice, once in each particle's row)."""
+        return self.entries
+
+    def rows(self):
+        """The list as one row per sorted particle (for tests and inspection)."""
+        return [self.index[self.start[k]:self.end[k]] for k in range(self.start.shape[0])]

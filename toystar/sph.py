@@ -2,7 +2,7 @@
 pressure acceleration (eq. 2).
 
 :func:`density_sum` and :func:`pressure_sum` are eq. (1) and eq. (2) for one
-particle over its neighbour list (CSR arrays ``start``, ``index`` from
+particle over its neighbour list (row k is ``index[start[k]:end[k]]``, from
 :mod:`toystar.neighbours`, into the particles in cell order ``X``, ``Y``, ``Z``,
 ``m``). :func:`density_pass` and :func:`force_pass` run them for every particle in
 parallel; each thread writes only the particles it owns, and each particle's terms
@@ -35,11 +35,11 @@ _R_TINY = 1e-300
 
 
 @njit(fastmath=SIMD_FASTMATH, cache=True, inline="always")
-def density_sum(k, X, Y, Z, m, inv_h, kernel, start, index):
+def density_sum(k, X, Y, Z, m, inv_h, kernel, start, end, index):
     """Eq. (1) for particle k, in units of the kernel's norm/h^3:
     sum_j m_j kernel_shape(r_kj / h), the particle itself (q = 0) included."""
     s = m[k] * kernel_shape(0.0, kernel)
-    for t in range(start[k], start[k + 1]):
+    for t in range(start[k], end[k]):
         j = index[t]
         dx = X[k] - X[j]
         dy = Y[k] - Y[j]
@@ -49,13 +49,13 @@ def density_sum(k, X, Y, Z, m, inv_h, kernel, start, index):
 
 
 @njit(fastmath=SIMD_FASTMATH, cache=True, inline="always")
-def pressure_sum(k, X, Y, Z, m, p_over_rho2, inv_h, kernel, start, index):
+def pressure_sum(k, X, Y, Z, m, p_over_rho2, inv_h, kernel, start, end, index):
     """Eq. (2) for particle k, in units of -norm/h^4:
     sum_j m_j (p_k/rho_k^2 + p_j/rho_j^2) kernel_shape_dq(q) (x_k - x_j)/r_kj."""
     ax = 0.0
     ay = 0.0
     az = 0.0
-    for t in range(start[k], start[k + 1]):
+    for t in range(start[k], end[k]):
         j = index[t]
         dx = X[k] - X[j]
         dy = Y[k] - Y[j]
@@ -77,12 +77,12 @@ def polytrope(rho, K, gamma):
 
 
 @njit(fastmath=SIMD_FASTMATH, cache=True)
-def _density_rows(first, last, X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c,
+def _density_rows(first, last, X, Y, Z, m, h, kernel, start, end, index, K, gamma, rho, p, c,
                   p_over_rho2):
     norm = KERNEL_NORM[kernel] / (h * h * h)
     inv_h = 1.0 / h
     for k in range(first, last):
-        rho_k = norm * density_sum(k, X, Y, Z, m, inv_h, kernel, start, index)
+        rho_k = norm * density_sum(k, X, Y, Z, m, inv_h, kernel, start, end, index)
         p_k, c_k = polytrope(rho_k, K, gamma)
         rho[k] = rho_k
         p[k] = p_k
@@ -91,11 +91,11 @@ def _density_rows(first, last, X, Y, Z, m, h, kernel, start, index, K, gamma, rh
 
 
 @njit(fastmath=SIMD_FASTMATH, cache=True)
-def _force_rows(first, last, X, Y, Z, m, p_over_rho2, h, kernel, start, index, a):
+def _force_rows(first, last, X, Y, Z, m, p_over_rho2, h, kernel, start, end, index, a):
     scale = -KERNEL_NORM[kernel] / (h * h * h * h)
     inv_h = 1.0 / h
     for k in range(first, last):
-        ax, ay, az = pressure_sum(k, X, Y, Z, m, p_over_rho2, inv_h, kernel, start, index)
+        ax, ay, az = pressure_sum(k, X, Y, Z, m, p_over_rho2, inv_h, kernel, start, end, index)
         a[k, 0] = scale * ax
         a[k, 1] = scale * ay
         a[k, 2] = scale * az
@@ -105,22 +105,22 @@ _CHUNK = 512
 
 
 @njit(parallel=True, cache=True)
-def _density_parallel(X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c, p_over_rho2):
+def _density_parallel(X, Y, Z, m, h, kernel, start, end, index, K, gamma, rho, p, c, p_over_rho2):
     n = X.shape[0]
     for q in prange((n + _CHUNK - 1) // _CHUNK):
-        _density_rows(q * _CHUNK, min(n, (q + 1) * _CHUNK), X, Y, Z, m, h, kernel, start, index,
+        _density_rows(q * _CHUNK, min(n, (q + 1) * _CHUNK), X, Y, Z, m, h, kernel, start, end, index,
                       K, gamma, rho, p, c, p_over_rho2)
 
 
 @njit(parallel=True, cache=True)
-def _force_parallel(X, Y, Z, m, p_over_rho2, h, kernel, start, index, a):
+def _force_parallel(X, Y, Z, m, p_over_rho2, h, kernel, start, end, index, a):
     n = X.shape[0]
     for q in prange((n + _CHUNK - 1) // _CHUNK):
         _force_rows(q * _CHUNK, min(n, (q + 1) * _CHUNK), X, Y, Z, m, p_over_rho2, h, kernel,
-                    start, index, a)
+                    start, end, index, a)
 
 
-def density_pass(X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c, p_over_rho2):
+def density_pass(X, Y, Z, m, h, kernel, start, end, index, K, gamma, rho, p, c, p_over_rho2):
     """Eq. (1) and the equation of state for every particle, in cell order.
 
     X, Y, Z, m (N,) positions and masses in cell order, h the support radius,
@@ -130,13 +130,13 @@ def density_pass(X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c, p_ove
     on the number of threads).
     """
     if X.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
-        _density_parallel(X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c, p_over_rho2)
+        _density_parallel(X, Y, Z, m, h, kernel, start, end, index, K, gamma, rho, p, c, p_over_rho2)
     else:
-        _density_rows(0, X.shape[0], X, Y, Z, m, h, kernel, start, index, K, gamma, rho, p, c,
+        _density_rows(0, X.shape[0], X, Y, Z, m, h, kernel, start, end, index, K, gamma, rho, p, c,
                       p_over_rho2)
 
 
-def force_pass(X, Y, Z, m, p_over_rho2, h, kernel, start, index, a):
+def force_pass(X, Y, Z, m, p_over_rho2, h, kernel, start, end, index, a):
     """Eq. (2), dv_i/dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij, into
     a (N, 3), in cell order; the other arguments as for density_pass.
 
@@ -144,9 +144,9 @@ def force_pass(X, Y, Z, m, p_over_rho2, h, kernel, start, index, a):
     is conserved to round-off. grad_i W_ij = dW/dr (x_i - x_j)/r, taken as 0 at r = 0.
     """
     if X.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
-        _force_parallel(X, Y, Z, m, p_over_rho2, h, kernel, start, index, a)
+        _force_parallel(X, Y, Z, m, p_over_rho2, h, kernel, start, end, index, a)
     else:
-        _force_rows(0, X.shape[0], X, Y, Z, m, p_over_rho2, h, kernel, start, index, a)
+        _force_rows(0, X.shape[0], X, Y, Z, m, p_over_rho2, h, kernel, start, end, index, a)
 
 
 @njit(parallel=True, cache=True)
