@@ -14,12 +14,12 @@ from toystar.neighbours import (
 from toystar.polytrope import sample_ball
 
 
-def pair_set(perm, start, end, index, totals=None):
+def pair_set(perm, start, end, index, *_):
     """The list's pairs in the original particle numbering."""
     return {(int(perm[k]), int(perm[j])) for k in range(len(start)) for j in index[start[k]:end[k]]}
 
 
-def rows(perm, start, end, index, totals=None):
+def rows(perm, start, end, index, *_):
     return [index[start[k]:end[k]].tolist() for k in range(len(start))]
 
 
@@ -34,7 +34,7 @@ def test_cell_list_finds_exactly_the_brute_force_pairs(radius):
     # onto shared buckets; 2.0: every pair is a neighbour
     x, _, _ = sample_ball(1500 if radius < 1 else 400, 0.75, 2.0, seed=1)
     built = build_verlet_list(x, radius)
-    perm, start, end, index, totals = built
+    perm, start, end, index, totals = built[:5]
     # written in one pass into the room a previous build's totals give each chunk, or
     # (too little room: half the totals) counted again: the same rows
     for previous in (totals, totals // 2):
@@ -60,7 +60,7 @@ def test_cell_order_puts_close_particles_close_in_memory():
     """Neighbours in space sit near each other in the sorted order, which is what keeps
     the memory traffic per particle flat at large N."""
     x, _, _ = sample_ball(20000, 0.75, 2.0, seed=5)
-    _, start, end, index, _ = build_verlet_list(x, 0.05)
+    _, start, end, index = build_verlet_list(x, 0.05)[:4]
     k = np.repeat(np.arange(len(x)), end - start)
     j = np.concatenate([index[start[q]:end[q]] for q in range(len(x))]).astype(np.int64)
     sorted_gap = np.median(np.abs(j - k))

@@ -59,8 +59,68 @@ def _cell(x, inv_size):
 
 
 @njit(cache=True)
+def _bucket_rows(x, inv, period, bucket, lo, hi):
+    mask = period - 1
+    for i in range(lo, hi):
+        bucket[i] = (((_cell(x[i, 2], inv) & mask) * period + (_cell(x[i, 1], inv) & mask)) * period
+                     + (_cell(x[i, 0], inv) & mask))
+
+
+@njit(parallel=True, cache=True)
+def _bucket_parallel(x, inv, period, bucket):
+    n = x.shape[0]
+    chunk = 4096
+    for c in prange((n + chunk - 1) // chunk):
+        _bucket_rows(x, inv, period, bucket, c * chunk, min(n, (c + 1) * chunk))
+
+
+_RADIX_BITS = 11
+
+
+@njit(cache=True)
+def _radix_sort(keys, nbits):
+    """(perm, sorted keys): a stable LSD radix sort of non-negative keys < 2^nbits, in
+    passes of _RADIX_BITS bits. Each pass counts into and scatters to 2048 places,
+    which stay in cache; one counting sort over all P^3 buckets (2^21 at N = 1e6) made
+    random accesses to 16 MB and took 3 times as long."""
+    n = keys.shape[0]
+    perm = np.arange(n)
+    keys = keys.copy()
+    perm_next = np.empty(n, dtype=np.int64)
+    keys_next = np.empty(n, dtype=np.int64)
+    radix = 1 << _RADIX_BITS
+    shift = 0
+    while shift < nbits:
+        place = np.zeros(radix + 1, dtype=np.int64)
+        for k in range(n):
+            place[((keys[k] >> shift) & (radix - 1)) + 1] += 1
+        for d in range(radix):
+            place[d + 1] += place[d]
+        for k in range(n):
+            d = (keys[k] >> shift) & (radix - 1)
+            perm_next[place[d]] = perm[k]
+            keys_next[place[d]] = keys[k]
+            place[d] += 1
+        perm, perm_next = perm_next, perm
+        keys, keys_next = keys_next, keys
+        shift += _RADIX_BITS
+    return perm, keys
+
+
+@njit(cache=True)
+def _bucket_starts(sorted_bucket, nbuckets):
+    cell_start = np.empty(nbuckets + 1, dtype=np.int64)
+    k = 0
+    n = sorted_bucket.shape[0]
+    for b in range(nbuckets + 1):
+        while k < n and sorted_bucket[k] < b:
+            k += 1
+        cell_start[b] = k
+    return cell_start
+
+
 def sort_into_cells(x, cell_size):
-    """Counting sort of the particles by bucket.
+    """Stable sort of the particles by bucket.
 
     Returns (perm, cell_start, P, bucket): the sorted particle k is particle perm[k]
     of x and lies in bucket[k];
@@ -70,25 +130,14 @@ def sort_into_cells(x, cell_size):
     """
     n = x.shape[0]
     period = grid_period(n)
-    mask = period - 1
-    inv = 1.0 / cell_size
     bucket = np.empty(n, dtype=np.int64)
-    cell_start = np.zeros(period * period * period + 1, dtype=np.int64)
-    for i in range(n):
-        b = (((_cell(x[i, 2], inv) & mask) * period + (_cell(x[i, 1], inv) & mask)) * period
-             + (_cell(x[i, 0], inv) & mask))
-        bucket[i] = b
-        cell_start[b + 1] += 1
-    for b in range(cell_start.shape[0] - 1):
-        cell_start[b + 1] += cell_start[b]
-    fill = cell_start[:-1].copy()
-    perm = np.empty(n, dtype=np.int64)
-    sorted_bucket = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        perm[fill[bucket[i]]] = i
-        sorted_bucket[fill[bucket[i]]] = bucket[i]
-        fill[bucket[i]] += 1
-    return perm, cell_start, period, sorted_bucket
+    if n >= PARALLEL_MIN_PARTICLES:
+        _bucket_parallel(x, 1.0 / cell_size, period, bucket)
+    else:
+        _bucket_rows(x, 1.0 / cell_size, period, bucket, 0, n)
+    nbuckets = period * period * period
+    perm, sorted_bucket = _radix_sort(bucket, int(nbuckets - 1).bit_length())
+    return perm, _bucket_starts(sorted_bucket, nbuckets), period, sorted_bucket
 
 
 @njit(cache=True)
@@ -148,12 +197,10 @@ _BUILD_CHUNK = 256
 
 
 @njit(cache=True)
-def _most_candidates(cell_start, period):
-    """The largest number of particles in the 27 buckets around any bucket."""
+def _most_candidates_rows(cell_start, period, lo, hi):
     mask = period - 1
     most = 0
-    nb = cell_start.shape[0] - 1
-    for b in range(nb):
+    for b in range(lo, hi):
         if cell_start[b + 1] == cell_start[b]:
             continue
         bx = b & mask
@@ -168,6 +215,25 @@ def _most_candidates(cell_start, period):
                     c += cell_start[bb + 1] - cell_start[bb]
         most = max(most, c)
     return most
+
+
+@njit(parallel=True, cache=True)
+def _most_candidates_parallel(cell_start, period):
+    nb = cell_start.shape[0] - 1
+    chunk = 1 << 14
+    most = np.zeros((nb + chunk - 1) // chunk, dtype=np.int64)
+    for c in prange(most.shape[0]):
+        most[c] = _most_candidates_rows(cell_start, period, c * chunk, min(nb, (c + 1) * chunk))
+    return most.max()
+
+
+def most_candidates(cell_start, period):
+    """The largest number of particles in the 27 buckets around any bucket (the max
+    is exact in any order)."""
+    nb = cell_start.shape[0] - 1
+    if nb >= 2 * PARALLEL_MIN_PARTICLES:
+        return _most_candidates_parallel(cell_start, period)
+    return _most_candidates_rows(cell_start, period, 0, nb)
 
 
 @njit(cache=True)
@@ -261,10 +327,10 @@ CAPACITY_MARGIN = 1.25
 def build_verlet_list(x, radius, previous_totals=None, out=None):
     """All pairs closer than radius, in cell order.
 
-    x (N, 3) positions. Returns (perm, start, end, index, totals): the sorted particle k
-    is particle perm[k] of x; its neighbours are the sorted particles
-    index[start[k]:end[k]] (uint32; never k itself), in a fixed order; totals[c] is
-    the number of entries of build chunk c.
+    x (N, 3) positions. Returns (perm, start, end, index, totals, X, Y, Z): the sorted
+    particle k is particle perm[k] of x, at (X[k], Y[k], Z[k]); its neighbours are the
+    sorted particles index[start[k]:end[k]] (uint32; never k itself), in a fixed order;
+    totals[c] is the number of entries of build chunk c.
 
     The rows are written in one pass over the distances when `previous_totals` (the
     totals of the previous build) says how much room each chunk needs (with
@@ -276,11 +342,16 @@ def build_verlet_list(x, radius, previous_totals=None, out=None):
     whole build took 6 s to compile, these take 1.)
     """
     x = np.ascontiguousarray(x, dtype=np.float64)
-    n = x.shape[0]
     perm, cell_start, period, bucket = sort_into_cells(x, radius)
     X, Y, Z = sorted_copy(x, perm)
+    return (perm, *_rows(X, Y, Z, cell_start, period, bucket, radius, previous_totals, out), X, Y, Z)
+
+
+def _rows(X, Y, Z, cell_start, period, bucket, radius, previous_totals, out):
+    """(start, end, index, totals) of build_verlet_list, from the sorted positions."""
+    n = X.shape[0]
     r2max = radius * radius
-    width = _most_candidates(cell_start, period) + 1
+    width = most_candidates(cell_start, period) + 1
     nchunks = (n + _BUILD_CHUNK - 1) // _BUILD_CHUNK
     start = np.empty(n, dtype=np.int64)
     end = np.empty(n, dtype=np.int64)
@@ -303,7 +374,7 @@ def build_verlet_list(x, radius, previous_totals=None, out=None):
         index = out if out is not None and out.shape[0] >= size else np.empty(size, dtype=np.uint32)
         passes(*args, base, cap, index, start, end, totals)
         if nchunks == 0 or totals.min() >= 0:
-            return perm, start, end, index, totals
+            return start, end, index, totals
         cap = None  # some chunk outgrew its room: count, then write again
     raise AssertionError("a counted build cannot overflow")
 
@@ -346,35 +417,34 @@ def count_pairs_within(X, Y, Z, start, end, index, radius):
 
 
 @njit(cache=True)
-def _gather_rows(x, m, x_ref, perm, X, Y, Z, ms, lo, hi):
+def _gather_rows(x, x_ref, perm, X, Y, Z, lo, hi):
     d2max = 0.0
     for k in range(lo, hi):
         i = perm[k]
         X[k] = x[i, 0]
         Y[k] = x[i, 1]
         Z[k] = x[i, 2]
-        ms[k] = m[i]
         d2max = max(d2max, (x[i, 0] - x_ref[i, 0]) ** 2 + (x[i, 1] - x_ref[i, 1]) ** 2
                     + (x[i, 2] - x_ref[i, 2]) ** 2)
     return d2max
 
 
 @njit(cache=True)
-def gather_sorted(x, m, x_ref, perm, X, Y, Z, ms):
-    """Copy positions and masses into cell order (X[k] = x[perm[k], 0], ...) and
-    return the largest squared distance any particle has moved from x_ref."""
-    return _gather_rows(x, m, x_ref, perm, X, Y, Z, ms, 0, x.shape[0])
+def gather_sorted(x, x_ref, perm, X, Y, Z):
+    """Copy the positions into cell order (X[k] = x[perm[k], 0], ...) and return the
+    largest squared distance any particle has moved from x_ref."""
+    return _gather_rows(x, x_ref, perm, X, Y, Z, 0, x.shape[0])
 
 
 @njit(parallel=True, cache=True)
-def gather_sorted_parallel(x, m, x_ref, perm, X, Y, Z, ms):
+def gather_sorted_parallel(x, x_ref, perm, X, Y, Z):
     """gather_sorted in parallel chunks (the max is exact in any order)."""
     n = x.shape[0]
     chunk = 4096
     nchunks = (n + chunk - 1) // chunk
     d2 = np.zeros(nchunks)
     for c in prange(nchunks):
-        d2[c] = _gather_rows(x, m, x_ref, perm, X, Y, Z, ms, c * chunk, min(n, (c + 1) * chunk))
+        d2[c] = _gather_rows(x, x_ref, perm, X, Y, Z, c * chunk, min(n, (c + 1) * chunk))
     return d2.max() if nchunks else 0.0
 
 
@@ -457,15 +527,14 @@ class VerletList:
         self.builds = 0
 
     def build(self, x_ref, step=0):
-        """Build the list of radius h + skin from the positions x_ref."""
+        """Build the list of radius h + skin from the positions x_ref; X, Y, Z are then
+        x_ref in cell order, and the masses are sorted at the next update."""
         self.x_ref = np.array(x_ref, dtype=np.float64)
-        self.perm, self.start, self.end, self.index, self.totals = build_verlet_list(
-            self.x_ref, self.h + self.skin, self.totals, self.index)
+        (self.perm, self.start, self.end, self.index, self.totals, self.X, self.Y,
+         self.Z) = build_verlet_list(self.x_ref, self.h + self.skin, self.totals, self.index)
         self.entries = int(self.totals.sum())
         self.built_at = step
-        n = self.x_ref.shape[0]
-        if self.X is None or self.X.shape[0] != n:
-            self.X, self.Y, self.Z, self.m = (np.empty(n) for _ in range(4))
+        self.m = None
         self.builds += 1
 
     def state(self):
@@ -485,15 +554,17 @@ class VerletList:
         if self.x_ref is None or self.x_ref.shape != x.shape:
             self.build(x, step)
             rebuilt = True
-        gather = gather_sorted_parallel if x.shape[0] >= PARALLEL_MIN_PARTICLES else gather_sorted
-        moved2 = gather(x, m, self.x_ref, self.perm, self.X, self.Y, self.Z, self.m)
-        if moved2 > (0.5 * self.skin) ** 2:
-            if self.adaptive:
-                steps = max(1, step - self.built_at)
-                self.skin = adapted_skin(sqrt(moved2) / (steps * self.h)) * self.h
-            self.build(x, step)
-            gather(x, m, self.x_ref, self.perm, self.X, self.Y, self.Z, self.m)
-            rebuilt = True
+        else:
+            gather = gather_sorted_parallel if x.shape[0] >= PARALLEL_MIN_PARTICLES else gather_sorted
+            moved2 = gather(x, self.x_ref, self.perm, self.X, self.Y, self.Z)
+            if moved2 > (0.5 * self.skin) ** 2:
+                if self.adaptive:
+                    steps = max(1, step - self.built_at)
+                    self.skin = adapted_skin(sqrt(moved2) / (steps * self.h)) * self.h
+                self.build(x, step)  # also sorts x into X, Y, Z
+                rebuilt = True
+        if self.m is None:  # the masses never change: sorted once per list
+            self.m = np.ascontiguousarray(m, dtype=np.float64)[self.perm]
         return rebuilt
 
     @property
