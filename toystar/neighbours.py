@@ -278,16 +278,19 @@ def _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap,
 
 
 @njit(cache=True)
-def _list_serial(X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index, start, end, totals):
-    for c in range(totals.shape[0]):
+def _list_serial(chunks, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index, start,
+                 end, totals):
+    for q in range(chunks.shape[0]):
+        c = chunks[q]
         totals[c] = _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index,
                                 start, end)
 
 
 @njit(parallel=True, cache=True)
-def _list_parallel(X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index, start, end,
-                   totals):
-    for c in prange(totals.shape[0]):
+def _list_parallel(chunks, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index, start,
+                   end, totals):
+    for q in prange(chunks.shape[0]):
+        c = chunks[q]
         totals[c] = _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index,
                                 start, end)
 
@@ -334,9 +337,11 @@ def build_verlet_list(x, radius, previous_totals=None, out=None):
 
     The rows are written in one pass over the distances when `previous_totals` (the
     totals of the previous build) says how much room each chunk needs (with
-    CAPACITY_MARGIN), so chunks may leave gaps between them; else, or when a chunk
-    outgrows its room, a first pass counts the neighbours. The rows are the same
-    either way. `out`, the previous list's index array, is reused when large enough.
+    CAPACITY_MARGIN), so chunks may leave gaps between them; the chunks that outgrow
+    their room (a few in a collapsing star) are counted and written again after the
+    others. Without `previous_totals` every chunk is counted first. The rows are the
+    same either way. `out`, the previous list's index array, is reused when large
+    enough.
 
     (Plain Python around small compiled passes: one parallel function holding the
     whole build took 6 s to compile, these take 1.)
@@ -350,33 +355,47 @@ def build_verlet_list(x, radius, previous_totals=None, out=None):
 def _rows(X, Y, Z, cell_start, period, bucket, radius, previous_totals, out):
     """(start, end, index, totals) of build_verlet_list, from the sorted positions."""
     n = X.shape[0]
-    r2max = radius * radius
     width = most_candidates(cell_start, period) + 1
     nchunks = (n + _BUILD_CHUNK - 1) // _BUILD_CHUNK
     start = np.empty(n, dtype=np.int64)
     end = np.empty(n, dtype=np.int64)
     totals = np.empty(nchunks, dtype=np.int64)
     passes = _list_parallel if n >= PARALLEL_SUMS_MIN_PARTICLES else _list_serial  # by N alone
-    args = (X, Y, Z, cell_start, period, bucket, r2max, width)
-    no_index = np.empty(0, dtype=np.uint32)
-    if previous_totals is not None and previous_totals.shape[0] == nchunks:
-        cap = (np.ceil(CAPACITY_MARGIN * previous_totals) + width).astype(np.int64)
-    else:
-        cap = None
-    for _ in range(2):
-        if cap is None:  # count first: the exact room
-            unused = np.zeros(nchunks, dtype=np.int64)
-            passes(*args, unused, unused, no_index, start, end, totals)
-            cap = totals + 1
-        base = np.zeros(nchunks, dtype=np.int64)
-        np.cumsum(cap[:-1], out=base[1:])
-        size = int(base[-1] + cap[-1]) if nchunks else 0
-        index = out if out is not None and out.shape[0] >= size else np.empty(size, dtype=np.uint32)
-        passes(*args, base, cap, index, start, end, totals)
-        if nchunks == 0 or totals.min() >= 0:
-            return start, end, index, totals
-        cap = None  # some chunk outgrew its room: count, then write again
-    raise AssertionError("a counted build cannot overflow")
+    args = (X, Y, Z, cell_start, period, bucket, radius * radius, width)
+    every = np.arange(nchunks)
+    if previous_totals is None or previous_totals.shape[0] != nchunks:
+        return _counted_rows(passes, every, args, start, end, totals, 0, out)
+    cap = (np.ceil(CAPACITY_MARGIN * previous_totals) + width).astype(np.int64)
+    base = np.zeros(nchunks, dtype=np.int64)
+    np.cumsum(cap[:-1], out=base[1:])
+    size = int(base[-1] + cap[-1]) if nchunks else 0
+    # room for the chunks that outgrow theirs, written again after the others
+    spill = size // 8
+    index = out if out is not None and out.shape[0] >= size + spill else np.empty(size + spill, np.uint32)
+    passes(every, *args, base, cap, index, start, end, totals)
+    over = np.flatnonzero(totals < 0)
+    if over.shape[0] == 0:
+        return start, end, index, totals
+    return _counted_rows(passes, over, args, start, end, totals, size, index)
+
+
+def _counted_rows(passes, chunks, args, start, end, totals, at, out):
+    """Count the neighbours of `chunks`, then write their rows one chunk after another
+    from index[at] (the index is `out` when that has room, else a new one that holds
+    out[:at] too)."""
+    unused = np.zeros(totals.shape[0], dtype=np.int64)
+    passes(chunks, *args, unused, unused, np.empty(0, dtype=np.uint32), start, end, totals)
+    cap = np.zeros(totals.shape[0], dtype=np.int64)
+    cap[chunks] = totals[chunks] + 1  # + the slot the compaction writes past a row
+    base = np.zeros(totals.shape[0], dtype=np.int64)
+    base[chunks] = at + np.cumsum(cap[chunks]) - cap[chunks]
+    size = at + int(cap.sum())
+    if out is None or out.shape[0] < size:
+        grown = np.empty(size, dtype=np.uint32)
+        grown[:at] = out[:at] if at else grown[:0]
+        out = grown
+    passes(chunks, *args, base, cap, out, start, end, totals)
+    return start, end, out, totals
 
 
 @njit(cache=True)
