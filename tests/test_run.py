@@ -100,3 +100,19 @@ def test_a_snapshot_lands_on_t_end_when_the_interval_divides_it_up_to_round_off(
     assert [p.name for p in snaps] == [f"snapshot_{k:04d}.hdf5" for k in range(4)]
     assert [load_snapshot(p).time for p in snaps] == pytest.approx([0.0, 0.2, 0.4, 0.6], abs=1e-15)
     assert load_snapshot(snaps[-1]).step == 60
+
+
+def test_diagnostics_every_sets_the_rows_and_they_match_the_state(in_tmp):
+    """[output] diagnostics_every = 7: a row at steps 0, 7, 14, ... and one at the end; each
+    row's potential energy is sum m lambda r^2 / 2 of that step's positions."""
+    s = scene(effects={"linear_gravity": {"lambda": 4.0}}, initial={"N": 20},
+              time={"t_end": 0.3, "dt": 0.01}, output={"snapshot_interval": 0.0, "diagnostics_every": 7})
+    result = run_scene(s)
+    rows = (in_tmp / "output" / "diagnostics.csv").read_text().splitlines()
+    keys = rows[0].split(",")
+    steps = [int(r.split(",")[keys.index("step")]) for r in rows[1:]]
+    assert steps == [0, 7, 14, 21, 28, 30]
+    last = dict(zip(keys, rows[-1].split(",")))
+    x, m = result.state.x, result.state.m
+    assert float(last["E_potential"]) == pytest.approx(0.5 * 4.0 * np.sum(m * np.sum(x ** 2, axis=1)),
+                                                       rel=1e-11)

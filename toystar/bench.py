@@ -211,7 +211,10 @@ def scene_cost(workdir, n=100_000, steps=20, repeats=3):
         raw = {"title": f"scene-cost-{label}",
                "initial": {"bodies": [{"N": n, "R": 0.75, "M": 2.0, "seed": 42}]},
                "time": {"t_end": steps * 0.01, "dt": 0.01},
-               "output": {"snapshot_interval": 0.0, "plot": False}, "effects": effects}
+               # a diagnostics row every 5 steps, as in the production run (a short run's
+               # own cadence would record one every step)
+               "output": {"snapshot_interval": 0.0, "plot": False, "diagnostics_every": 5},
+               "effects": effects}
         times = []
         for k in range(repeats):
             result = run_scene(raw, outdir=Path(workdir) / f"scene-cost-{label}-{k}")

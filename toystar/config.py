@@ -57,6 +57,8 @@ OUTPUT = {
     "snapshot_interval": Param("float", 1.0, "simulated time between snapshots "
                                "(0: only the initial and final states)", non_negative),
     "plot": Param("bool", True, "draw the radial density plot at the end"),
+    "diagnostics_every": Param(("int", "auto"), "auto", 'steps between rows of diagnostics.csv, or '
+                               '"auto": about 400 rows over the run', positive),
 }
 TOP = {"title", "description", "star", "initial", "time", "output", "effects"}
 

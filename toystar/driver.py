@@ -165,9 +165,12 @@ class Run:
         self.diagnostics.append(row)
 
     def set_diagnostics_every(self, state, saved=None):
-        """About 400 diagnostics rows over the run; a resumed run keeps the saved cadence."""
+        """[output] diagnostics_every, or about 400 diagnostics rows over the run; a resumed
+        run keeps the saved cadence."""
         if saved is not None:
             self.diagnostics_every = int(saved)
+        elif self.scene.output["diagnostics_every"] != "auto":
+            self.diagnostics_every = self.scene.output["diagnostics_every"]
         else:
             t_end = self.scene.time["t_end"]
             self.diagnostics_every = max(1, round(t_end / (self._dt_guess(state) * 400)))

@@ -51,7 +51,8 @@ def radial_density_plot(path, x, rho, star, lam, time, title="toy star", error=N
     ax.set_title(f"{title}: radial density", fontsize=11)
     ax.text(0.98, 0.97, note, transform=ax.transAxes, ha="right", va="top", fontsize=8.5)
     ax.legend(loc="lower left", fontsize=8.5, frameon=False)
-    fig.tight_layout()
+    # fixed margins: tight_layout measured every label by drawing, 0.3 s a figure
+    fig.subplots_adjust(left=0.11, right=0.975, bottom=0.115, top=0.925)
     with atomic_write(path) as tmp:
         fig.savefig(tmp, format="png")
     plt.close(fig)
@@ -155,7 +156,7 @@ def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
     ax.set_title("centre of mass and momentum", fontsize=10)
 
     fig.suptitle(f"{title}: diagnostics over time", fontsize=11)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.075, right=0.985, bottom=0.08, top=0.9, hspace=0.22, wspace=0.2)
     with atomic_write(path) as tmp:
         fig.savefig(tmp, format="png")
     plt.close(fig)
