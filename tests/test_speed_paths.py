@@ -46,8 +46,10 @@ def evolve(n, steps, threads):
 @two_threads
 @pytest.mark.parametrize("n, steps", [(1500, 40), (50_000, 3)])
 def test_results_do_not_depend_on_the_thread_count(n, steps):
-    """Bit for bit the same with 1 and 2 threads: N = 1500 over several list rebuilds;
-    N = 50000 takes the parallel gather/kick/drift and the two-pass list build."""
+    """Bit for bit the same with 1 and 2 threads: N = 1500 over several list rebuilds
+    (parallel sums and list builds); N = 50000 also takes the parallel bucket ids,
+    gather, kicks, scatter and moments, and rebuilds in one pass into the room the
+    previous build's counts give each chunk."""
     one, builds = evolve(n, steps, 1)
     two, _ = evolve(n, steps, 2)
     assert builds >= 2

@@ -1,7 +1,7 @@
 """Neighbour search: particles sorted into cells, and a Verlet list with a skin.
 
 Cells. Particles are binned into cubic cells of side ``radius`` and sorted by cell
-(a counting sort, stable, so the order is a function of the positions alone). The
+(a stable radix sort, so the order is a function of the positions alone). The
 cells are folded onto a periodic grid of P^3 buckets, P a power of two with
 P^3 >= N/2: bucket (cx mod P, cy mod P, cz mod P), numbered with x fastest. Memory
 therefore never grows with the bounding box (a particle flung to |x| = 1e6 shares a
