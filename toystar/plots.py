@@ -6,12 +6,15 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import LogFormatter  # noqa: E402
 
 from toystar.diagnostics import density_error  # noqa: E402
 from toystar.errors import InputError  # noqa: E402
 from toystar.particles import atomic_write  # noqa: E402
 from toystar.polytrope import analytic_density  # noqa: E402
 
+# labels in plain Unicode, not mathtext: building matplotlib's mathtext parser took
+# ~0.2 s of every run's final outputs
 
 def radial_profile(r, rho, r_max, bins=30):
     """Mean density in equal radial bins on [0, r_max]: (bin centres, means), empty bins dropped."""
@@ -38,11 +41,11 @@ def radial_density_plot(path, x, rho, star, lam, time, title="toy star", error=N
     if lam is not None:
         grid = np.linspace(0.0, 2 * R, 400)
         ax.plot(grid, analytic_density(grid, star["M"], R, star["K"], star["n"], lam), "k--", lw=1.5,
-                label=r"analytic $[\lambda(R^2-r^2)/(2K(1+n))]^n$")
+                label="analytic [λ(R² − r²)/(2K(1+n))]ⁿ")
     ax.set_xlim(0.0, 2 * R)
     ax.set_ylim(bottom=0.0)
     ax.set_xlabel("r")
-    ax.set_ylabel(r"$\rho$")
+    ax.set_ylabel("ρ")
     note = f"t = {time:.4g}, n = {star['n']:g}, K = {star['K']:g}"
     if lam is not None:
         note += f", λ = {lam:.6g}"
@@ -110,7 +113,7 @@ def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
         ax.plot(t, diag[f"E_{key}"], color=colour, lw=1.3 if key == "total" else 1.0, label=key)
     if drag_rate > 0:
         budget = energy_budget(t, diag["E_total"], diag["E_kinetic"], drag_rate)
-        ax.plot(t, budget, ":", color="0.45", lw=2.0, label=r"$E(0)-\int 2\nu E_{kin}\,dt$")
+        ax.plot(t, budget, ":", color="0.45", lw=2.0, label="E(0) − ∫ 2ν E_kin dt")
         scale = abs(diag["E_total"][0]) or 1.0
         worst = float(np.max(np.abs(diag["E_total"] - budget))) / scale
         ax.set_title(f"energies (max |E − budget| = {100 * worst:.2g} % of E(0))", fontsize=10)
@@ -126,16 +129,16 @@ def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
         ax.text(0.5, 0.5, "no density: the scene has no pressure effect", transform=ax.transAxes,
                 ha="center", va="center", fontsize=9, color="0.4")
     else:
-        ax.plot(t, diag["rho_max"], color="tab:blue", lw=1.1, label=r"max $\rho_i$")
+        ax.plot(t, diag["rho_max"], color="tab:blue", lw=1.1, label="max ρᵢ")
         if lam is not None:
             rho_c = float(analytic_density(0.0, star["M"], star["R"], star["K"], star["n"], lam))
             ax.axhline(rho_c, color="k", ls="--", lw=1.0, label=f"analytic ρ(0) = {rho_c:.4g}")
         ax.legend(fontsize=8, frameon=False)
-    ax.set_ylabel(r"$\rho$")
+    ax.set_ylabel("ρ")
     ax.set_title("central density", fontsize=10)
 
     ax = axes[1, 0]
-    ax.plot(t, diag["r_outer"], color="tab:green", lw=1.1, label=r"max $|x_i - x_\mathrm{com}|$")
+    ax.plot(t, diag["r_outer"], color="tab:green", lw=1.1, label="max |xᵢ − x_com|")
     ax.axhline(star["R"], color="k", ls="--", lw=1.0, label=f"R = {star['R']:g}")
     ax.set_ylabel("r")
     ax.set_xlabel("t")
@@ -151,6 +154,7 @@ def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
     positive = np.concatenate((com[com > 0], mom[mom > 0]))
     if positive.size:
         ax.set_ylim(max(positive.min() / 3, 1e-18), positive.max() * 3)
+    ax.yaxis.set_major_formatter(LogFormatter())  # "1e-05", not mathtext (see above)
     ax.set_xlabel("t")
     ax.legend(fontsize=8, frameon=False)
     ax.set_title("centre of mass and momentum", fontsize=10)
