@@ -7,8 +7,9 @@ from numba import njit, prange
 from toystar.neighbours import PARALLEL_MIN_PARTICLES
 from toystar.polytrope import analytic_density
 
-# the sums run over fixed chunks of particles whose partial sums are added in chunk
-# order: the same figures on any number of threads, serial or parallel
+# in parallel (from PARALLEL_MIN_PARTICLES on) the sums run over fixed chunks of
+# particles whose partial sums are added in chunk order: the same figures on any
+# number of threads
 SUM_CHUNK = 4096
 
 
@@ -41,16 +42,10 @@ def _chunk(c, n):
 @njit(cache=True)
 def _mass_moments_serial(x, v, m):
     n = x.shape[0]
-    nchunks = (n + SUM_CHUNK - 1) // SUM_CHUNK
-    partial = np.zeros((nchunks, 8))
-    for c in range(nchunks):
-        _moment_rows(x, v, m, *_chunk(c, n), partial[c])
-    total = _ordered_sum(partial)
-    cx, cy, cz = total[1] / total[0], total[2] / total[0], total[3] / total[0]
-    outer2 = 0.0
-    for c in range(nchunks):
-        outer2 = max(outer2, _outer2_rows(x, cx, cy, cz, *_chunk(c, n)))
-    return np.array([cx, cy, cz]), total[4:7].copy(), total[7], np.sqrt(outer2)
+    total = np.zeros(8)
+    _moment_rows(x, v, m, 0, n, total)
+    com = total[1:4] / total[0]
+    return com, total[4:7].copy(), total[7], np.sqrt(_outer2_rows(x, com[0], com[1], com[2], 0, n))
 
 
 @njit(parallel=True, cache=True)
