@@ -140,8 +140,9 @@ def make_bundle(outdir, path=None, allow_changed_source=False):
         raise InputError(f"{folder.path}: the toystar source changed since this run (digest "
                          f"{recorded[:12]}... then, {now[:12]}... now): rerun it so the bundle holds "
                          "the code that made the results, or pass --allow-changed-source")
-    if not (folder.path / "diagnostics.png").is_file() or (
-            "pressure" in folder.scene.effects and not (folder.path / "radial_density.png").is_file()):
+    # a figure missing (a run with plot = false; a scene without density has no radial plot,
+    # and the redraw draws what the run's files allow)
+    if not all((folder.path / name).is_file() for name in ("diagnostics.png", "radial_density.png")):
         from toystar.plots import redraw_run_figures
         redraw_run_figures(folder.path)
 

@@ -43,8 +43,11 @@ class RunFolder:
 
     @property
     def lam(self):
-        """lambda of the run's linear gravity, or None."""
-        return next((e.lam for e in self.effects if e.name == "linear_gravity"), None)
+        """lambda of the run's linear gravity (as its effects report it), or None."""
+        attributes = {}
+        for effect in self.effects:
+            attributes.update(effect.attributes())
+        return attributes.get("lambda")
 
     @property
     def drag_rate(self):

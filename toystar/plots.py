@@ -4,6 +4,7 @@ and the diagnostics time series of a run (diagnostics.png)."""
 import matplotlib
 
 matplotlib.use("Agg")
+import h5py  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.ticker import LogFormatter  # noqa: E402
@@ -174,7 +175,9 @@ def redraw_run_figures(outdir):
     folder = RunFolder(outdir)
     written = []
     final = folder.final_path()
-    if "pressure" in folder.scene.effects:
+    with h5py.File(final, "r") as f:
+        has_density = "Density" in f["PartType0"]
+    if has_density:  # the scene computed a density field
         written.append(snapshot_radial_plot(final, folder.path / "radial_density.png"))
     diag = folder.path / "diagnostics.csv"
     if diag.is_file():
