@@ -521,16 +521,17 @@ class VerletList:
     """A neighbour list of radius h + skin, in cell order, that rebuilds itself only
     when needed.
 
-    ``update(x, m, step)`` copies the positions and masses into cell order (``X``,
-    ``Y``, ``Z``, ``m``) and rebuilds the list first if some particle has moved more
-    than skin/2 from ``x_ref``, the positions the list was built from; it returns True
-    when it rebuilt. With ``skin_fraction = "auto"`` each rebuild picks the next skin
+    ``update(x, m, step)`` copies the positions into cell order (``X``, ``Y``, ``Z``;
+    the masses ``m`` once per list) and rebuilds the list instead if some particle has
+    moved more than skin/2 from ``x_ref``, the positions the list was built from; it
+    returns True when it rebuilt. With ``skin_fraction = "auto"`` each rebuild picks the next skin
     from how fast the particles moved since the last one (:func:`adapted_skin`): a
     wide skin for a settling star, none when particles cross a fair part of h every
     step.
 
     Everything the next steps depend on (x_ref, the skin, the step it was built at)
-    is in :meth:`state`; :meth:`restore` rebuilds the identical list from it on resume.
+    is in :meth:`state`; :meth:`restore` rebuilds the identical rows from it on resume
+    (where in ``index`` they lie may differ: that depends on the earlier builds).
     """
 
     def __init__(self, h, skin_fraction=0.25):
