@@ -138,20 +138,17 @@ class Run:
         self.attributes = self.system.attributes()
         self.h = self.attributes.get("h")
         self.lam = self.attributes.get("lambda")
-        self.writer = SnapshotWriter(scene, scene_text, self.lam)
+        self.writer = SnapshotWriter(scene, scene_text, self.lam, self.h)
 
     # -- outputs -----------------------------------------------------------------
-    def extras(self, state):
+    def snapshot(self, state, name):
         fields, restart = {}, {}
         for effect in self.effects:
             fields.update(effect.snapshot_fields(state))
             restart.update(effect.restart_data())
         if self.diagnostics_every is not None:
             restart["diagnostics_every"] = np.int64(self.diagnostics_every)
-        return {"lambda": self.lam, "h": self.h, "fields": fields, "restart": restart}
-
-    def snapshot(self, state, name):
-        self.writer.write(self.outdir / name, state, self.extras(state))
+        self.writer.write(self.outdir / name, state, fields, restart)
 
     def record(self, state):
         with np.errstate(over="ignore", invalid="ignore"):  # a run blowing up records inf

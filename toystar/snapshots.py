@@ -122,14 +122,16 @@ class SnapshotWriter:
     copied into each snapshot by HDF5 itself; set one by one from Python they cost 4 ms
     a snapshot, a fifth of the production run's compute time."""
 
-    def __init__(self, scene, scene_text, lam):
-        self.scene, self.scene_text, self.lam = scene, scene_text, lam
+    def __init__(self, scene, scene_text, lam, h):
+        """lam: lambda of the linear gravity, h: the kernel's support (None where the
+        scene has none)."""
+        self.scene, self.scene_text, self.lam, self.h = scene, scene_text, lam, h
         self._template = None
 
-    def _shared(self, state, h):
+    def _shared(self, state):
         if self._template is None or self._template["Header"].attrs["NumPart_ThisFile"][0] != state.n:
             self._template = h5py.File(io.BytesIO(), "w")
-            _write_header(self._template.create_group("Header"), state, h)
+            _write_header(self._template.create_group("Header"), state, self.h)
             units = self._template.create_group("Units")
             for name in UNIT_NAMES:
                 units.attrs[name] = 1.0
@@ -137,16 +139,16 @@ class SnapshotWriter:
                               self.lam)
         return self._template
 
-    def write(self, path, state, extras):
-        """Write `state` to `path` atomically. `extras` holds derived values the run knows:
-        'h' (or None), 'fields' {PartType0 dataset name: (N,) array} (the effects'
-        snapshot_fields) and 'restart' {name: array}."""
-        template = self._shared(state, extras.get("h"))
+    def write(self, path, state, fields, restart):
+        """Write `state` to `path` atomically, with `fields` {PartType0 dataset name: (N,)
+        array} (the effects' snapshot_fields) and `restart` {name: array} (what a resumed
+        run needs)."""
+        template = self._shared(state)
         with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
             for group in ("Header", "Units", "Parameters"):
                 template.copy(template[group], f, group)
             f["Header"].attrs.modify("Time", float(state.t))
-            f["Header"].attrs.modify("BoxSize", _box_size(state, extras.get("h")))
+            f["Header"].attrs.modify("BoxSize", _box_size(state, self.h))
 
             part = f.create_group("PartType0")
             part["Coordinates"] = state.x
@@ -154,15 +156,15 @@ class SnapshotWriter:
             part["Acceleration"] = state.a
             part["Masses"] = state.m
             part["ParticleIDs"] = state.ids
-            for name, values in extras.get("fields", {}).items():
+            for name, values in fields.items():
                 part[name] = values
 
             toy = f.create_group("Toystar")
             toy.attrs["step"] = int(state.step)
             toy.attrs["time"] = float(state.t)
-            restart = toy.create_group("RestartData")
-            for key, value in extras.get("restart", {}).items():
-                restart[key] = value
+            group = toy.create_group("RestartData")
+            for key, value in restart.items():
+                group[key] = value
 
 
 @dataclass
