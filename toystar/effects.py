@@ -173,7 +173,7 @@ class Pressure(Effect):
             self.pair_evaluations += 2 * state.n * state.n
             return
         nl = self.verlet
-        nl.update(x, m, state.step)  # also copies x, m into the list's cell order: nl.X, .Y, .Z, .m
+        nl.update(x, m, state.step)  # also puts x (and, once per list, m) in cell order: nl.X, .Y, .Z, .m
         rho_s, p_s, c_s, p_over_rho2, a_s = self._sorted
         density_pass(nl.X, nl.Y, nl.Z, nl.m, self.h, self.kernel, nl.start, nl.end, nl.index, self.K,
                      self.gamma, rho_s, p_s, c_s, p_over_rho2)

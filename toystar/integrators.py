@@ -116,18 +116,18 @@ def kick_weights(t, rate):
     return exp(-rate * t), -expm1(-rate * t) / rate
 
 
-def accelerate(state, system):
-    """state.a <- the system's acceleration at state.x (drag excluded); returns the
-    first particle with a non-finite x, v or a, or -1."""
+def accelerate(state, system, decay=1.0, weight=0.0):
+    """state.a <- the system's acceleration at state.x (drag excluded), then the kick
+    v <- decay v + weight a (none by default); returns the first particle with a
+    non-finite x, v or a, or -1."""
     with_field = system.field_acceleration(state)
-    return linear_kick(state.x, state.v, state.a, with_field, system.spring_constant, 1.0, 0.0)
+    return linear_kick(state.x, state.v, state.a, with_field, system.spring_constant, decay, weight)
 
 
 def _leapfrog(state, system, dt, rate, saved=None):
     decay, weight = kick_weights(0.5 * dt, rate)
     drift_kick(state.x, state.v, state.a, 0.0, decay, weight, dt, saved)
-    with_field = system.field_acceleration(state)
-    return linear_kick(state.x, state.v, state.a, with_field, system.spring_constant, decay, weight)
+    return accelerate(state, system, decay, weight)
 
 
 def leapfrog(state, system, dt, saved=None):
@@ -140,8 +140,7 @@ def euler(state, system, dt, saved=None):
     """Explicit Euler, 1st order: x += dt v_n, then the damped kick with a(x_n)."""
     decay, weight = kick_weights(dt, system.drag_rate)
     drift_kick(state.x, state.v, state.a, dt, decay, weight, 0.0, saved)
-    with_field = system.field_acceleration(state)
-    return linear_kick(state.x, state.v, state.a, with_field, system.spring_constant, 1.0, 0.0)
+    return accelerate(state, system)
 
 
 _W1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))

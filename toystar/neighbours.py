@@ -392,7 +392,8 @@ def _counted_rows(passes, chunks, args, start, end, totals, at, out):
     size = at + int(cap.sum())
     if out is None or out.shape[0] < size:
         grown = np.empty(size, dtype=np.uint32)
-        grown[:at] = out[:at] if at else grown[:0]
+        if at:
+            grown[:at] = out[:at]
         out = grown
     passes(chunks, *args, base, cap, out, start, end, totals)
     return start, end, out, totals
