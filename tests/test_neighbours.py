@@ -90,6 +90,21 @@ def test_verlet_list_rebuilds_only_after_half_the_skin():
     assert nl.builds == 2
 
 
+def test_list_without_a_skin_rebuilds_on_any_motion():
+    """skin 0: the update measures the motion without copying x into cell order (the
+    rebuild sorts it); the list is then exactly the pairs within h, and a state that
+    did not move keeps its list and its sorted copies."""
+    x, _, m = sample_ball(500, 0.75, 2.0, seed=3)
+    nl = VerletList(h=0.2, skin_fraction=0.0)
+    assert nl.update(x, m)
+    assert not nl.update(x.copy(), m)
+    moved = x.copy()
+    moved[11] += [1e-9, 0, 0]
+    assert nl.update(moved, m) and nl.builds == 2
+    assert np.array_equal(nl.X, moved[nl.perm, 0]) and np.array_equal(nl.Z, moved[nl.perm, 2])
+    assert pair_set(nl.perm, nl.start, nl.end, nl.index) == reference_pairs(moved, 0.2)
+
+
 def test_restored_list_equals_the_original():
     x, _, m = sample_ball(600, 0.75, 2.0, seed=6)
     nl = VerletList(h=0.2, skin_fraction="auto")

@@ -438,12 +438,16 @@ def count_pairs_within(X, Y, Z, start, end, index, radius):
 
 @njit(cache=True)
 def _gather_rows(x, x_ref, perm, X, Y, Z, lo, hi):
+    """With X, Y, Z: copy rows lo:hi of x into cell order; without (empty): read x in its
+    own order. Either way, the largest squared distance a particle has moved from x_ref."""
+    copy = X.shape[0] > 0
     d2max = 0.0
     for k in range(lo, hi):
-        i = perm[k]
-        X[k] = x[i, 0]
-        Y[k] = x[i, 1]
-        Z[k] = x[i, 2]
+        i = perm[k] if copy else k
+        if copy:
+            X[k] = x[i, 0]
+            Y[k] = x[i, 1]
+            Z[k] = x[i, 2]
         d2max = max(d2max, (x[i, 0] - x_ref[i, 0]) ** 2 + (x[i, 1] - x_ref[i, 1]) ** 2
                     + (x[i, 2] - x_ref[i, 2]) ** 2)
     return d2max
@@ -451,8 +455,8 @@ def _gather_rows(x, x_ref, perm, X, Y, Z, lo, hi):
 
 @njit(cache=True)
 def gather_sorted(x, x_ref, perm, X, Y, Z):
-    """Copy the positions into cell order (X[k] = x[perm[k], 0], ...) and return the
-    largest squared distance any particle has moved from x_ref."""
+    """Copy the positions into cell order (X[k] = x[perm[k], 0], ...; no copy when X is
+    empty) and return the largest squared distance any particle has moved from x_ref."""
     return _gather_rows(x, x_ref, perm, X, Y, Z, 0, x.shape[0])
 
 
@@ -466,6 +470,9 @@ def gather_sorted_parallel(x, x_ref, perm, X, Y, Z):
     for c in prange(nchunks):
         d2[c] = _gather_rows(x, x_ref, perm, X, Y, Z, c * chunk, min(n, (c + 1) * chunk))
     return d2.max() if nchunks else 0.0
+
+
+_NO_COPY = np.empty(0)
 
 
 @njit(cache=True)
@@ -577,7 +584,14 @@ class VerletList:
             rebuilt = True
         else:
             gather = gather_sorted_parallel if x.shape[0] >= PARALLEL_MIN_PARTICLES else gather_sorted
-            moved2 = gather(x, self.x_ref, self.perm, self.X, self.Y, self.Z)
+            if self.skin == 0.0:
+                # any motion rebuilds a list without a skin, and the build sorts x itself:
+                # measure the motion only (for the next skin), reading x in its own order
+                moved2 = gather(x, self.x_ref, self.perm, _NO_COPY, _NO_COPY, _NO_COPY)
+                if moved2 == 0.0:
+                    gather(x, self.x_ref, self.perm, self.X, self.Y, self.Z)
+            else:
+                moved2 = gather(x, self.x_ref, self.perm, self.X, self.Y, self.Z)
             if moved2 > (0.5 * self.skin) ** 2:
                 if self.adaptive:
                     steps = max(1, step - self.built_at)
