@@ -34,9 +34,10 @@ h = 0.3
 [effects.damping]
 nu = 0.1
 """
-# per-process counters and the wall and CPU times: the only outputs that may differ between runs
-RUN_LOCAL = {"compute_seconds", "compute_cpu_seconds", "steps_this_run", "force_passes",
-             "pair_evaluations", "neighbour_list_builds"}
+# the wall and CPU times: the only outputs that may differ between runs of a scene
+TIMES = {"compute_seconds", "compute_cpu_seconds", "time_split"}
+# and the per-process counters, between a resumed run and an uninterrupted one
+RUN_LOCAL = TIMES | {"steps_this_run", "force_passes", "pair_evaluations", "neighbour_list_builds"}
 
 
 def output_files(folder):
@@ -171,4 +172,4 @@ def test_same_inputs_give_bit_identical_outputs_on_any_thread_count(reference, t
         run_scene(str(scene_path), outdir=tmp_path / "again")
     finally:
         numba.set_num_threads(threads)
-    assert_same_outputs(tmp_path / "again", uninterrupted, local={"compute_seconds", "compute_cpu_seconds"})
+    assert_same_outputs(tmp_path / "again", uninterrupted, local=TIMES)

@@ -37,6 +37,9 @@ def _print_summary(summary, outdir):
              f"t = {summary['t']:g} with {summary['integrator']} (dt = {summary['dt']})",
              f"  effects: {', '.join(summary['effects']) or 'none'}",
              f"  wall time (time loop): {summary['compute_seconds']:.3f} s"]
+    if summary.get("time_split"):
+        lines.append("    of which " + ", ".join(f"{what} {seconds:.3f} s"
+                                               for what, seconds in summary["time_split"].items()))
     if summary.get("lambda") is not None:
         lines.append(f"  lambda = {summary['lambda']:.15g}")
     if "density_rms_error" in summary:

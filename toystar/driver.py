@@ -118,6 +118,18 @@ def stability_report(scene, effects, state):
     return limits[term], term
 
 
+def _output_timed(method):
+    """A Run method whose wall time counts into run.output_seconds."""
+    def timed(self, *args):
+        t0 = wallclock.perf_counter()
+        try:
+            return method(self, *args)
+        finally:
+            self.output_seconds += wallclock.perf_counter() - t0
+    timed.__doc__ = method.__doc__
+    return timed
+
+
 class Run:
     """One simulation of a scene into an output folder."""
 
@@ -139,8 +151,10 @@ class Run:
         self.h = self.attributes.get("h")
         self.lam = self.attributes.get("lambda")
         self.writer = SnapshotWriter(scene, scene_text, self.lam, self.h)
+        self.output_seconds = 0.0  # wall time in snapshots and diagnostics (_output_timed)
 
     # -- outputs -----------------------------------------------------------------
+    @_output_timed
     def snapshot(self, state, name):
         fields, restart = {}, {}
         for effect in self.effects:
@@ -150,6 +164,7 @@ class Run:
             restart["diagnostics_every"] = np.int64(self.diagnostics_every)
         self.writer.write(self.outdir / name, state, fields, restart)
 
+    @_output_timed
     def record(self, state):
         with np.errstate(over="ignore", invalid="ignore"):  # a run blowing up records inf
             com, momentum, outer, kinetic = moments(state, with_kinetic=True)
@@ -190,6 +205,7 @@ class Run:
                 self.diagnostics.append(row)
         self._rows_written = 0
 
+    @_output_timed
     def write_diagnostics(self):
         """diagnostics.csv: written whole (atomically) the first time, then the new rows
         are appended (rewriting it at every snapshot cost O(rows x snapshots))."""
@@ -398,7 +414,7 @@ def resume_run(outdir, progress=None, plot=None):
 def _finish(run, state, plot):
     scene = run.scene
     t0, cpu0 = wallclock.perf_counter(), wallclock.process_time()
-    steps0 = state.step
+    steps0, split0, output0 = state.step, run.system.time_split(), run.output_seconds
     if run.progress is not None:
         run.progress.start(state.t, scene.time["t_end"])
     try:
@@ -409,7 +425,9 @@ def _finish(run, state, plot):
     compute, compute_cpu = wallclock.perf_counter() - t0, wallclock.process_time() - cpu0
     if not run.diagnostics or run.diagnostics[-1]["step"] != state.step:
         run.record(state)
-    summary = summarize(run, state, compute, state.step - steps0)
+    split = {what: seconds - split0[what] for what, seconds in run.system.time_split().items()}
+    split["snapshots and diagnostics"] = run.output_seconds - output0
+    summary = summarize(run, state, compute, state.step - steps0, split)
     summary["compute_cpu_seconds"] = compute_cpu  # all threads; on a busy machine, the work done
     write_final(run, state, summary, scene.output["plot"] if plot is None else plot)
     interrupted = run.outdir / "interrupted.hdf5"
@@ -418,7 +436,8 @@ def _finish(run, state, plot):
     return RunResult(state, run.outdir, summary)
 
 
-def summarize(run, state, compute, steps):
+def summarize(run, state, compute, steps, split=None):
+    split = dict(split or {})
     scene = run.scene
     e = energies(state, run.effects)
     com, momentum, outer = moments(state)
@@ -433,6 +452,9 @@ def summarize(run, state, compute, steps):
     }
     for effect in run.effects:
         summary.update(effect.summary_entries(state))
+    if split:  # where the time loop went: the effects' passes, the outputs, and the rest
+        split["integrator passes and Python"] = max(0.0, compute - sum(split.values()))
+        summary["time_split"] = split
     if "density" in state.fields and run.lam is not None:  # an equilibrium to compare with
         r_max = 0.8 * scene.star["R"]
         rms, mx = density_error(state.x, state.fields["density"], scene.star, run.lam, r_max)

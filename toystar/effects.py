@@ -17,6 +17,7 @@ add it to ``REGISTRY``; the integrators and the driver never name effects.
 """
 
 from math import sqrt
+from time import perf_counter
 
 import numpy as np
 from numba import njit
@@ -77,6 +78,11 @@ class Effect:
         """{key: value} for summary.json at the end of a run."""
         return {}
 
+    def time_split(self):
+        """{what: wall seconds} this effect spent in its passes over the particles so
+        far (the run's summary splits the time loop with these)."""
+        return {}
+
     def restart_data(self):
         """Arrays a resumed run needs to continue bit for bit."""
         return {}
@@ -118,6 +124,13 @@ class System:
             out.update(effect.attributes())
         return out
 
+    def time_split(self):
+        """{what: wall seconds} the effects have spent in their passes so far."""
+        out = {}
+        for effect in self.effects:
+            out.update(effect.time_split())
+        return out
+
     def find(self, name):
         return next((e for e in self.effects if e.name == name), None)
 
@@ -155,6 +168,10 @@ class Pressure(Effect):
         self.verlet = VerletList(self.h, values["skin"]) if values["neighbours"] == "verlet" else None
         self.rho = self.p = self.c = None
         self.pair_evaluations = 0  # (i, j) terms visited, density and force passes together
+        # wall seconds in the neighbour search (a Verlet list only), eq. (1) with the EOS, and
+        # eq. (2)
+        self.seconds = dict.fromkeys((["neighbour lists"] if self.verlet is not None else [])
+                                     + ["density (eq. 1)", "pressure force (eq. 2)"], 0.0)
 
     def _allocate(self, state):
         if self.rho is None or self.rho.shape[0] != state.n:
@@ -166,20 +183,32 @@ class Pressure(Effect):
     def accelerate(self, state, a):
         self._allocate(state)
         x, m = state.x, state.m
+        seconds = self.seconds
         if self.verlet is None:
+            t0 = perf_counter()
             density_all_pairs(x, m, self.h, self.kernel, self.rho)
             equation_of_state(self.rho, self.K, self.gamma, self.p, self.c)
+            t1 = perf_counter()
             pressure_acceleration_all_pairs(x, m, self.rho, self.p, self.h, self.kernel, a)
+            seconds["density (eq. 1)"] += t1 - t0
+            seconds["pressure force (eq. 2)"] += perf_counter() - t1
             self.pair_evaluations += 2 * state.n * state.n
             return
         nl = self.verlet
+        t0 = perf_counter()
         nl.update(x, m, state.step)  # also puts x (and, once per list, m) in cell order: nl.X, .Y, .Z, .m
+        t1 = perf_counter()
         rho_s, p_s, c_s, p_over_rho2, a_s = self._sorted
         density_pass(nl.X, nl.Y, nl.Z, nl.m, self.h, self.kernel, nl.start, nl.end, nl.index, self.K,
                      self.gamma, rho_s, p_s, c_s, p_over_rho2)
+        t2 = perf_counter()
         force_pass(nl.X, nl.Y, nl.Z, nl.m, p_over_rho2, self.h, self.kernel, nl.start, nl.end, nl.index, a_s)
         scatter = scatter_sorted_parallel if state.n >= PARALLEL_MIN_PARTICLES else scatter_sorted
         scatter(nl.perm, rho_s, p_s, c_s, a_s, self.rho, self.p, self.c, a)
+        t3 = perf_counter()
+        seconds["neighbour lists"] += t1 - t0
+        seconds["density (eq. 1)"] += t2 - t1
+        seconds["pressure force (eq. 2)"] += t3 - t2
         self.pair_evaluations += 2 * nl.pairs
 
     def internal_energy(self):
@@ -203,6 +232,9 @@ class Pressure(Effect):
         if self.verlet is not None:
             out["neighbour_list_builds"] = self.verlet.builds
         return out
+
+    def time_split(self):
+        return dict(self.seconds)
 
     def time_scales(self, state):
         speed = self.c + np.sqrt(np.sum(state.v ** 2, axis=1))
