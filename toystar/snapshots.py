@@ -116,17 +116,112 @@ def _write_parameters(params, scene, scene_text, lam):
     params.attrs["code_source_sha256"] = source_digest()
 
 
+def _write_file(f, template, arrays, attributes):
+    """One snapshot into the open h5py file f: the shared groups copied from the
+    template, `arrays` {dataset path: array} and `attributes` {(group, name): value}."""
+    for group in ("Header", "Units", "Parameters"):
+        template.copy(template[group], f, group)
+    for path, values in arrays.items():
+        f[path] = values
+    for (group, name), value in attributes.items():
+        f.require_group(group).attrs[name] = value
+
+
+def _raw(value):
+    """The bytes of an array (or numpy scalar) as HDF5 stores them: C order, native."""
+    return memoryview(np.ascontiguousarray(value)).cast("B")
+
+
+class _FileImage:
+    """A snapshot file's layout, into which each snapshot's values are written.
+
+    Snapshots of one run differ only in their data and in four scalar attributes (the
+    Header's Time and BoxSize, the step and time of /Toystar): the file's layout is
+    the same. So the file is written with h5py once, into memory, with a marker value
+    in each attribute. The byte offsets of every dataset (contiguous, as h5py writes a
+    dataset without chunking) and of every marker are read off, and the bytes between
+    them kept (~40 KB: headers, metadata, the Parameters); a snapshot is then written
+    as those bytes with its own values in between: 0.6 ms at N = 1000, against 3.5 ms
+    for h5py (0.2 ms per dataset and 0.9 ms per file).
+
+    ``make`` checks the result: each marker occurs once, and the first snapshot's
+    bytes, opened with h5py, give back its values exactly. Where that fails (an HDF5
+    build whose headers carry checksums, say) it returns None and the writer uses h5py
+    for every snapshot.
+    """
+
+    def __init__(self, gaps, keys, signature):
+        # the file is gaps[0], the value of keys[0], gaps[1], ..., gaps[-1]
+        self.gaps, self.keys, self.signature = gaps, keys, signature
+
+    @staticmethod
+    def signature(values):
+        return tuple((k, np.asarray(v).dtype.str, np.shape(v)) for k, v in values.items())
+
+    @staticmethod
+    def marker(k, dtype):
+        """The k-th marker of a dtype: a value no snapshot holds."""
+        if np.dtype(dtype).kind == "f":
+            return np.array(-(k + 1) * 2.718281828459045e-301, dtype=dtype)
+        return np.array(-0x5A17C0DE5EED0000 - k, dtype=dtype)
+
+    @classmethod
+    def make(cls, template, arrays, attributes):
+        """The layout of snapshots of `arrays` {dataset path: array} and `attributes`
+        {(group, name): numpy scalar}, or None."""
+        markers = {key: cls.marker(k, np.asarray(value).dtype) for k, (key, value) in enumerate(attributes.items())}
+        buffer = io.BytesIO()
+        with h5py.File(buffer, "w") as f:
+            _write_file(f, template, arrays, markers)
+        image = buffer.getvalue()
+        with h5py.File(io.BytesIO(image), "r") as f:
+            regions = [(f[k].id.get_offset(), k) for k in arrays]
+        if any(offset is None for offset, _ in regions):
+            return None
+        for key, marker in markers.items():
+            if image.count(marker.tobytes()) != 1:
+                return None
+            regions.append((image.index(marker.tobytes()), key))
+        regions.sort(key=lambda region: region[0])
+        values = {**arrays, **attributes}
+        gaps, done = [], 0
+        for offset, key in regions:
+            gaps.append(image[done:offset])
+            done = offset + _raw(values[key]).nbytes
+        gaps.append(image[done:])
+        made = cls(gaps, [key for _, key in regions], cls.signature(values))
+        return made if made._reads_back(values) else None
+
+    def write(self, stream, values):
+        """The snapshot of `values` ({dataset path: array, (group, name): scalar})."""
+        for gap, key in zip(self.gaps, self.keys, strict=False):
+            stream.write(gap)
+            stream.write(_raw(values[key]))
+        stream.write(self.gaps[-1])
+
+    def _reads_back(self, values):
+        buffer = io.BytesIO()
+        self.write(buffer, values)
+        try:
+            with h5py.File(io.BytesIO(buffer.getvalue()), "r") as f:
+                return all(np.array_equal(f[k][()] if isinstance(k, str) else f[k[0]].attrs[k[1]], v)
+                           for k, v in values.items())
+        except (OSError, KeyError):
+            return False
+
+
 class SnapshotWriter:
     """Writes the snapshots of one run. The groups every snapshot shares (Header,
-    Units, Parameters: some 70 attributes) are built once in an in-memory HDF5 file and
-    copied into each snapshot by HDF5 itself; set one by one from Python they cost 4 ms
-    a snapshot, a fifth of the production run's compute time."""
+    Units, Parameters: some 70 attributes) are built once in an in-memory HDF5 file;
+    the first snapshot is written from it with h5py into memory, and every snapshot
+    (the first too) as that file's bytes with its own values in place (_FileImage)."""
 
     def __init__(self, scene, scene_text, lam, h):
         """lam: lambda of the linear gravity, h: the kernel's support (None where the
         scene has none)."""
         self.scene, self.scene_text, self.lam, self.h = scene, scene_text, lam, h
         self._template = None
+        self._image = None  # a _FileImage, or False where h5py writes every snapshot
 
     def _shared(self, state):
         if self._template is None or self._template["Header"].attrs["NumPart_ThisFile"][0] != state.n:
@@ -143,28 +238,25 @@ class SnapshotWriter:
         """Write `state` to `path` atomically, with `fields` {PartType0 dataset name: (N,)
         array} (the effects' snapshot_fields) and `restart` {name: array} (what a resumed
         run needs)."""
+        arrays = {f"PartType0/{name}": np.asarray(values) for name, values in
+                  {"Coordinates": state.x, "Velocities": state.v, "Acceleration": state.a,
+                   "Masses": state.m, "ParticleIDs": state.ids, **fields}.items()}
+        arrays.update({f"Toystar/RestartData/{key}": np.asarray(value) for key, value in restart.items()})
+        attributes = {("Header", "Time"): np.float64(state.t),
+                      ("Header", "BoxSize"): np.float64(_box_size(state, self.h)),
+                      ("Toystar", "step"): np.int64(state.step), ("Toystar", "time"): np.float64(state.t)}
         template = self._shared(state)
-        with atomic_write(path) as tmp, h5py.File(tmp, "w") as f:
-            for group in ("Header", "Units", "Parameters"):
-                template.copy(template[group], f, group)
-            f["Header"].attrs.modify("Time", float(state.t))
-            f["Header"].attrs.modify("BoxSize", _box_size(state, self.h))
-
-            part = f.create_group("PartType0")
-            part["Coordinates"] = state.x
-            part["Velocities"] = state.v
-            part["Acceleration"] = state.a
-            part["Masses"] = state.m
-            part["ParticleIDs"] = state.ids
-            for name, values in fields.items():
-                part[name] = values
-
-            toy = f.create_group("Toystar")
-            toy.attrs["step"] = int(state.step)
-            toy.attrs["time"] = float(state.t)
-            group = toy.create_group("RestartData")
-            for key, value in restart.items():
-                group[key] = value
+        values = {**arrays, **attributes}
+        image = self._image
+        if image is None or (image and image.signature != _FileImage.signature(values)):
+            image = self._image = _FileImage.make(template, arrays, attributes) or False
+        with atomic_write(path) as tmp:
+            if image:
+                with open(tmp, "wb") as stream:
+                    image.write(stream, values)
+            else:
+                with h5py.File(tmp, "w") as f:
+                    _write_file(f, template, arrays, attributes)
 
 
 @dataclass
