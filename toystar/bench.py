@@ -68,15 +68,49 @@ def _stats(times):
             "repeats": len(times), "all": [float(t) for t in times]}
 
 
+def _median_split(splits):
+    """Each part of the runs' time splits (summary.json time_split), median over the runs."""
+    import numpy as np
+    return {what: float(np.median([split[what] for split in splits])) for what in splits[0]}
+
+
+def _split_line(split):
+    return ", ".join(f"{what} {_fmt_s(seconds)}" for what, seconds in split.items())
+
+
+def _pressure_floor(state, steps, repeats=200):
+    """`steps` times one pressure force evaluation (eq. 1, EOS, eq. 2) at the run's final
+    state on a list without skin (only the neighbours within h) that is never rebuilt:
+    what the production run would cost with free list builds, outputs and integrator."""
+    import numpy as np
+
+    from toystar.effects import Pressure, System
+    from toystar.state import State
+    pressure = Pressure({"h": TABLE_1["effects"]["pressure"]["h"], "kernel": "cubic_spline",
+                         "neighbours": "verlet", "skin": 0.0}, TABLE_1["star"])
+    system = System([pressure])
+    probe = State(x=state.x.copy(), v=state.v.copy(), m=state.m, ids=state.ids)
+    system.field_acceleration(probe)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        system.field_acceleration(probe)
+        times.append(time.perf_counter() - t0)
+    return {"seconds": steps * float(np.median(times)), "entries_per_particle": pressure.verlet.pairs / state.n}
+
+
 def production(workdir, repeats, reference_steps, t_end=20.0):
     """The production run warm (compute as the run reports it) and the O(N^2) reference."""
     from toystar.driver import run_scene
     out = Path(workdir) / "production"
     run_scene(_scene(outdir=out, t_end=t_end))  # compiles or loads every kernel
-    runs = [run_scene(_scene(outdir=out, t_end=t_end)).summary for _ in range(repeats)]
+    results = [run_scene(_scene(outdir=out, t_end=t_end)) for _ in range(repeats)]
+    runs = [result.summary for result in results]
     fast = _stats([s["compute_seconds"] for s in runs])
     fast.update(steps=runs[0]["steps"], density_rms_error=runs[0]["density_rms_error"],
-                neighbour_list_builds=runs[0]["neighbour_list_builds"])
+                neighbour_list_builds=runs[0]["neighbour_list_builds"],
+                time_split=_median_split([s["time_split"] for s in runs]),
+                floor=_pressure_floor(results[-1].state, runs[0]["steps"]))
     t_ref = TABLE_1["time"]["dt"] * reference_steps
     ref_scene = _scene(outdir=out, neighbours="all_pairs", t_end=t_ref)
     ref = run_scene(ref_scene).summary
@@ -196,7 +230,7 @@ def long_run(workdir, n=100_000):
     summary = run_scene(_scene(n=n, h=scaled_h(n), outdir=Path(workdir) / "long")).summary
     return {"N": n, "wall": time.perf_counter() - t0, "compute_seconds": summary["compute_seconds"],
             "steps": summary["steps"], "neighbour_list_builds": summary["neighbour_list_builds"],
-            "density_rms_error": summary["density_rms_error"]}
+            "density_rms_error": summary["density_rms_error"], "time_split": summary["time_split"]}
 
 
 def scene_cost(workdir, n=100_000, steps=20, repeats=3):
@@ -272,6 +306,10 @@ def report(results):
         add(f"  speed-up                {p['speedup']:.1f}x   (target >= {TARGETS['speedup']:g}x)")
         add(f"  interior density error  {100 * f['density_rms_error']:.2f} % rms "
             f"(reference {100 * r['density_rms_error']:.2f} %), {f['neighbour_list_builds']} list builds")
+        add(f"  where the time goes (medians): {_split_line(f['time_split'])}")
+        add(f"  floor: {f['steps']} pressure evaluations at the final state on a list without "
+            f"skin ({f['floor']['entries_per_particle']:.1f} neighbours each), no list builds, "
+            f"no outputs: {_fmt_s(f['floor']['seconds'])}")
     if results.get("scaling"):
         add("")
         add("scaling, h = 0.2 (1000/N)^(1/3), mk_ini ball, list rebuilt every step, medians:")
@@ -318,6 +356,7 @@ def report(results):
         add(f"full run N = {lr['N']} to t = 20 ({lr['steps']} steps, {lr['neighbour_list_builds']} list "
             f"builds): {_fmt_s(lr['wall'])} wall, time loop {_fmt_s(lr['compute_seconds'])}   "
             f"(target <= {TARGETS['long_run_s']:g} s)")
+        add(f"  where the time goes: {_split_line(lr['time_split'])}")
     return "\n".join(out)
 
 
