@@ -1,18 +1,18 @@
 """Figures: the radial density plot of the exercise sheet (from a run or any snapshot)
 and the diagnostics time series of a run (diagnostics.png)."""
 
-import matplotlib
+import h5py
+import numpy as np
 
-matplotlib.use("Agg")
-import h5py  # noqa: E402
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.ticker import LogFormatter  # noqa: E402
+# Figure objects without pyplot (which also loads its backend machinery: 0.8 s to
+# import against 0.45 s, in every run's final outputs); they draw with Agg
+from matplotlib.figure import Figure
+from matplotlib.ticker import LogFormatter
 
-from toystar.diagnostics import density_error  # noqa: E402
-from toystar.errors import InputError  # noqa: E402
-from toystar.particles import atomic_write  # noqa: E402
-from toystar.polytrope import analytic_density  # noqa: E402
+from toystar.diagnostics import density_error
+from toystar.errors import InputError
+from toystar.particles import atomic_write
+from toystar.polytrope import analytic_density
 
 # labels in plain Unicode, not mathtext: building matplotlib's mathtext parser took
 # ~0.2 s of every run's final outputs
@@ -35,7 +35,8 @@ def radial_density_plot(path, x, rho, star, lam, time, title="toy star", error=N
     profile, and the analytic equilibrium rho(r) = [lambda/(2K(1+n)) (R^2 - r^2)]^n."""
     R = star["R"]
     r = np.sqrt(np.sum(x ** 2, axis=1))
-    fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=110)
+    fig = Figure(figsize=(6.4, 4.4), dpi=110)
+    ax = fig.subplots()
     ax.scatter(r, rho, s=4, alpha=0.35, color="tab:blue", lw=0, label=f"particles (N = {len(r)})")
     centres, means = radial_profile(r, rho, 2 * R)
     ax.plot(centres, means, "o-", ms=3.5, color="tab:orange", lw=1.2, label="binned mean")
@@ -59,7 +60,6 @@ def radial_density_plot(path, x, rho, star, lam, time, title="toy star", error=N
     fig.subplots_adjust(left=0.11, right=0.975, bottom=0.115, top=0.925)
     with atomic_write(path) as tmp:
         fig.savefig(tmp, format="png")
-    plt.close(fig)
 
 
 def snapshot_radial_plot(snapshot_path, path):
@@ -107,7 +107,8 @@ def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
     largest particle density against the analytic central density; the outer radius
     against R; the drift of the centre of mass and the total momentum (log scale)."""
     t = diag["t"]
-    fig, axes = plt.subplots(2, 2, figsize=(9.6, 6.6), dpi=100, sharex=True)
+    fig = Figure(figsize=(9.6, 6.6), dpi=100)
+    axes = fig.subplots(2, 2, sharex=True)
     ax = axes[0, 0]
     for key, colour in (("kinetic", "tab:red"), ("internal", "tab:orange"),
                         ("potential", "tab:blue"), ("total", "k")):
@@ -164,7 +165,6 @@ def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
     fig.subplots_adjust(left=0.075, right=0.985, bottom=0.08, top=0.9, hspace=0.22, wspace=0.2)
     with atomic_write(path) as tmp:
         fig.savefig(tmp, format="png")
-    plt.close(fig)
 
 
 def redraw_run_figures(outdir):
