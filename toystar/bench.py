@@ -258,6 +258,31 @@ def scene_cost(workdir, n=100_000, steps=20, repeats=3):
             "ratio": per_step["full"]["best"] / per_step["gravity_damping"]["best"]}
 
 
+def speed_check(repeats=300):
+    """The machine's speed just now: one serial density pass over a fixed list (the
+    mk_ini ball, N = 1000, h = 0.2), best of `repeats`, in microseconds. A VM's speed
+    drifts; this figure, taken before and after the bench, says how fast the machine was
+    while it ran (on the development machine three checks a minute apart gave 53, 70 and
+    75 us)."""
+    import numpy as np
+
+    from toystar.neighbours import build_verlet_list
+    from toystar.polytrope import sample_ball
+    from toystar.sph import _density_rows
+    x, _, m = sample_ball(1000, 0.75, 2.0, seed=42)
+    perm, start, end, index, _, X, Y, Z = build_verlet_list(x, 0.2)
+    m = m[perm]
+    rho, p, c, p_over_rho2 = (np.empty(1000) for _ in range(4))
+    args = (0, 1000, X, Y, Z, m, 0.2, 0, start, end, index, 0.1, 2.0, rho, p, c, p_over_rho2)
+    _density_rows(*args)
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        _density_rows(*args)
+        best = min(best, time.perf_counter() - t0)
+    return best * 1e6
+
+
 def machine():
     import numba
     import numpy as np
@@ -293,6 +318,10 @@ def report(results):
     add = out.append
     add(f"machine: {m['cpu']}, {m['cores']} cores, numba {m['numba']} with "
         f"{m['numba_threads']} threads ({m['threading_layer']}), Python {m['python']}")
+    if "speed_check_us" in results:
+        before, after = results["speed_check_us"]
+        add(f"speed check (one serial density pass, N = 1000; lower is faster): {before:.0f} us before, "
+            f"{after:.0f} us after")
     if "production" in results:
         p = results["production"]
         f, r = p["fast"], p["reference"]
@@ -394,7 +423,7 @@ def scaling_plot(results, path):
 
 def run_bench(args):
     results = {"machine": machine(), "quick": args.quick,
-               "when": time.strftime("%Y-%m-%d %H:%M:%S")}
+               "when": time.strftime("%Y-%m-%d %H:%M:%S"), "speed_check_us": [speed_check()]}
     sizes = [int(float(s)) for s in args.sizes.split(",")] if args.sizes else (
         [1000, 10_000] if args.quick else list(SIZES))
     with tempfile.TemporaryDirectory(prefix="toystar-bench-") as work:
@@ -422,6 +451,7 @@ def run_bench(args):
         if args.long:
             say("full N = 1e5 run to t = 20 ...")
             results["long_run"] = long_run(work)
+    results["speed_check_us"].append(speed_check())
     Path(args.out).write_text(json.dumps(results, indent=2) + "\n")
     if args.plot:
         scaling_plot(results, args.plot)
