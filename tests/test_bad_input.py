@@ -167,3 +167,24 @@ def test_ctrl_c_outside_the_time_loop_is_one_line_and_exit_130(monkeypatch, caps
     assert toystar.cli.main(["scenes"]) == 130
     err = capsys.readouterr().err
     assert err == "toystar: interrupted\n"
+
+
+def test_a_full_disk_mid_run_is_one_line_and_exit_1(project, monkeypatch, capsys):
+    """Not bad input but the machine: an OSError while writing (here ENOSPC at the third
+    snapshot) names the file and the reason in one line, without a traceback."""
+    import errno
+
+    from toystar import snapshots
+    written = []
+    write = snapshots.SnapshotWriter.write
+
+    def filling(self, path, *args):
+        if len(written) == 2:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+        written.append(path)
+        return write(self, path, *args)
+    monkeypatch.setattr(snapshots.SnapshotWriter, "write", filling)
+    (project / "s.toml").write_text(scene_text(output='dir = "out"\nsnapshot_interval = 0.01'))
+    assert main(["run", "s.toml", "-q"]) == 1
+    err = capsys.readouterr().err
+    assert err == f"toystar: error: {os.path.join('out', 'snapshot_0002.hdf5')}: No space left on device\n"

@@ -201,6 +201,10 @@ def main(argv=None):
     except KeyboardInterrupt:  # before the time loop's own handler is installed, or after it
         print("toystar: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # the disk, not the input: a full disk, a folder removed mid-run
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"toystar: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":
