@@ -144,7 +144,8 @@ def sort_into_cells(x, cell_size):
 def _gather_candidates(b, X, Y, Z, cell_start, period, CX, CY, CZ, CJ):
     """Copy the particles of the 27 buckets around bucket b (those of every particle in
     b: the buckets fold the cells onto the periodic grid) into the contiguous
-    buffers CX, CY, CZ (positions) and CJ (sorted indices); return how many.
+    buffers CX, CY, CZ (positions) and CJ (sorted indices); return how many, and where
+    in them b's own particles begin.
 
     Row by row (dz, dy), each row's three buckets cx-1, cx, cx+1 are one run of the
     sorted particles unless the row wraps around the grid. Every bucket is visited
@@ -156,6 +157,7 @@ def _gather_candidates(b, X, Y, Z, cell_start, period, CX, CY, CZ, CJ):
     bz = b // (period * period)
     wraps = bx == 0 or bx == mask
     c = 0
+    own = 0
     for dz in range(-1, 2):
         for dy in range(-1, 2):
             row = (((bz + dz) & mask) * period + ((by + dy) & mask)) * period
@@ -166,27 +168,31 @@ def _gather_candidates(b, X, Y, Z, cell_start, period, CX, CY, CZ, CJ):
                 else:
                     lo = cell_start[row + bx - 1]
                     hi = cell_start[row + bx + 2]
+                if dz == 0 and dy == 0 and (not wraps or dx == 1):
+                    own = c + cell_start[b] - lo
                 for j in range(lo, hi):
                     CX[c] = X[j]
                     CY[c] = Y[j]
                     CZ[c] = Z[j]
                     CJ[c] = j
                     c += 1
-    return c
+    return c, own
 
 
 @njit(cache=True)
-def _mask_closer(k, X, Y, Z, ncand, CX, CY, CZ, CJ, r2max, mask):
-    """mask[t] = 1 for the candidates closer than sqrt(r2max), k itself excluded; returns
-    how many. A loop without stores that depend on the mask, so it vectorises; computing
-    the mask inside the compaction loop made the build 3 times slower there."""
+def _mask_closer(k, X, Y, Z, ncand, CX, CY, CZ, r2max, mask, self_at):
+    """mask[t] = 1 for the candidates closer than sqrt(r2max), k itself (candidate
+    self_at) excluded; returns how many. A loop without stores that depend on the mask,
+    so it vectorises; computing the mask inside the compaction loop made the build 3
+    times slower there (and testing CJ[t] != k in it 2-7 % slower)."""
     xi, yi, zi = X[k], Y[k], Z[k]
     found = 0
     for t in range(ncand):
-        close = (np.int64(((xi - CX[t]) ** 2 + (yi - CY[t]) ** 2 + (zi - CZ[t]) ** 2) < r2max)
-                 * np.int64(CJ[t] != k))
+        close = np.int64(((xi - CX[t]) ** 2 + (yi - CY[t]) ** 2 + (zi - CZ[t]) ** 2) < r2max)
         mask[t] = close
         found += close
+    found -= mask[self_at]
+    mask[self_at] = 0
     return found
 
 
@@ -257,12 +263,13 @@ def _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap,
     stop = o + cap[c] if not counting else 0
     total = 0
     ncand = 0
+    own = 0
     current = -1
     for k in range(first, last):
         if bucket[k] != current:
             current = bucket[k]
-            ncand = _gather_candidates(current, X, Y, Z, cell_start, period, CX, CY, CZ, CJ)
-        found = _mask_closer(k, X, Y, Z, ncand, CX, CY, CZ, CJ, r2max, mask)
+            ncand, own = _gather_candidates(current, X, Y, Z, cell_start, period, CX, CY, CZ, CJ)
+        found = _mask_closer(k, X, Y, Z, ncand, CX, CY, CZ, r2max, mask, own + k - cell_start[current])
         total += found
         if counting:
             end[k] = found
