@@ -141,11 +141,13 @@ def sort_into_cells(x, cell_size):
 
 
 @njit(cache=True)
-def _gather_candidates(b, X, Y, Z, cell_start, period, CX, CY, CZ, CJ):
+def _gather_candidates(b, xs, cell_start, period, CX, CY, CZ, CJ):
     """Copy the particles of the 27 buckets around bucket b (those of every particle in
-    b: the buckets fold the cells onto the periodic grid) into the contiguous
-    buffers CX, CY, CZ (positions) and CJ (sorted indices); return how many, and where
-    in them b's own particles begin.
+    b: the buckets fold the cells onto the periodic grid) from xs (N, 3), the sorted
+    positions, into the contiguous buffers CX, CY, CZ (positions) and CJ (sorted
+    indices); return how many, and where in them b's own particles begin. (Read from
+    rows of xs, one cache line a particle, the copy is a quarter faster than from
+    separate X, Y, Z arrays: the 9 runs are 9 streams of memory, not 27.)
 
     Row by row (dz, dy), each row's three buckets cx-1, cx, cx+1 are one run of the
     sorted particles unless the row wraps around the grid. Every bucket is visited
@@ -171,21 +173,21 @@ def _gather_candidates(b, X, Y, Z, cell_start, period, CX, CY, CZ, CJ):
                 if dz == 0 and dy == 0 and (not wraps or dx == 1):
                     own = c + cell_start[b] - lo
                 for j in range(lo, hi):
-                    CX[c] = X[j]
-                    CY[c] = Y[j]
-                    CZ[c] = Z[j]
+                    CX[c] = xs[j, 0]
+                    CY[c] = xs[j, 1]
+                    CZ[c] = xs[j, 2]
                     CJ[c] = j
                     c += 1
     return c, own
 
 
 @njit(cache=True)
-def _mask_closer(k, X, Y, Z, ncand, CX, CY, CZ, r2max, mask, self_at):
+def _mask_closer(k, xs, ncand, CX, CY, CZ, r2max, mask, self_at):
     """mask[t] = 1 for the candidates closer than sqrt(r2max), k itself (candidate
     self_at) excluded; returns how many. A loop without stores that depend on the mask,
     so it vectorises; computing the mask inside the compaction loop made the build 3
     times slower there (and testing CJ[t] != k in it 2-7 % slower)."""
-    xi, yi, zi = X[k], Y[k], Z[k]
+    xi, yi, zi = xs[k, 0], xs[k, 1], xs[k, 2]
     found = 0
     for t in range(ncand):
         close = np.int64(((xi - CX[t]) ** 2 + (yi - CY[t]) ** 2 + (zi - CZ[t]) ** 2) < r2max)
@@ -243,7 +245,7 @@ def most_candidates(cell_start, period):
 
 
 @njit(cache=True)
-def _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index, start, end):
+def _list_chunk(c, xs, cell_start, period, bucket, r2max, width, base, cap, index, start, end):
     """The neighbours of the sorted particles of chunk c. The candidates of a bucket are
     copied once for all its particles; then each particle's distances to them.
 
@@ -252,7 +254,7 @@ def _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap,
     base[c]; return the chunk's total, or -1 (rows left unfinished) when they would
     not fit in its cap[c] entries (one more than the rows: the compaction writes a slot
     past the row it fills)."""
-    first, last = c * _BUILD_CHUNK, min(X.shape[0], (c + 1) * _BUILD_CHUNK)
+    first, last = c * _BUILD_CHUNK, min(xs.shape[0], (c + 1) * _BUILD_CHUNK)
     CX = np.empty(width)
     CY = np.empty(width)
     CZ = np.empty(width)
@@ -268,8 +270,8 @@ def _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap,
     for k in range(first, last):
         if bucket[k] != current:
             current = bucket[k]
-            ncand, own = _gather_candidates(current, X, Y, Z, cell_start, period, CX, CY, CZ, CJ)
-        found = _mask_closer(k, X, Y, Z, ncand, CX, CY, CZ, r2max, mask, own + k - cell_start[current])
+            ncand, own = _gather_candidates(current, xs, cell_start, period, CX, CY, CZ, CJ)
+        found = _mask_closer(k, xs, ncand, CX, CY, CZ, r2max, mask, own + k - cell_start[current])
         total += found
         if counting:
             end[k] = found
@@ -285,48 +287,51 @@ def _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap,
 
 
 @njit(cache=True)
-def _list_serial(chunks, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index, start,
-                 end, totals):
+def _list_serial(chunks, xs, cell_start, period, bucket, r2max, width, base, cap, index, start, end,
+                 totals):
     for q in range(chunks.shape[0]):
         c = chunks[q]
-        totals[c] = _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index,
+        totals[c] = _list_chunk(c, xs, cell_start, period, bucket, r2max, width, base, cap, index,
                                 start, end)
 
 
 @njit(parallel=True, cache=True)
-def _list_parallel(chunks, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index, start,
-                   end, totals):
+def _list_parallel(chunks, xs, cell_start, period, bucket, r2max, width, base, cap, index, start, end,
+                   totals):
     for q in prange(chunks.shape[0]):
         c = chunks[q]
-        totals[c] = _list_chunk(c, X, Y, Z, cell_start, period, bucket, r2max, width, base, cap, index,
+        totals[c] = _list_chunk(c, xs, cell_start, period, bucket, r2max, width, base, cap, index,
                                 start, end)
 
 
 @njit(cache=True)
-def _sorted_copy_rows(x, perm, X, Y, Z, lo, hi):
+def _sorted_copy_rows(x, perm, xs, X, Y, Z, lo, hi):
     for k in range(lo, hi):
-        X[k] = x[perm[k], 0]
-        Y[k] = x[perm[k], 1]
-        Z[k] = x[perm[k], 2]
+        for d in range(3):
+            xs[k, d] = x[perm[k], d]
+        X[k] = xs[k, 0]
+        Y[k] = xs[k, 1]
+        Z[k] = xs[k, 2]
 
 
 @njit(parallel=True, cache=True)
-def _sorted_copy_parallel(x, perm, X, Y, Z):
+def _sorted_copy_parallel(x, perm, xs, X, Y, Z):
     n = x.shape[0]
     chunk = 4096
     for c in prange((n + chunk - 1) // chunk):
-        _sorted_copy_rows(x, perm, X, Y, Z, c * chunk, min(n, (c + 1) * chunk))
+        _sorted_copy_rows(x, perm, xs, X, Y, Z, c * chunk, min(n, (c + 1) * chunk))
 
 
 def sorted_copy(x, perm):
-    """X[k], Y[k], Z[k] = x[perm[k]]: the positions in cell order."""
+    """(xs, X, Y, Z): the positions in cell order, xs[k] = x[perm[k]] (N, 3), for the
+    list build, and X[k], Y[k], Z[k] the same as three arrays, for the SPH sums."""
     n = x.shape[0]
-    X, Y, Z = np.empty(n), np.empty(n), np.empty(n)
+    xs, X, Y, Z = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)
     if n >= PARALLEL_MIN_PARTICLES:
-        _sorted_copy_parallel(x, perm, X, Y, Z)
+        _sorted_copy_parallel(x, perm, xs, X, Y, Z)
     else:
-        _sorted_copy_rows(x, perm, X, Y, Z, 0, n)
-    return X, Y, Z
+        _sorted_copy_rows(x, perm, xs, X, Y, Z, 0, n)
+    return xs, X, Y, Z
 
 
 # a chunk's room in a rebuilt list: this many times its entries in the previous build,
@@ -355,20 +360,20 @@ def build_verlet_list(x, radius, previous_totals=None, out=None):
     """
     x = np.ascontiguousarray(x, dtype=np.float64)
     perm, cell_start, period, bucket = sort_into_cells(x, radius)
-    X, Y, Z = sorted_copy(x, perm)
-    return (perm, *_rows(X, Y, Z, cell_start, period, bucket, radius, previous_totals, out), X, Y, Z)
+    xs, X, Y, Z = sorted_copy(x, perm)
+    return (perm, *_rows(xs, cell_start, period, bucket, radius, previous_totals, out), X, Y, Z)
 
 
-def _rows(X, Y, Z, cell_start, period, bucket, radius, previous_totals, out):
-    """(start, end, index, totals) of build_verlet_list, from the sorted positions."""
-    n = X.shape[0]
+def _rows(xs, cell_start, period, bucket, radius, previous_totals, out):
+    """(start, end, index, totals) of build_verlet_list, from the sorted positions xs."""
+    n = xs.shape[0]
     width = most_candidates(cell_start, period) + 1
     nchunks = (n + _BUILD_CHUNK - 1) // _BUILD_CHUNK
     start = np.empty(n, dtype=np.int64)
     end = np.empty(n, dtype=np.int64)
     totals = np.empty(nchunks, dtype=np.int64)
     passes = _list_parallel if n >= PARALLEL_SUMS_MIN_PARTICLES else _list_serial  # by N alone
-    args = (X, Y, Z, cell_start, period, bucket, radius * radius, width)
+    args = (xs, cell_start, period, bucket, radius * radius, width)
     every = np.arange(nchunks)
     if previous_totals is None or previous_totals.shape[0] != nchunks:
         return _counted_rows(passes, every, args, start, end, totals, 0, out)
