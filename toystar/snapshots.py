@@ -140,7 +140,7 @@ class _FileImage:
     the same. So the file is written with h5py once, into memory, with a marker value
     in each attribute. The byte offsets of every dataset (contiguous, as h5py writes a
     dataset without chunking) and of every marker are read off, and the bytes between
-    them kept (~40 KB: headers, metadata, the Parameters); a snapshot is then written
+    them kept (~20 KB: headers, metadata, the Parameters); a snapshot is then written
     as those bytes with its own values in between: 0.6 ms at N = 1000, against 3.5 ms
     for h5py (0.2 ms per dataset and 0.9 ms per file).
 
@@ -155,7 +155,8 @@ class _FileImage:
         self.gaps, self.keys, self.signature = gaps, keys, signature
 
     @staticmethod
-    def signature(values):
+    def signature_of(values):
+        """What must match for a layout to serve: every value's name, dtype and shape."""
         return tuple((k, np.asarray(v).dtype.str, np.shape(v)) for k, v in values.items())
 
     @staticmethod
@@ -189,7 +190,7 @@ class _FileImage:
             gaps.append(image[done:offset])
             done = offset + _raw(values[key]).nbytes
         gaps.append(image[done:])
-        made = cls(gaps, [key for _, key in regions], cls.signature(values))
+        made = cls(gaps, [key for _, key in regions], cls.signature_of(values))
         return made if made._reads_back(values) else None
 
     def write(self, stream, values):
@@ -248,7 +249,7 @@ class SnapshotWriter:
         template = self._shared(state)
         values = {**arrays, **attributes}
         image = self._image
-        if image is None or (image and image.signature != _FileImage.signature(values)):
+        if image is None or (image and image.signature != _FileImage.signature_of(values)):
             image = self._image = _FileImage.make(template, arrays, attributes) or False
         with atomic_write(path) as tmp:
             if image:
