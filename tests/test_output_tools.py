@@ -24,6 +24,7 @@ from toystar.kernels import CUBIC_SPLINE, kernel_w
 from toystar.plots import energy_budget, read_diagnostics, redraw_run_figures, snapshot_radial_plot
 from toystar.snapshots import load_snapshot, load_with_yt
 from toystar.source import package_files
+from toystar.state import State
 
 N, T_END, INTERVAL = 400, 2.0, 0.5
 
@@ -85,14 +86,13 @@ def test_patched_snapshot_file_holds_what_h5py_writes(run, tmp_path, monkeypatch
     """The snapshots after the first are the first one's bytes with the new values
     patched in (snapshots._FileImage): h5py reads back from them exactly what it reads
     from a snapshot it wrote itself, in every group, attribute and dataset."""
-    root, result = run
+    root, _ = run
     out = root / "out"
 
     def rewrite(writer, name, target):
         snap = load_snapshot(out / name)
-        state = result.state
-        state.x, state.v, state.a = snap["Coordinates"], snap["Velocities"], snap["Acceleration"]
-        state.t, state.step = snap.time, snap.step
+        state = State(x=snap["Coordinates"], v=snap["Velocities"], m=snap["Masses"],
+                      ids=snap["ParticleIDs"], a=snap["Acceleration"], t=snap.time, step=snap.step)
         fields = {k: snap[k] for k in ("Density", "Pressure", "SoundSpeed", "InternalEnergy",
                                        "SmoothingLength")}
         writer.write(target, state, fields, snap.restart)
