@@ -12,8 +12,8 @@ Unlike the course script the seed is fixed by default, so runs are reproducible.
 import argparse
 import sys
 
-from toystar.particles import write_particles
-from toystar.polytrope import linear_gravity_constant, sample_ball
+from toystar.io.particles import write_particles
+from toystar.physics.polytrope import linear_gravity_constant, sample_ball
 
 
 def main(argv=None):

@@ -174,7 +174,7 @@ def test_a_full_disk_mid_run_is_one_line_and_exit_1(project, monkeypatch, capsys
     snapshot) names the file and the reason in one line, without a traceback."""
     import errno
 
-    from toystar import snapshots
+    from toystar.io import snapshots
     written = []
     write = snapshots.SnapshotWriter.write
 

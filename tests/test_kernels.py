@@ -5,7 +5,7 @@ from math import pi
 import numpy as np
 import pytest
 
-from toystar.kernels import (
+from toystar.physics.kernels import (
     CUBIC_SPLINE,
     KERNEL_NORM,
     KERNELS,

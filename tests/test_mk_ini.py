@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import mk_ini
-from toystar.particles import read_particles
+from toystar.io.particles import read_particles
 
 
 def test_mk_ini_file_round_trips(in_tmp, capsys):

@@ -4,14 +4,14 @@ a deterministic function of the positions it was built from."""
 import numpy as np
 import pytest
 
-from toystar.neighbours import (
+from toystar.neighbours.verlet import (
     VerletList,
     adapted_skin,
     brute_force_pairs,
     build_verlet_list,
     grid_period,
 )
-from toystar.polytrope import sample_ball
+from toystar.physics.polytrope import sample_ball
 
 
 def pair_set(perm, start, end, index, *_):

@@ -13,18 +13,19 @@ import pytest
 from PIL import Image
 from scenes import scene
 
-from toystar import snapshots
-from toystar.bundle import make_bundle
+from toystar.analysis.diagnostics import density_error
 from toystar.cli import EXAMPLES, main
-from toystar.config import parse_scene
-from toystar.diagnostics import density_error
-from toystar.driver import run_scene
 from toystar.errors import InputError
-from toystar.kernels import CUBIC_SPLINE, kernel_w
-from toystar.plots import energy_budget, read_diagnostics, redraw_run_figures, snapshot_radial_plot
-from toystar.snapshots import load_snapshot, load_with_yt
-from toystar.source import package_files
+from toystar.figures.plots import energy_budget, read_diagnostics, snapshot_radial_plot
+from toystar.io import snapshots
+from toystar.io.snapshots import load_snapshot, load_with_yt
+from toystar.io.source import package_files
+from toystar.physics.kernels import CUBIC_SPLINE, kernel_w
+from toystar.run.driver import run_scene
+from toystar.run.folder import redraw_run_figures
+from toystar.run.scene import parse_scene
 from toystar.state import State
+from toystar.tools.bundle import make_bundle
 
 N, T_END, INTERVAL = 400, 2.0, 0.5
 
@@ -200,8 +201,8 @@ def _render(movie, k):
 def test_gif_shows_the_snapshots_in_time_order(run):
     """One GIF picture per snapshot: the first is the initial ball, the last the final
     state (each matches its own rendering far better than the other's)."""
-    from toystar.animation import Movie, animate
-    from toystar.outputs import RunFolder
+    from toystar.run.folder import RunFolder
+    from toystar.tools.animation import Movie, animate
 
     root, _ = run
     out = root / "out"
@@ -229,7 +230,7 @@ def test_gif_shows_the_snapshots_in_time_order(run):
 
 
 def test_mp4_needs_ffmpeg_or_says_so(run, tmp_path):
-    from toystar.animation import animate, ffmpeg_available
+    from toystar.tools.animation import animate, ffmpeg_available
 
     root, _ = run
     target = tmp_path / "run.mp4"

@@ -5,7 +5,7 @@ from math import pi
 import numpy as np
 import pytest
 
-from toystar.polytrope import analytic_density, linear_gravity_constant, sample_ball
+from toystar.physics.polytrope import analytic_density, linear_gravity_constant, sample_ball
 
 
 def test_lambda_of_table_1():

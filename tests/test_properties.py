@@ -7,8 +7,8 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from toystar.effects import REGISTRY
-from toystar.kernels import KERNELS, kernel_w
+from toystar.effects.base import REGISTRY
+from toystar.physics.kernels import KERNELS, kernel_w
 from toystar.schema import read_table
 from toystar.state import State
 

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 from scenes import scene
 
-from toystar.driver import run_scene
-from toystar.particles import write_particles
+from toystar.io.particles import write_particles
+from toystar.run.driver import run_scene
 
 DATA = Path(__file__).resolve().parent / "data" / "production_50_steps.npz"
 

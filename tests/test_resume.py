@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from toystar.cli import main
-from toystar.driver import resume_run, run_scene
-from toystar.particles import atomic_write
-from toystar.snapshots import load_snapshot
+from toystar.io.particles import atomic_write
+from toystar.io.snapshots import load_snapshot
+from toystar.run.driver import resume_run, run_scene
 
 SCENE = """title = "resume-test"
 [initial]

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from scenes import ROOT_PARAMS, scene
 
-from toystar.driver import run_scene
-from toystar.particles import read_particles
-from toystar.polytrope import linear_gravity_constant
-from toystar.snapshots import load_snapshot
+from toystar.io.particles import read_particles
+from toystar.io.snapshots import load_snapshot
+from toystar.physics.polytrope import linear_gravity_constant
+from toystar.run.driver import run_scene
 
 
 def test_gravity_only_particle_follows_the_cosine(in_tmp):

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from scenes import ROOT_PARAMS
 
-import toystar.neighbours
-import toystar.sph
-from toystar.config import builtin_scenes, dump_toml, load_scene
-from toystar.diagnostics import density_error
-from toystar.driver import run_scene
-from toystar.polytrope import linear_gravity_constant
-from toystar.snapshots import load_snapshot
+import toystar.neighbours.verlet
+import toystar.physics.sph
+from toystar.analysis.diagnostics import density_error
+from toystar.io.snapshots import load_snapshot
+from toystar.physics.polytrope import linear_gravity_constant
+from toystar.run.driver import run_scene
+from toystar.run.scene import builtin_scenes, dump_toml, load_scene
 
 SCENES = ["collision", "damped-harmonic", "free-expansion", "harmonic", "polytrope-n1.5",
           "toystar", "undamped"]
@@ -54,12 +54,12 @@ def test_typo_in_a_scene_is_one_line_error(in_tmp, bad, message):
 def test_scene_without_pressure_does_no_density_sum_and_no_neighbour_search(in_tmp, monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("a scene without pressure called the SPH machinery")
-    for module, names in ((toystar.neighbours, ("build_verlet_list", "sort_into_cells")),
-                          (toystar.sph, ("density_pass", "force_pass", "equation_of_state"))):
+    for module, names in ((toystar.neighbours.verlet, ("build_verlet_list", "sort_into_cells")),
+                          (toystar.physics.sph, ("density_pass", "force_pass", "equation_of_state"))):
         for name in names:
             monkeypatch.setattr(module, name, forbidden)
     for name in ("VerletList", "density_pass", "force_pass", "density_all_pairs"):
-        monkeypatch.setattr(toystar.effects, name, forbidden)
+        monkeypatch.setattr(toystar.effects.base, name, forbidden)
     result = run_scene("damped-harmonic", outdir="out")
     assert result.state.fields == {}
     assert "density_rms_error" not in result.summary

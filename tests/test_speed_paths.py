@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from scenes import scene
 
-from toystar.bench import scaled_h
 from toystar.cli import main
-from toystar.config import dump_toml, parse_scene
-from toystar.driver import Run, make_initial_state, resume_run, run_scene
-from toystar.snapshots import load_snapshot
+from toystar.io.snapshots import load_snapshot
+from toystar.run.driver import Run, make_initial_state, resume_run, run_scene
+from toystar.run.scene import dump_toml, parse_scene
+from toystar.tools.bench import scaled_h
 
 two_threads = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
                                  reason="needs numba to have at least 2 threads")

@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 from scenes import TABLE_1
 
-from toystar.effects import Pressure
-from toystar.kernels import KERNELS
-from toystar.neighbours import VerletList, scatter_sorted
-from toystar.polytrope import sample_ball
-from toystar.sph import (
+from toystar.effects.base import Pressure
+from toystar.neighbours.verlet import VerletList, scatter_sorted
+from toystar.physics.kernels import KERNELS
+from toystar.physics.polytrope import sample_ball
+from toystar.physics.sph import (
     density_all_pairs,
     density_pass,
     equation_of_state,

@@ -15,15 +15,15 @@ import numpy as np
 import pytest
 from scenes import scene
 
-from toystar import effects
 from toystar.cli import main
-from toystar.config import dump_toml
-from toystar.driver import run_scene
-from toystar.effects import Effect
+from toystar.effects import base as effects
+from toystar.effects.base import Effect
 from toystar.errors import NumericalError
-from toystar.particles import write_particles
-from toystar.polytrope import analytic_density, linear_gravity_constant, sample_ball
-from toystar.snapshots import load_snapshot
+from toystar.io.particles import write_particles
+from toystar.io.snapshots import load_snapshot
+from toystar.physics.polytrope import analytic_density, linear_gravity_constant, sample_ball
+from toystar.run.driver import run_scene
+from toystar.run.scene import dump_toml
 
 TESTS = Path(__file__).resolve().parent
 LAM = linear_gravity_constant(2.0, 0.75, 0.1, 1.0)
@@ -202,9 +202,9 @@ def test_particle_at_a_million_does_not_grow_the_neighbour_structure(in_tmp):
         import numpy as np
         sys.path.insert(0, "tests")
         from scenes import scene
-        from toystar.driver import run_scene
-        from toystar.particles import write_particles
-        from toystar.polytrope import sample_ball
+        from toystar.run.driver import run_scene
+        from toystar.io.particles import write_particles
+        from toystar.physics.polytrope import sample_ball
 
         def run(far, name):
             x, v, m = sample_ball(2000, 0.75, 2.0, seed=5)

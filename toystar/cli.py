@@ -54,8 +54,8 @@ def _print_summary(summary, outdir):
 
 
 def cmd_run(args):
-    from toystar.driver import resume_run, run_scene
-    from toystar.progress import ProgressBar
+    from toystar.run.driver import resume_run, run_scene
+    from toystar.run.progress import ProgressBar
     progress = ProgressBar.for_terminal(quiet=args.quiet)
     if args.resume:
         result = resume_run(args.resume, progress=progress)
@@ -67,7 +67,7 @@ def cmd_run(args):
 
 
 def cmd_scenes(args):
-    from toystar.config import builtin_scenes, load_scene
+    from toystar.run.scene import builtin_scenes, load_scene
     for name, path in builtin_scenes().items():
         scene = load_scene(path)
         print(f"{name:18s} {scene.description}")
@@ -77,7 +77,8 @@ def cmd_scenes(args):
 def cmd_plot(args):
     from pathlib import Path
 
-    from toystar.plots import redraw_run_figures, snapshot_radial_plot
+    from toystar.figures.plots import snapshot_radial_plot
+    from toystar.run.folder import redraw_run_figures
     target = Path(args.path)
     if target.is_dir():
         written = redraw_run_figures(target)
@@ -91,7 +92,7 @@ def cmd_plot(args):
 
 
 def cmd_animate(args):
-    from toystar.animation import animate
+    from toystar.tools.animation import animate
     for path in animate(args.outdir, [args.output] if args.output else None, fps=args.fps):
         if not args.quiet:
             print(f"wrote {path}")
@@ -99,7 +100,7 @@ def cmd_animate(args):
 
 
 def cmd_bundle(args):
-    from toystar.bundle import make_bundle
+    from toystar.tools.bundle import make_bundle
     path, size = make_bundle(args.outdir, args.output, args.allow_changed_source)
     if not args.quiet:
         print(f"wrote {path} ({size / 1e6:.2f} MB): attach it to your email")
@@ -107,7 +108,7 @@ def cmd_bundle(args):
 
 
 def cmd_study(args):
-    from toystar.study import load_study, run_study
+    from toystar.tools.study import load_study, run_study
     result = run_study(load_study(args.study), outdir=args.output, quick=args.quick, jobs=args.jobs)
     if not args.quiet:
         print(result.text, end="")
@@ -124,7 +125,7 @@ def _positive_int(text):
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
     return value
 def cmd_bench(args):
-    from toystar.bench import run_bench
+    from toystar.tools.bench import run_bench
     return run_bench(args)
 
 
@@ -177,7 +178,7 @@ def build_parser():
     p.add_argument("-o", "--output", help="output folder (default: the study's [output] dir)")
     p.add_argument("-j", "--jobs", type=_positive_int, default=None,
                    help="runs at a time, each in its own process (default: one per CPU core)")
-    from toystar.bench import add_arguments as add_bench_arguments
+    from toystar.tools.bench import add_arguments as add_bench_arguments
     add_bench_arguments(add("bench", "measure speed: production run, O(N^2) reference, scaling to "
                                      "N = 1e6, whole-process time, memory", cmd_bench))
     return parser

@@ -16,19 +16,20 @@ sys.path.insert(0, sys.argv[1])
 import toystar  # noqa: E402
 
 assert toystar.__file__.startswith(sys.argv[1]), toystar.__file__
-from toystar.polytrope import sample_ball
-from toystar.particles import write_particles
-from toystar.driver import run_scene
+from toystar.driver import run_scene  # noqa: E402
+from toystar.particles import read_particles, write_particles  # noqa: E402
+from toystar.polytrope import sample_ball  # noqa: E402
+
 x0, v0, m0 = sample_ball(1000, 0.75, 2.0, 42)
 d = tempfile.mkdtemp()
 write_particles(f"{d}/ini.dat", x0, v0, m0)
-from toystar.particles import read_particles
 x0, v0, m0 = read_particles(f"{d}/ini.dat")  # what the run reads (text round trip)
 scene = {"title": "toystar", "star": {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0},
  "initial": {"file": f"{d}/ini.dat"},
  "time": {"t_end": 0.5, "dt": 0.01, "integrator": "leapfrog"},
  "output": {"dir": f"{d}/out", "snapshot_interval": 0.0, "plot": False},
- "effects": {"pressure": {"h": 0.2, "kernel": "cubic_spline"}, "linear_gravity": {"lambda": "auto"}, "damping": {"nu": 0.1}}}
+ "effects": {"pressure": {"h": 0.2, "kernel": "cubic_spline"}, "linear_gravity": {"lambda": "auto"},
+             "damping": {"nu": 0.1}}}
 res = run_scene(scene)
 s = res.state
 print(s.step, s.t)

@@ -4,7 +4,7 @@ front of density error against run time, and where Table 1's run sits on it.
 A run's time (time_s) is its time loop's CPU or wall-clock time, as the study's
 [study] clock says.
 
-Rows are the dicts of :func:`toystar.study.execute`. Only runs with status "ok"
+Rows are the dicts of :func:`toystar.tools.study.execute`. Only runs with status "ok"
 (stable, and for density runs settled) enter a fit, a front or a "cheapest".
 """
 
@@ -168,9 +168,14 @@ def _group_text(group):
     return ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}" for k, v in group.items())
 
 
-def _config(row):
-    from toystar.study import describe_config
-    return describe_config(row)
+def describe_config(row):
+    """A run's configuration in a few words: 'N 4000, h 0.2 (eta 1.59), wendland_c4, leapfrog C 0.3'."""
+    dt = f"C {row['courant']:g}" if row["dt"] == "auto" else f"dt {row['dt']:g}"
+    text = (f"N {row['N']}, h {row['h']:.3g} (eta {row['eta']:.3g}), {row['kernel']}, "
+            f"{row['integrator']} {dt}")
+    if row["kind"] == "density":
+        text += f", nu {row['nu']:g} to t {row['t_end']:g}"
+    return text
 
 
 def cheapest_table(findings):
@@ -182,12 +187,12 @@ def cheapest_table(findings):
         if r is None:
             lines.append(f"| {100 * entry['target']:g} % | none of the runs | | | | |")
             continue
-        lines.append(f"| {100 * entry['target']:g} % | {_config(r)} | {r['time_s']:.3g} | "
+        lines.append(f"| {100 * entry['target']:g} % | {describe_config(r)} | {r['time_s']:.3g} | "
                      f"{r['pairs']:.3g} | {100 * r['density_rms']:.2f} | {100 * r['density_max']:.2f} |")
     t1 = findings["table1"]
     if t1 is not None:
         r = t1["reference"]
-        lines.append(f"| Table 1 as the sheet runs it | {_config(r)} | {r['time_s']:.3g} | "
+        lines.append(f"| Table 1 as the sheet runs it | {describe_config(r)} | {r['time_s']:.3g} | "
                      f"{r['pairs']:.3g} | {100 * r['density_rms']:.2f} | {100 * r['density_max']:.2f} |")
     return "\n".join(lines)
 
@@ -229,23 +234,23 @@ def findings_markdown(findings, study, quick=False):
     if t1 is not None:
         r = t1["reference"]
         lines += ["## Where Table 1 sits", "",
-                  (f"Table 1 as the sheet runs it ({_config(r)}, status {r['status']}) takes "
+                  (f"Table 1 as the sheet runs it ({describe_config(r)}, status {r['status']}) takes "
                    f"{r['time_s']:.3g} s for an rms density error of {100 * r['density_rms']:.2f} %. "
                    f"{t1['dominated_by']} of the {t1['settled_runs']} settled runs are both faster and "
                    "more accurate.")]
         if t1["same_time_best"] is not None:
             b = t1["same_time_best"]
             lines.append(f"The same time buys {100 * b['density_rms']:.2f} % ({t1['error_factor']:.1f}x "
-                         f"smaller) in {b['time_s']:.3g} s: {_config(b)}.")
+                         f"smaller) in {b['time_s']:.3g} s: {describe_config(b)}.")
         if t1["same_error_cheapest"] is not None:
             c = t1["same_error_cheapest"]
             lines.append(f"Its error costs only {c['time_s']:.3g} s ({t1['time_factor']:.0f}x less): "
-                         f"{_config(c)}, {100 * c['density_rms']:.2f} %.")
+                         f"{describe_config(c)}, {100 * c['density_rms']:.2f} %.")
         lines.append("")
     lines += ["## Pareto front: density error against time", "",
               "| time s | rms % | max % | run |", "| --- | --- | --- | --- |"]
     lines += [f"| {r['time_s']:.3g} | {100 * r['density_rms']:.2f} | {100 * r['density_max']:.2f} | "
-              f"{_config(r)} |" for r in findings["pareto"]]
+              f"{describe_config(r)} |" for r in findings["pareto"]]
     lines += ["", "## Cheapest integrator for an energy error", ""]
     for entry in findings["integrators"]:
         if not entry["cheapest"]:

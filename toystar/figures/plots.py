@@ -1,7 +1,6 @@
 """Figures: the radial density plot of the exercise sheet (from a run or any snapshot)
 and the diagnostics time series of a run (diagnostics.png)."""
 
-import h5py
 import numpy as np
 
 # Figure objects without pyplot (which also loads its backend machinery: 0.8 s to
@@ -9,10 +8,10 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogFormatter
 
-from toystar.diagnostics import density_error
+from toystar.analysis.diagnostics import density_error
 from toystar.errors import InputError
-from toystar.particles import atomic_write
-from toystar.polytrope import analytic_density
+from toystar.io.particles import atomic_write
+from toystar.physics.polytrope import analytic_density
 
 # labels in plain Unicode, not mathtext: building matplotlib's mathtext parser took
 # ~0.2 s of every run's final outputs
@@ -64,7 +63,7 @@ def radial_density_plot(path, x, rho, star, lam, time, title="toy star", error=N
 
 def snapshot_radial_plot(snapshot_path, path):
     """Redraw the radial density plot from a toystar snapshot (``toystar plot``)."""
-    from toystar.snapshots import load_snapshot
+    from toystar.io.snapshots import load_snapshot
 
     snap = load_snapshot(snapshot_path)
     if snap.star is None:
@@ -165,23 +164,3 @@ def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
     fig.subplots_adjust(left=0.075, right=0.985, bottom=0.08, top=0.9, hspace=0.22, wspace=0.2)
     with atomic_write(path) as tmp:
         fig.savefig(tmp, format="png")
-
-
-def redraw_run_figures(outdir):
-    """Draw a finished run's figures again from its files: radial_density.png from
-    final.hdf5 and diagnostics.png from diagnostics.csv. Returns the paths written."""
-    from toystar.outputs import RunFolder
-
-    folder = RunFolder(outdir)
-    written = []
-    final = folder.final_path()
-    with h5py.File(final, "r") as f:
-        has_density = "Density" in f["PartType0"]
-    if has_density:  # the scene computed a density field
-        written.append(snapshot_radial_plot(final, folder.path / "radial_density.png"))
-    diag = folder.path / "diagnostics.csv"
-    if diag.is_file():
-        diagnostics_plot(folder.path / "diagnostics.png", read_diagnostics(diag), folder.scene.star,
-                         folder.lam, folder.drag_rate, folder.scene.title)
-        written.append(folder.path / "diagnostics.png")
-    return written

@@ -9,7 +9,7 @@ import hashlib
 from functools import lru_cache
 from pathlib import Path
 
-PACKAGE_DIR = Path(__file__).resolve().parent
+PACKAGE_DIR = Path(__file__).resolve().parent.parent
 # beside the package in a source checkout (pip install -e .), absent from a wheel install
 PROJECT_FILES = ("mk_ini.py", "pyproject.toml")
 

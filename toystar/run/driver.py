@@ -19,21 +19,19 @@ from pathlib import Path
 import numpy as np
 
 from toystar import __version__
-from toystar.config import dump_toml, load_scene, parse_scene, resolve_scene
-from toystar.diagnostics import density_error, energies, moments
-from toystar.effects import System, build_effects
+from toystar.analysis.diagnostics import density_error, energies, moments
+from toystar.effects.base import System, build_effects
 from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
-from toystar.integrators import INTEGRATORS
-from toystar.particles import atomic_write, read_particles, write_particles
-from toystar.polytrope import sample_ball
-from toystar.snapshots import SnapshotWriter, load_snapshot
-from toystar.source import source_digest
+from toystar.integrators.schemes import INTEGRATORS
+from toystar.io.particles import atomic_write, read_particles, write_particles
+from toystar.io.snapshots import SnapshotWriter, load_snapshot
+from toystar.io.source import source_digest
+from toystar.physics.polytrope import sample_ball
+from toystar.run.folder import SCENE_COPY
+from toystar.run.scene import dump_toml, load_scene, parse_scene, resolve_scene
 from toystar.state import State
 
 log = logging.getLogger("toystar")
-
-SCENE_COPY = "scene.toml"
-
 
 class Interrupted(ToystarError):
     """SIGINT or SIGTERM: the current state was saved."""
@@ -469,12 +467,12 @@ def write_final(run, state, summary, plot):
                     state.fields.get("density"), state.fields.get("pressure"))
     run.write_diagnostics()
     if plot and "density" in state.fields and run.lam is not None:
-        from toystar.plots import radial_density_plot
+        from toystar.figures.plots import radial_density_plot
         radial_density_plot(out / "radial_density.png", state.x, state.fields["density"],
                             run.scene.star, run.lam, state.t, run.scene.title,
                             summary.get("density_rms_error"))
     if plot:
-        from toystar.plots import diagnostics_plot, read_diagnostics
+        from toystar.figures.plots import diagnostics_plot, read_diagnostics
         diagnostics_plot(out / "diagnostics.png", read_diagnostics(out / "diagnostics.csv"),
                          run.scene.star, run.lam, run.system.drag_rate, run.scene.title)
     with atomic_write(out / "summary.json") as tmp:

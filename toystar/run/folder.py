@@ -7,11 +7,15 @@ import tomllib
 from functools import cached_property
 from pathlib import Path
 
-from toystar.config import parse_scene
-from toystar.driver import SCENE_COPY
-from toystar.effects import build_effects
+import h5py
+
+from toystar.effects.base import build_effects
 from toystar.errors import InputError
-from toystar.snapshots import load_snapshot
+from toystar.figures.plots import diagnostics_plot, read_diagnostics, snapshot_radial_plot
+from toystar.io.snapshots import load_snapshot
+from toystar.run.scene import parse_scene
+
+SCENE_COPY = "scene.toml"  # the scene that ran, copied into its output folder
 
 
 class RunFolder:
@@ -88,3 +92,21 @@ class RunFolder:
             return json.loads(path.read_text())
         except json.JSONDecodeError as exc:
             raise InputError(f"{path}: not valid JSON ({exc})") from None
+
+
+def redraw_run_figures(outdir):
+    """Draw a finished run's figures again from its files: radial_density.png from
+    final.hdf5 and diagnostics.png from diagnostics.csv. Returns the paths written."""
+    folder = RunFolder(outdir)
+    written = []
+    final = folder.final_path()
+    with h5py.File(final, "r") as f:
+        has_density = "Density" in f["PartType0"]
+    if has_density:  # the scene computed a density field
+        written.append(snapshot_radial_plot(final, folder.path / "radial_density.png"))
+    diag = folder.path / "diagnostics.csv"
+    if diag.is_file():
+        diagnostics_plot(folder.path / "diagnostics.png", read_diagnostics(diag), folder.scene.star,
+                         folder.lam, folder.drag_rate, folder.scene.title)
+        written.append(folder.path / "diagnostics.png")
+    return written

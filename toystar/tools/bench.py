@@ -84,7 +84,7 @@ def _pressure_floor(state, steps, repeats=200):
     what the production run would cost with free list builds, outputs and integrator."""
     import numpy as np
 
-    from toystar.effects import Pressure, System
+    from toystar.effects.base import Pressure, System
     from toystar.state import State
     pressure = Pressure({"h": TABLE_1["effects"]["pressure"]["h"], "kernel": "cubic_spline",
                          "neighbours": "verlet", "skin": 0.0}, TABLE_1["star"])
@@ -101,7 +101,7 @@ def _pressure_floor(state, steps, repeats=200):
 
 def production(workdir, repeats, reference_steps, t_end=20.0):
     """The production run warm (compute as the run reports it) and the O(N^2) reference."""
-    from toystar.driver import run_scene
+    from toystar.run.driver import run_scene
     out = Path(workdir) / "production"
     run_scene(_scene(outdir=out, t_end=t_end))  # compiles or loads every kernel
     results = [run_scene(_scene(outdir=out, t_end=t_end)) for _ in range(repeats)]
@@ -134,9 +134,9 @@ def scaling(n, steps):
 
     import numpy as np
 
-    from toystar.config import dump_toml, parse_scene
-    from toystar.driver import Run, make_initial_state
-    from toystar.neighbours import count_pairs_within
+    from toystar.neighbours.verlet import count_pairs_within
+    from toystar.run.driver import Run, make_initial_state
+    from toystar.run.scene import dump_toml, parse_scene
     h = scaled_h(n)
     raw = _scene(n=n, h=h)
     raw["effects"]["pressure"]["skin"] = 0.0
@@ -188,7 +188,7 @@ def _run_process(args, cwd, env):
 def whole_process(workdir, repeats, cold=True):
     """`toystar run params.toml` in a fresh folder: cold (empty numba cache), then warm
     (without `cold`, warm with the numba cache this process uses)."""
-    from toystar.config import dump_toml
+    from toystar.run.scene import dump_toml
     folder = Path(workdir) / "process"
     cache = Path(workdir) / "numba-cache"
     folder.mkdir()
@@ -200,7 +200,7 @@ def whole_process(workdir, repeats, cold=True):
     cold = _run_process(cmd, folder, env)[0] if cold else None
     warm = [_run_process(cmd, folder, env)[0] for _ in range(repeats)]
     summary = json.loads((folder / "output" / "summary.json").read_text())
-    imports = [_run_process([sys.executable, "-c", "import toystar.driver, toystar.plots"], folder,
+    imports = [_run_process([sys.executable, "-c", "import toystar.run.driver, toystar.figures.plots"], folder,
                             env)[0] for _ in range(repeats)]
     bare = [_run_process([sys.executable, "-c", "pass"], folder, env)[0] for _ in range(repeats)]
     return {"cold": cold, "warm": _stats(warm), "compute_seconds_last_warm": summary["compute_seconds"],
@@ -215,7 +215,7 @@ def _rss_child(n, steps):
 
 def peak_memory(n, steps):
     env = dict(os.environ)
-    done = subprocess.run([sys.executable, "-m", "toystar.bench", "--rss-child", str(n), str(steps)],
+    done = subprocess.run([sys.executable, "-m", "toystar.tools.bench", "--rss-child", str(n), str(steps)],
                           capture_output=True, text=True, env=env, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"memory child failed: {done.stderr.strip()[-500:]}")
@@ -225,7 +225,7 @@ def peak_memory(n, steps):
 
 def long_run(workdir, n=100_000):
     """A full run to t = 20 at N = 1e5 (h scaled), snapshots every 1.0 included."""
-    from toystar.driver import run_scene
+    from toystar.run.driver import run_scene
     t0 = time.perf_counter()
     summary = run_scene(_scene(n=n, h=scaled_h(n), outdir=Path(workdir) / "long")).summary
     return {"N": n, "wall": time.perf_counter() - t0, "compute_seconds": summary["compute_seconds"],
@@ -236,7 +236,7 @@ def long_run(workdir, n=100_000):
 def scene_cost(workdir, n=100_000, steps=20, repeats=3):
     """Cost follows the scene (issue 4): time per step of the full toy star (pressure,
     gravity, damping) against gravity + damping alone at the same N, best of repeats."""
-    from toystar.driver import run_scene
+    from toystar.run.driver import run_scene
     h = scaled_h(n)
     scenes = {"full": {"pressure": {"h": h}, "linear_gravity": {}, "damping": {"nu": 0.1}},
               "gravity_damping": {"linear_gravity": {}, "damping": {"nu": 0.1}}}
@@ -266,9 +266,9 @@ def speed_check(repeats=300):
     75 us)."""
     import numpy as np
 
-    from toystar.neighbours import build_verlet_list
-    from toystar.polytrope import sample_ball
-    from toystar.sph import _density_rows
+    from toystar.neighbours.verlet import build_verlet_list
+    from toystar.physics.polytrope import sample_ball
+    from toystar.physics.sph import _density_rows
     x, _, m = sample_ball(1000, 0.75, 2.0, seed=42)
     perm, start, end, index, _, X, Y, Z = build_verlet_list(x, 0.2)
     m = m[perm]
@@ -479,6 +479,6 @@ if __name__ == "__main__":
     if len(sys.argv) == 4 and sys.argv[1] == "--rss-child":
         _rss_child(int(sys.argv[2]), int(sys.argv[3]))
     else:
-        parser = argparse.ArgumentParser(prog="python -m toystar.bench")
+        parser = argparse.ArgumentParser(prog="python -m toystar.tools.bench")
         add_arguments(parser)
         sys.exit(run_bench(parser.parse_args()))

@@ -38,7 +38,7 @@ toystar's (yt shows them as cm, g, s)::
                  unit_base={"length": (1.0, "cm"), "mass": (1.0, "g"),
                             "velocity": (1.0, "cm/s")})
 
-or ``ds = toystar.snapshots.load_with_yt(path)``, which does exactly that. Then e.g.
+or ``ds = toystar.io.snapshots.load_with_yt(path)``, which does exactly that. Then e.g.
 ``yt.ProjectionPlot(ds, "z", ("gas", "density")).save()``.
 """
 
@@ -51,8 +51,8 @@ import numpy as np
 
 from toystar import __version__
 from toystar.errors import InputError
-from toystar.particles import atomic_write
-from toystar.source import source_digest
+from toystar.io.particles import atomic_write
+from toystar.io.source import source_digest
 
 UNIT_NAMES = ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)",
               "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)")

@@ -4,8 +4,8 @@ radii, and the density error against the analytic polytrope."""
 import numpy as np
 from numba import njit, prange
 
-from toystar.neighbours import PARALLEL_MIN_PARTICLES
-from toystar.polytrope import analytic_density
+from toystar.neighbours.verlet import PARALLEL_MIN_PARTICLES
+from toystar.physics.polytrope import analytic_density
 
 # in parallel (from PARALLEL_MIN_PARTICLES on) the sums run over fixed chunks of
 # particles whose partial sums are added in chunk order: the same figures on any

@@ -32,7 +32,7 @@ from numba import njit, prange
 # Below PARALLEL_MIN_PARTICLES a serial loop is faster than a parallel launch; each
 # element is computed by the same expression either way, so the choice never changes
 # a result.
-from toystar.neighbours import PARALLEL_MIN_PARTICLES
+from toystar.neighbours.verlet import PARALLEL_MIN_PARTICLES
 from toystar.state import State
 
 _CHUNK = 4096

@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-from toystar.particles import atomic_write
+from toystar.io.particles import atomic_write
 
 KERNEL_MARKERS = {"cubic_spline": "o", "wendland_c2": "s", "wendland_c4": "D"}
 INTEGRATOR_COLOURS = {"euler": "tab:red", "leapfrog": "tab:blue", "yoshida4": "tab:green"}
@@ -139,7 +139,7 @@ def energy_plot(path, rows, findings):
     if bad:
         left.plot([r["dt"] for r in bad], [min(r["energy_error"], 10.0) for r in bad], "x", color="k",
                   ms=7, label=f"unstable (|dE/E| ≥ {findings['unstable_error']:g} or blown up)")
-    from toystar.study_findings import pareto_front
+    from toystar.analysis.study_findings import pareto_front
     for integ, colour in INTEGRATOR_COLOURS.items():
         ok = [r for r in energy if r["integrator"] == integ and r["status"] == "ok"]
         if not ok:

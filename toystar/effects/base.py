@@ -22,19 +22,19 @@ from time import perf_counter
 import numpy as np
 from numba import njit
 
-from toystar import integrators
-from toystar.integrators import INTEGRATORS, oscillator_limit
-from toystar.kernels import KERNEL_HELP, KERNELS
-from toystar.neighbours import PARALLEL_MIN_PARTICLES, VerletList, scatter_sorted, scatter_sorted_parallel
-from toystar.polytrope import linear_gravity_constant
-from toystar.schema import Param, non_negative, one_of, positive
-from toystar.sph import (
+from toystar.integrators import schemes as integrators
+from toystar.integrators.schemes import INTEGRATORS, oscillator_limit
+from toystar.neighbours.verlet import PARALLEL_MIN_PARTICLES, VerletList, scatter_sorted, scatter_sorted_parallel
+from toystar.physics.kernels import KERNEL_HELP, KERNELS
+from toystar.physics.polytrope import linear_gravity_constant
+from toystar.physics.sph import (
     density_all_pairs,
     density_pass,
     equation_of_state,
     force_pass,
     pressure_acceleration_all_pairs,
 )
+from toystar.schema import Param, non_negative, one_of, positive
 
 
 class Effect:

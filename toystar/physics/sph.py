@@ -3,7 +3,7 @@ pressure acceleration (eq. 2).
 
 :func:`density_sum` and :func:`pressure_sum` are eq. (1) and eq. (2) for one
 particle over its neighbour list (row k is ``index[start[k]:end[k]]``, from
-:mod:`toystar.neighbours`, into the particles in cell order ``X``, ``Y``, ``Z``,
+:mod:`toystar.neighbours.verlet`, into the particles in cell order ``X``, ``Y``, ``Z``,
 ``m``). :func:`density_pass` and :func:`force_pass` run them for every particle in
 parallel; each thread writes only the particles it owns, and each particle's terms
 are added in the fixed order of its list, so the result does not depend on the
@@ -11,7 +11,7 @@ number of threads (and small N runs on one). The ``*_all_pairs`` functions are t
 that the fast path is tested and benchmarked against.
 
 The sums run over the Verlet list, which also holds particles between h and h + skin;
-the kernels' branch-free forms (:func:`toystar.kernels.kernel_shape`) are zero there,
+the kernels' branch-free forms (:func:`toystar.physics.kernels.kernel_shape`) are zero there,
 so those terms add exactly 0 and the loops have no data-dependent branch. They are
 compiled with SIMD_FASTMATH, which lets LLVM add a particle's terms in SIMD lanes
 (a fixed, different order: results change at round-off, ~1e-16 relative) and fuse
@@ -23,8 +23,8 @@ from math import sqrt
 
 from numba import njit, prange
 
-from toystar.kernels import KERNEL_NORM, kernel_dwdr, kernel_shape, kernel_shape_dq, kernel_w
-from toystar.neighbours import PARALLEL_SUMS_MIN_PARTICLES
+from toystar.neighbours.verlet import PARALLEL_SUMS_MIN_PARTICLES
+from toystar.physics.kernels import KERNEL_NORM, kernel_dwdr, kernel_shape, kernel_shape_dq, kernel_w
 
 # never 'nnan', 'ninf' or 'fast': they would let the compiler assume NaN/Inf away
 SIMD_FASTMATH = {"reassoc", "contract", "nsz"}

@@ -11,11 +11,11 @@ runs. Two kinds of run answer two questions:
 - ``[[energy]]``: how well does the integrator follow the dynamics? Table 1's
   star without damping (nu = 0), scored by |E(t_end) - E(0)| / |E(0)|.
 
-Every run is an ordinary toystar run (:func:`toystar.driver.run_scene`), made in a
+Every run is an ordinary toystar run (:func:`toystar.run.driver.run_scene`), made in a
 process pool; a run the watchdog stops, or whose energy error reaches
 ``[undamped] unstable_error``, is recorded as unstable. The findings (fitted orders,
-cheapest runs, the Pareto front) are computed in :mod:`toystar.study_findings` and
-drawn by :mod:`toystar.study_plots`.
+cheapest runs, the Pareto front) are computed in :mod:`toystar.analysis.study_findings` and
+drawn by :mod:`toystar.figures.study_plots`.
 """
 
 import csv
@@ -33,11 +33,11 @@ from importlib import resources
 from multiprocessing import get_context
 from pathlib import Path
 
-from toystar.config import dump_toml, parse_scene, read_toml
 from toystar.errors import ConfigError, NumericalError, ToystarError
-from toystar.integrators import INTEGRATORS
-from toystar.kernels import KERNELS
-from toystar.particles import atomic_write
+from toystar.integrators.schemes import INTEGRATORS
+from toystar.io.particles import atomic_write
+from toystar.physics.kernels import KERNELS
+from toystar.run.scene import dump_toml, parse_scene, read_toml
 from toystar.schema import Param, non_negative, one_of, positive, read_table
 
 log = logging.getLogger("toystar")
@@ -343,7 +343,7 @@ def _init_worker(threads):
 
 def _warm_up():
     """Load (or compile) the numba kernels before anything is timed."""
-    from toystar.driver import run_scene
+    from toystar.run.driver import run_scene
     spec = RunSpec("density", {**TABLE_1, "N": 64, "t_end": 0.02, "eta": 1.0}, [])
     with tempfile.TemporaryDirectory() as tmp:
         run_scene(spec.scene(1), outdir=tmp)
@@ -364,7 +364,7 @@ def execute(spec, outroot, seed, clock, repeats, repeat_below, settled_kinetic, 
     time differs). Returns its row of the results table."""
     import numba
 
-    from toystar.driver import run_scene
+    from toystar.run.driver import run_scene
     outdir = Path(outroot) / "runs" / spec.name
     v = spec.values
     row = {**{k: v[k] for k in AXES}, "eta": v["eta"], "kind": spec.kind, "name": spec.name,
@@ -412,7 +412,7 @@ def _density_bias(state, summary):
     (positive: too few neighbours, the self term dominates; negative: smoothing)."""
     import numpy as np
 
-    from toystar.polytrope import analytic_density
+    from toystar.physics.polytrope import analytic_density
     r = np.sqrt(np.sum(state.x ** 2, axis=1))
     inside = r < summary["density_error_radius"]
     star = TABLE_1_STAR
@@ -454,9 +454,9 @@ class StudyResult:
 def run_study(study, outdir=None, quick=False, jobs=None):
     """Run every run of the study in a pool of `jobs` processes (default: one per core,
     each with cores/jobs numba threads), then write the tables, findings and figures."""
-    from toystar.driver import Interrupted, prepare_outdir
-    from toystar.study_findings import compute_findings, findings_markdown
-    from toystar.study_plots import convergence_plot, energy_plot, pareto_plot
+    from toystar.analysis.study_findings import compute_findings, findings_markdown
+    from toystar.figures.study_plots import convergence_plot, energy_plot, pareto_plot
+    from toystar.run.driver import Interrupted, prepare_outdir
 
     specs = sorted(expand(study, quick), key=RunSpec.cost_estimate, reverse=True)
     check_scenes(study, specs)
@@ -524,16 +524,6 @@ def _write_table_csv(path, rows):
         writer.writeheader()
         for row in rows:
             writer.writerow({k: row.get(k, "") for k in ROW_FIELDS})
-
-
-def describe_config(row):
-    """A run's configuration in a few words: 'N 4000, h 0.2 (eta 1.59), wendland_c4, leapfrog C 0.3'."""
-    dt = f"C {row['courant']:g}" if row["dt"] == "auto" else f"dt {row['dt']:g}"
-    text = (f"N {row['N']}, h {row['h']:.3g} (eta {row['eta']:.3g}), {row['kernel']}, "
-            f"{row['integrator']} {dt}")
-    if row["kind"] == "density":
-        text += f", nu {row['nu']:g} to t {row['t_end']:g}"
-    return text
 
 
 def _fmt(value, spec):
