@@ -4,7 +4,6 @@ bundle. One small run (N = 400 to t = 2, from a particle file) serves them all."
 import hashlib
 import io
 import json
-import tomllib
 import zipfile
 
 import h5py
@@ -17,14 +16,11 @@ from toystar.analysis.diagnostics import density_error
 from toystar.cli import EXAMPLES, main
 from toystar.errors import InputError
 from toystar.figures.plots import energy_budget, read_diagnostics, snapshot_radial_plot
-from toystar.io import snapshots
 from toystar.io.snapshots import load_snapshot, load_with_yt
 from toystar.io.source import package_files
 from toystar.physics.kernels import CUBIC_SPLINE, kernel_w
 from toystar.run.driver import run_scene
 from toystar.run.folder import redraw_run_figures
-from toystar.run.scene import parse_scene
-from toystar.state import State
 from toystar.tools.bundle import make_bundle
 
 N, T_END, INTERVAL = 400, 2.0, 0.5
@@ -63,51 +59,20 @@ def test_header_has_the_standard_gadget_attributes_and_a_box_that_holds_the_kern
     assert np.max(np.abs(x)) + h <= header["BoxSize"] / 2 * (1 + 1e-12)
 
 
-def _writer_args(out):
-    """(scene, scene text, lambda, h) of the run in `out`, as its SnapshotWriter had them."""
-    text = (out / "scene.toml").read_text()
-    snap = load_snapshot(out / "final.hdf5")
-    scene = parse_scene(tomllib.loads(text), snap.params["scene_source"])
-    return scene, text, snap.lam, snap.params["resolved/effects/pressure/h"]
-
-
-def h5_contents(path):
-    """Every group's and dataset's attributes and every dataset's values, by path."""
-    out = {}
-    with h5py.File(path) as f:
-        def visit(name, item):
-            out[name] = ({k: np.asarray(v).tolist() for k, v in item.attrs.items()},
-                         item[()].tolist() if isinstance(item, h5py.Dataset) else None)
-        visit("/", f)
-        f.visititems(visit)
-    return out
-
-
-def test_patched_snapshot_file_holds_what_h5py_writes(run, tmp_path, monkeypatch):
-    """The snapshots after the first are the first one's bytes with the new values
-    patched in (snapshots._FileImage): h5py reads back from them exactly what it reads
-    from a snapshot it wrote itself, in every group, attribute and dataset."""
+def test_every_snapshot_header_describes_its_own_state(run):
+    """Header attributes that depend on the state are written with each snapshot, never
+    carried over from the first: Time, and a BoxSize that holds every particle and its
+    kernel at that time (the ball expands, so the box grows)."""
     root, _ = run
-    out = root / "out"
-
-    def rewrite(writer, name, target):
-        snap = load_snapshot(out / name)
-        state = State(x=snap["Coordinates"], v=snap["Velocities"], m=snap["Masses"],
-                      ids=snap["ParticleIDs"], a=snap["Acceleration"], t=snap.time, step=snap.step)
-        fields = {k: snap[k] for k in ("Density", "Pressure", "SoundSpeed", "InternalEnergy",
-                                       "SmoothingLength")}
-        writer.write(target, state, fields, snap.restart)
-
-    patching = snapshots.SnapshotWriter(*_writer_args(out))
-    rewrite(patching, "snapshot_0002.hdf5", tmp_path / "first.hdf5")
-    rewrite(patching, "snapshot_0003.hdf5", tmp_path / "patched.hdf5")
-    assert isinstance(patching._image, snapshots._FileImage)
-    monkeypatch.setattr(snapshots._FileImage, "make", classmethod(lambda cls, *args: None))
-    rewrite(snapshots.SnapshotWriter(*_writer_args(out)), "snapshot_0003.hdf5", tmp_path / "by_h5py.hdf5")
-    patched = h5_contents(tmp_path / "patched.hdf5")
-    assert patched == h5_contents(tmp_path / "by_h5py.hdf5")
-    assert patched["Header"][0]["Time"] == 1.5 and patched["Toystar"][0]["step"] == 75
-    assert patched == h5_contents(out / "snapshot_0003.hdf5")  # as the run wrote it
+    boxes = []
+    for path in sorted((root / "out").glob("snapshot_*.hdf5")):
+        with h5py.File(path) as f:
+            header = dict(f["Header"].attrs)
+            x, h = f["PartType0/Coordinates"][()], f["PartType0/SmoothingLength"][()]
+            assert header["Time"] == f["Toystar"].attrs["time"]
+        assert header["BoxSize"] == pytest.approx(2 * (np.max(np.abs(x)) + h.max()), rel=1e-15)
+        boxes.append(header["BoxSize"])
+    assert len(set(boxes)) == len(boxes) > 2
 
 
 def test_yt_projection_holds_the_stars_mass_at_its_centre_of_mass(run):

@@ -8,8 +8,6 @@ import numpy as np
 import pytest
 from scenes import ROOT_PARAMS
 
-import toystar.neighbours.verlet
-import toystar.physics.sph
 from toystar.analysis.diagnostics import density_error
 from toystar.io.snapshots import load_snapshot
 from toystar.physics.polytrope import linear_gravity_constant
@@ -51,18 +49,24 @@ def test_typo_in_a_scene_is_one_line_error(in_tmp, bad, message):
     assert not (in_tmp / "output").exists()
 
 
-def test_scene_without_pressure_does_no_density_sum_and_no_neighbour_search(in_tmp, monkeypatch):
-    def forbidden(*args, **kwargs):
-        raise AssertionError("a scene without pressure called the SPH machinery")
-    for module, names in ((toystar.neighbours.verlet, ("build_verlet_list", "sort_into_cells")),
-                          (toystar.physics.sph, ("density_pass", "force_pass", "equation_of_state"))):
-        for name in names:
-            monkeypatch.setattr(module, name, forbidden)
-    for name in ("VerletList", "density_pass", "force_pass", "density_all_pairs"):
-        monkeypatch.setattr(toystar.effects.base, name, forbidden)
-    result = run_scene("damped-harmonic", outdir="out")
-    assert result.state.fields == {}
-    assert "density_rms_error" not in result.summary
+def test_scene_without_pressure_does_no_density_sum_and_no_neighbour_search(in_tmp):
+    """Cost follows the scene: a run of gravity and damping never imports the kernels,
+    the pair terms or the neighbour search (so it cannot run them), and its state has
+    no SPH fields."""
+    code = ("import sys, json\n"
+            "from toystar.run.driver import run_scene\n"
+            "result = run_scene('damped-harmonic', outdir='out')\n"
+            "print(json.dumps({'fields': sorted(result.state.fields), 'h': result.state.h is None,\n"
+            "                  'rms': 'density_rms_error' in result.summary,\n"
+            "                  'modules': sorted(m for m in sys.modules if m.startswith('toystar'))}))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    seen = __import__("json").loads(done.stdout.strip().splitlines()[-1])
+    assert seen["fields"] == [] and seen["h"] and not seen["rms"]
+    loaded = set(seen["modules"])
+    for sph in ("toystar.physics.kernels", "toystar.physics.sph", "toystar.physics.reference",
+                "toystar.neighbours.verlet", "toystar.neighbours.cells", "toystar.neighbours.loops"):
+        assert sph not in loaded, sph
+    assert "toystar.effects.linear_gravity" in loaded  # the test sees what ran
 
 
 def test_harmonic_follows_the_oscillator_within_the_leapfrog_phase_error(in_tmp):

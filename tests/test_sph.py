@@ -5,17 +5,14 @@ import numpy as np
 import pytest
 from scenes import TABLE_1
 
-from toystar.effects.base import Pressure
-from toystar.neighbours.verlet import VerletList, scatter_sorted
-from toystar.physics.kernels import KERNELS
+from toystar.effects.pressure import Pressure
+from toystar.neighbours import loops
+from toystar.neighbours.verlet import VerletList
+from toystar.physics import KERNELS
+from toystar.physics.eos import equation_of_state
+from toystar.physics.particles import empty_particles
 from toystar.physics.polytrope import sample_ball
-from toystar.physics.sph import (
-    density_all_pairs,
-    density_pass,
-    equation_of_state,
-    force_pass,
-    pressure_acceleration_all_pairs,
-)
+from toystar.physics.reference import density_all_pairs, pressure_acceleration_all_pairs
 from toystar.state import State
 
 
@@ -25,17 +22,28 @@ def star(n=1000, seed=4):
 
 
 def fast_sums(x, m, h, kernel, skin=0.25, K=0.1, gamma=2.0):
-    """rho, p, a from the Verlet-list passes, in the original particle order."""
-    nl = VerletList(h, skin)
-    nl.update(x, m)
+    """rho, p, c, a from the registered pair loops over a Verlet list, in the original
+    particle order; h a number (every H equal) or one per particle."""
+    h = np.broadcast_to(np.asarray(h, float), (len(m),)).copy()
+    nl = VerletList(skin)
+    nl.update(x, h, m)
     n = len(m)
-    rho_s, p_s, c_s, p_over_rho2 = (np.empty(n) for _ in range(4))
-    density_pass(nl.X, nl.Y, nl.Z, nl.m, h, kernel, nl.start, nl.end, nl.index, K, gamma,
-                 rho_s, p_s, c_s, p_over_rho2)
+    P = empty_particles(n, kernel, K, gamma)._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
+    loops.density_pass(P, nl, None)
     a_s = np.empty_like(x)
-    force_pass(nl.X, nl.Y, nl.Z, nl.m, p_over_rho2, h, kernel, nl.start, nl.end, nl.index, a_s)
+    loops.pressure_force_pass(P, nl, a_s)
     rho, p, c, a = np.empty(n), np.empty(n), np.empty(n), np.zeros_like(x)
-    scatter_sorted(nl.perm, rho_s, p_s, c_s, a_s, rho, p, c, a)
+    loops.scatter_sorted(nl.perm, P, a_s, rho, p, c, a)
+    return rho, p, c, a
+
+
+def reference_sums(x, m, h, kernel, K=0.1, gamma=2.0):
+    h = np.broadcast_to(np.asarray(h, float), (len(m),)).copy()
+    rho, p, c = (np.empty(len(m)) for _ in range(3))
+    density_all_pairs(x, m, h, kernel, rho)
+    equation_of_state(rho, K, gamma, p, c)
+    a = np.zeros_like(x)
+    pressure_acceleration_all_pairs(x, m, rho, p, h, kernel, a)
     return rho, p, c, a
 
 
@@ -48,14 +56,27 @@ def test_fast_sums_equal_the_all_pairs_reference(kernel, skin):
     m = np.random.default_rng(1).uniform(0.5, 1.5, len(x)) * 2.0 / len(x)  # unequal masses
     h, k = 0.2, KERNELS[kernel]
     rho, p, c, a = fast_sums(x, m, h, k, skin)
-    rho_ref, p_ref, c_ref = (np.empty(len(m)) for _ in range(3))
-    density_all_pairs(x, m, h, k, rho_ref)
-    equation_of_state(rho_ref, 0.1, 2.0, p_ref, c_ref)
-    a_ref = np.zeros_like(x)
-    pressure_acceleration_all_pairs(x, m, rho_ref, p_ref, h, k, a_ref)
+    rho_ref, p_ref, c_ref, a_ref = reference_sums(x, m, h, k)
     assert np.allclose(rho, rho_ref, rtol=1e-13, atol=0)
     assert np.allclose(p, p_ref, rtol=1e-13, atol=0) and np.allclose(c, c_ref, rtol=1e-13, atol=0)
     assert np.allclose(a, a_ref, rtol=1e-12, atol=1e-12 * np.abs(a_ref).max())
+
+
+@pytest.mark.parametrize("kernel", list(KERNELS))
+def test_unequal_smoothing_lengths_equal_the_all_pairs_reference(kernel):
+    """Every particle its own H (over a factor 3): the pair loops over the list of
+    max(H_i, H_j) + skin give the O(N^2) sums, rho_i with W(r, H_i) and eq. (2) with the
+    pair's harmonic-mean H, and the forces still cancel in pairs."""
+    x, _ = star(800, seed=5)
+    m = np.random.default_rng(3).uniform(0.5, 1.5, len(x)) * 2.0 / len(x)
+    h = np.random.default_rng(4).uniform(0.12, 0.36, len(x))
+    k = KERNELS[kernel]
+    rho, p, c, a = fast_sums(x, m, h, k, 0.25)
+    rho_ref, p_ref, c_ref, a_ref = reference_sums(x, m, h, k)
+    assert np.allclose(rho, rho_ref, rtol=1e-13, atol=0)
+    assert np.allclose(a, a_ref, rtol=1e-12, atol=1e-12 * np.abs(a_ref).max())
+    force = m[:, None] * a
+    assert np.all(np.abs(force.sum(axis=0)) < 1e-13 * np.abs(force).sum(axis=0))
 
 
 def test_pressure_effect_equals_its_all_pairs_reference():

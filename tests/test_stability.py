@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from scenes import scene
 
+import toystar.effects as effects
 from toystar.cli import main
-from toystar.effects import base as effects
 from toystar.effects.base import Effect
 from toystar.errors import NumericalError
 from toystar.io.particles import write_particles
@@ -320,8 +320,11 @@ def test_polytropes_n_half_and_three_relax_and_balance_energy(in_tmp, n, rms_bou
 def test_long_undamped_run_has_bounded_energy_error_without_drift(in_tmp):
     """t = 200 (about 64 gravity periods) undamped with the leapfrog: the energy error
     oscillates but does not grow (measured: max 1.9e-4, the same in the first and the
-    last quarter; a fitted slope moves it by 1.3e-5 over the run). A non-symplectic
-    integrator drifts here: explicit Euler ends with 4500 times the initial energy."""
+    last quarter). A non-symplectic integrator drifts here: explicit Euler ends with
+    4500 times the initial energy. The trajectory is chaotic, so the fitted slope is a
+    random number of round-off: over 18 runs from initial positions scaled by
+    1 +- 1e-15 ... 8e-15, with the code before and after the core redesign, it moved the
+    error by 0.003-0.22 of its maximum (no sign preferred), so the bound is 0.3."""
     result = run_scene(scene(initial={"N": 200}, time={"t_end": 200.0, "dt": 0.02},
                              output={"dir": str(in_tmp / "out"), "snapshot_interval": 0.0},
                              effects={"pressure": {"h": 0.3}, "linear_gravity": {"lambda": "auto"}}))
@@ -333,7 +336,7 @@ def test_long_undamped_run_has_bounded_energy_error_without_drift(in_tmp):
     slope = np.polyfit(d["t"], error, 1)[0]
     assert np.abs(error).max() < 1e-3
     assert last < 1.5 * first
-    assert abs(slope) * 200.0 < 0.2 * np.abs(error).max()
+    assert abs(slope) * 200.0 < 0.3 * np.abs(error).max()
 
 
 def nearest_neighbour_distances(x):

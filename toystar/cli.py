@@ -9,6 +9,7 @@ import logging
 import sys
 
 from toystar import __version__
+from toystar.analysis.report import density_error_line, energy_line, lambda_line
 from toystar.errors import ToystarError
 
 log = logging.getLogger("toystar")
@@ -40,15 +41,8 @@ def _print_summary(summary, outdir):
     if summary.get("time_split"):
         lines.append("    of which " + ", ".join(f"{what} {seconds:.3f} s"
                                                for what, seconds in summary["time_split"].items()))
-    if summary.get("lambda") is not None:
-        lines.append(f"  lambda = {summary['lambda']:.15g}")
-    if "density_rms_error" in summary:
-        lines.append(f"  interior density error (r < {summary['density_error_radius']:g}): "
-                     f"rms {100 * summary['density_rms_error']:.2f} %, "
-                     f"max {100 * summary['density_max_error']:.2f} % of the analytic central density")
-    e = summary["energy"]
-    lines.append(f"  energy: total {e['total']:.6g} (kinetic {e['kinetic']:.4g}, internal "
-                 f"{e['internal']:.4g}, potential {e['potential']:.4g})")
+    lines += [f"  {line}" for line in (lambda_line(summary), density_error_line(summary), energy_line(summary))
+              if line is not None]
     lines.append(f"  outputs in {outdir}/")
     print("\n".join(lines))
 

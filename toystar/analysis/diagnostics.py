@@ -4,7 +4,7 @@ radii, and the density error against the analytic polytrope."""
 import numpy as np
 from numba import njit, prange
 
-from toystar.neighbours.verlet import PARALLEL_MIN_PARTICLES
+from toystar.parallel import PARALLEL_MIN_PARTICLES
 from toystar.physics.polytrope import analytic_density
 
 # in parallel (from PARALLEL_MIN_PARTICLES on) the sums run over fixed chunks of
@@ -80,16 +80,17 @@ def _mass_moments(x, v, m):
 
 
 def energies(state, effects, kinetic=None):
-    """{'kinetic', 'internal', 'potential', 'total'}: E = sum m v^2/2 + sum m u + sum m lambda r^2/2.
-    `kinetic` may be passed in when the caller already has it (from moments)."""
+    """{'kinetic', the effects' terms..., 'total'}: the kinetic energy sum m v^2/2, then
+    every term the scene's effects report (internal sum m u from pressure, potential
+    sum m lambda r^2/2 from linear gravity, ...: an open set), and their sum. `kinetic`
+    may be passed in when the caller already has it (from moments)."""
     if kinetic is None:
         kinetic = _mass_moments(state.x, state.v, state.m)[2]
-    e = {"kinetic": float(kinetic),
-         "internal": 0.0, "potential": 0.0}
+    e = {"kinetic": float(kinetic)}
     for effect in effects:
         for key, value in effect.energies(state).items():
-            e[key] += value
-    e["total"] = e["kinetic"] + e["internal"] + e["potential"]
+            e[key] = e.get(key, 0.0) + value
+    e["total"] = sum(e.values())
     return e
 
 

@@ -1,1 +1,19 @@
+"""Effects: the forces a scene can name, one file each. Only the effects a scene names
+are built and run, so a scene without ``pressure`` does no density sum and no
+neighbour search.
 
+To add an effect, write its class (a subclass of ``base.Effect``, with its force law
+in ``accelerate`` or ``drag_rate``) in a file of its own and add it to ``REGISTRY``;
+the integrators and the driver never name effects.
+"""
+
+from toystar.effects.damping import Damping
+from toystar.effects.linear_gravity import LinearGravity
+from toystar.effects.pressure import Pressure
+
+REGISTRY = {cls.name: cls for cls in (Pressure, LinearGravity, Damping)}
+
+
+def build_effects(effects_config, star):
+    """Instantiate the effects a scene names, in a fixed order (the registry's)."""
+    return [REGISTRY[name](values, star) for name, values in effects_config.items()]

@@ -109,9 +109,10 @@ def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
     fig = Figure(figsize=(9.6, 6.6), dpi=100)
     axes = fig.subplots(2, 2, sharex=True)
     ax = axes[0, 0]
-    for key, colour in (("kinetic", "tab:red"), ("internal", "tab:orange"),
-                        ("potential", "tab:blue"), ("total", "k")):
-        ax.plot(t, diag[f"E_{key}"], color=colour, lw=1.3 if key == "total" else 1.0, label=key)
+    terms = [name[2:] for name in diag if name.startswith("E_") and name != "E_total"] + ["total"]
+    colours = dict(kinetic="tab:red", internal="tab:orange", potential="tab:blue", total="k")
+    for key in terms:  # whatever energies the scene's effects reported
+        ax.plot(t, diag[f"E_{key}"], color=colours.get(key), lw=1.3 if key == "total" else 1.0, label=key)
     if drag_rate > 0:
         budget = energy_budget(t, diag["E_total"], diag["E_kinetic"], drag_rate)
         ax.plot(t, budget, ":", color="0.45", lw=2.0, label="E(0) − ∫ 2ν E_kin dt")

@@ -75,22 +75,16 @@ def _flatten(prefix, table, out):
     return out
 
 
-def _box_size(state, h):
+def _box_size(state):
     extent = float(np.max(np.abs(state.x))) if state.n else 0.0
-    box = 2.0 * (extent + (h or 0.0))
+    box = 2.0 * (extent + (float(np.max(state.h)) if state.h is not None and state.n else 0.0))
     return box if box > 0 else 1.0
 
 
-def _write_header(header, state, h):
-    """The standard GADGET Header attributes (see the module docstring)."""
-    counts = np.array([state.n, 0, 0, 0, 0, 0], dtype=np.uint64)
-    header.attrs["NumPart_ThisFile"] = counts.astype(np.int32)
-    header.attrs["NumPart_Total"] = (counts & 0xFFFFFFFF).astype(np.uint32)
-    header.attrs["NumPart_Total_HighWord"] = (counts >> 32).astype(np.uint32)
+def _write_header_constants(header):
+    """The Header attributes that are the same in every snapshot (see the module docstring)."""
     header.attrs["MassTable"] = np.zeros(6)
-    header.attrs["Time"] = float(state.t)
     header.attrs["Redshift"] = 0.0
-    header.attrs["BoxSize"] = _box_size(state, h)
     header.attrs["NumFilesPerSnapshot"] = 1
     header.attrs["Omega0"] = 0.0
     header.attrs["OmegaLambda"] = 0.0
@@ -99,6 +93,16 @@ def _write_header(header, state, h):
         header.attrs[f"Flag_{flag}"] = 0
     header.attrs["Flag_DoublePrecision"] = 1
     header.attrs["Dimension"] = 3
+
+
+def _write_header_of_state(header, state):
+    """The Header attributes that describe this state: particle counts, time, box."""
+    counts = np.array([state.n, 0, 0, 0, 0, 0], dtype=np.uint64)
+    header.attrs["NumPart_ThisFile"] = counts.astype(np.int32)
+    header.attrs["NumPart_Total"] = (counts & 0xFFFFFFFF).astype(np.uint32)
+    header.attrs["NumPart_Total_HighWord"] = (counts >> 32).astype(np.uint32)
+    header.attrs["Time"] = float(state.t)
+    header.attrs["BoxSize"] = _box_size(state)
 
 
 def _write_parameters(params, scene, scene_text, lam):
@@ -116,154 +120,64 @@ def _write_parameters(params, scene, scene_text, lam):
     params.attrs["code_source_sha256"] = source_digest()
 
 
-def _write_file(f, template, arrays, attributes):
-    """One snapshot into the open h5py file f: the shared groups copied from the
-    template, `arrays` {dataset path: array} and `attributes` {(group, name): value}."""
-    for group in ("Header", "Units", "Parameters"):
-        template.copy(template[group], f, group)
-    for path, values in arrays.items():
-        f[path] = values
-    for (group, name), value in attributes.items():
-        f.require_group(group).attrs[name] = value
+def _dataset(group, name, values):
+    """group[name] = values, through h5py's low-level calls: the same contiguous dataset
+    h5py's ``group[name] = values`` makes, with a fraction of its Python overhead (a
+    snapshot holds 15 of them)."""
+    values = np.asarray(values)
+    values = values if values.flags.c_contiguous else values.copy()  # (ascontiguousarray makes 0-d 1-d)
+    space = h5py.h5s.create_simple(values.shape) if values.ndim else h5py.h5s.create(h5py.h5s.SCALAR)
+    h5py.h5d.create(group.id, name.encode(), h5py.h5t.py_create(values.dtype), space, dcpl=_NO_TIMES).write(
+        h5py.h5s.ALL, h5py.h5s.ALL, values)
 
 
-def _raw(value):
-    """The bytes of an array (or numpy scalar) as HDF5 stores them: C order, native."""
-    return memoryview(np.ascontiguousarray(value)).cast("B")
-
-
-class _FileImage:
-    """A snapshot file's layout, into which each snapshot's values are written.
-
-    Snapshots of one run differ only in their data and in four scalar attributes (the
-    Header's Time and BoxSize, the step and time of /Toystar): the file's layout is
-    the same. So the file is written with h5py once, into memory, with a marker value
-    in each attribute. The byte offsets of every dataset (contiguous, as h5py writes a
-    dataset without chunking) and of every marker are read off, and the bytes between
-    them kept (~20 KB: headers, metadata, the Parameters); a snapshot is then written
-    as those bytes with its own values in between: 0.6 ms at N = 1000, against 3.5 ms
-    for h5py (0.2 ms per dataset and 0.9 ms per file).
-
-    ``make`` checks the result: each marker occurs once, and the first snapshot's
-    bytes, opened with h5py, give back its values exactly. Where that fails (an HDF5
-    build whose headers carry checksums, say) it returns None and the writer uses h5py
-    for every snapshot.
-    """
-
-    def __init__(self, gaps, keys, signature):
-        # the file is gaps[0], the value of keys[0], gaps[1], ..., gaps[-1]
-        self.gaps, self.keys, self.signature = gaps, keys, signature
-
-    @staticmethod
-    def signature_of(values):
-        """What must match for a layout to serve: every value's name, dtype and shape."""
-        return tuple((k, np.asarray(v).dtype.str, np.shape(v)) for k, v in values.items())
-
-    @staticmethod
-    def marker(k, dtype):
-        """The k-th marker of a dtype: a value no snapshot holds."""
-        if np.dtype(dtype).kind == "f":
-            return np.array(-(k + 1) * 2.718281828459045e-301, dtype=dtype)
-        return np.array(-0x5A17C0DE5EED0000 - k, dtype=dtype)
-
-    @classmethod
-    def make(cls, template, arrays, attributes):
-        """The layout of snapshots of `arrays` {dataset path: array} and `attributes`
-        {(group, name): numpy scalar}, or None."""
-        markers = {key: cls.marker(k, np.asarray(value).dtype) for k, (key, value) in enumerate(attributes.items())}
-        buffer = io.BytesIO()
-        with h5py.File(buffer, "w") as f:
-            _write_file(f, template, arrays, markers)
-        image = buffer.getvalue()
-        with h5py.File(io.BytesIO(image), "r") as f:
-            regions = [(f[k].id.get_offset(), k) for k in arrays]
-        if any(offset is None for offset, _ in regions):
-            return None
-        for key, marker in markers.items():
-            if image.count(marker.tobytes()) != 1:
-                return None
-            regions.append((image.index(marker.tobytes()), key))
-        regions.sort(key=lambda region: region[0])
-        values = {**arrays, **attributes}
-        gaps, done = [], 0
-        for offset, key in regions:
-            gaps.append(image[done:offset])
-            done = offset + _raw(values[key]).nbytes
-        gaps.append(image[done:])
-        made = cls(gaps, [key for _, key in regions], cls.signature_of(values))
-        return made if made._reads_back(values) else None
-
-    def write(self, stream, values):
-        """The snapshot of `values` ({dataset path: array, (group, name): scalar})."""
-        for gap, key in zip(self.gaps, self.keys, strict=False):
-            stream.write(gap)
-            stream.write(_raw(values[key]))
-        stream.write(self.gaps[-1])
-
-    def _reads_back(self, values):
-        buffer = io.BytesIO()
-        self.write(buffer, values)
-        try:
-            with h5py.File(io.BytesIO(buffer.getvalue()), "r") as f:
-                return all(np.array_equal(f[k][()] if isinstance(k, str) else f[k[0]].attrs[k[1]], v)
-                           for k, v in values.items())
-        except (OSError, KeyError):
-            return False
+# no modification times in the datasets' headers, as h5py's own writes: a resumed run's
+# files are then identical to the uninterrupted run's, byte for byte
+_NO_TIMES = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+_NO_TIMES.set_obj_track_times(False)
 
 
 class SnapshotWriter:
-    """Writes the snapshots of one run. The groups every snapshot shares (Header,
-    Units, Parameters: some 70 attributes) are built once in an in-memory HDF5 file;
-    the first snapshot is written from it with h5py into memory, and every snapshot
-    (the first too) as that file's bytes with its own values in place (_FileImage)."""
+    """Writes the snapshots of one run with h5py. What is the same in every snapshot of
+    the run (the Header's constants, Units, Parameters: some 70 attributes) is built
+    once in an in-memory HDF5 file and copied into each snapshot; everything that
+    depends on the state (the Header's counts, time and box, the particles, the restart
+    data) is written afresh each time. Each file is assembled in memory (h5py's core
+    driver) and written out in one go when it closes, then renamed into place."""
 
-    def __init__(self, scene, scene_text, lam, h):
-        """lam: lambda of the linear gravity, h: the kernel's support (None where the
-        scene has none)."""
-        self.scene, self.scene_text, self.lam, self.h = scene, scene_text, lam, h
-        self._template = None
-        self._image = None  # a _FileImage, or False where h5py writes every snapshot
-
-    def _shared(self, state):
-        if self._template is None or self._template["Header"].attrs["NumPart_ThisFile"][0] != state.n:
-            self._template = h5py.File(io.BytesIO(), "w")
-            _write_header(self._template.create_group("Header"), state, self.h)
-            units = self._template.create_group("Units")
-            for name in UNIT_NAMES:
-                units.attrs[name] = 1.0
-            _write_parameters(self._template.create_group("Parameters"), self.scene, self.scene_text,
-                              self.lam)
-        return self._template
+    def __init__(self, scene, scene_text, lam):
+        """lam: lambda of the linear gravity (None where the scene has none)."""
+        self._template = h5py.File(io.BytesIO(), "w")
+        _write_header_constants(self._template.create_group("Header"))
+        units = self._template.create_group("Units")
+        for name in UNIT_NAMES:
+            units.attrs[name] = 1.0
+        _write_parameters(self._template.create_group("Parameters"), scene, scene_text, lam)
 
     def write(self, path, state, fields, restart):
         """Write `state` to `path` atomically, with `fields` {PartType0 dataset name: (N,)
         array} (the effects' snapshot_fields) and `restart` {name: array} (what a resumed
         run needs)."""
-        arrays = {f"PartType0/{name}": np.asarray(values) for name, values in
-                  {"Coordinates": state.x, "Velocities": state.v, "Acceleration": state.a,
-                   "Masses": state.m, "ParticleIDs": state.ids, **fields}.items()}
-        arrays.update({f"Toystar/RestartData/{key}": np.asarray(value) for key, value in restart.items()})
-        attributes = {("Header", "Time"): np.float64(state.t),
-                      ("Header", "BoxSize"): np.float64(_box_size(state, self.h)),
-                      ("Toystar", "step"): np.int64(state.step), ("Toystar", "time"): np.float64(state.t)}
-        template = self._shared(state)
-        values = {**arrays, **attributes}
-        image = self._image
-        if image is None or (image and image.signature != _FileImage.signature_of(values)):
-            image = self._image = _FileImage.make(template, arrays, attributes) or False
-        with atomic_write(path) as tmp:
-            if image:
-                with open(tmp, "wb") as stream:
-                    image.write(stream, values)
-            else:
-                with h5py.File(tmp, "w") as f:
-                    _write_file(f, template, arrays, attributes)
+        with atomic_write(path) as tmp, h5py.File(tmp, "w", driver="core", backing_store=True) as f:
+            for group in ("Header", "Units", "Parameters"):
+                self._template.copy(self._template[group], f, group)
+            _write_header_of_state(f["Header"], state)
+            particles = f.create_group("PartType0")
+            for name, values in {"Coordinates": state.x, "Velocities": state.v, "Acceleration": state.a,
+                                 "Masses": state.m, "ParticleIDs": state.ids, **fields}.items():
+                _dataset(particles, name, values)
+            toy = f.create_group("Toystar")
+            toy.attrs["step"] = np.int64(state.step)
+            toy.attrs["time"] = np.float64(state.t)
+            data = toy.create_group("RestartData")
+            for key, value in restart.items():
+                _dataset(data, key, value)
 
 
 @dataclass
 class Snapshot:
     """A snapshot in memory: ``data`` maps PartType0 dataset names to arrays,
-    ``header`` the Header attributes, ``params`` the Parameters attributes."""
+    ``params`` the Parameters attributes, ``restart`` what a resumed run needs."""
 
     path: str
     time: float
@@ -271,7 +185,6 @@ class Snapshot:
     data: dict
     params: dict
     restart: dict = field(default_factory=dict)
-    header: dict = field(default_factory=dict)
 
     def __getitem__(self, name):
         return self.data[name]
@@ -313,7 +226,7 @@ def load_snapshot(path):
         raise InputError(f"{path}: is a folder, not a snapshot") from None
     except (OSError, KeyError) as exc:
         raise InputError(f"{path}: not a readable toystar/GADGET snapshot ({exc})") from None
-    return Snapshot(str(path), time, step, data, params, restart, header)
+    return Snapshot(str(path), time, step, data, params, restart)
 
 
 def load_with_yt(path, **kwargs):

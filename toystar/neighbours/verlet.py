@@ -1,153 +1,46 @@
-"""Neighbour search: particles sorted into cells, and a Verlet list with a skin.
+"""The Verlet list: every particle's neighbours within its search radius, with a skin,
+for particles that each have their own support radius H.
 
-Cells. Particles are binned into cubic cells of side ``radius`` and sorted by cell
-(a stable radix sort, so the order is a function of the positions alone). The
-cells are folded onto a periodic grid of P^3 buckets, P a power of two with
-P^3 >= N/2: bucket (cx mod P, cy mod P, cz mod P), numbered with x fastest. Memory
-therefore never grows with the bounding box (a particle flung to |x| = 1e6 shares a
-bucket with others and costs one extra distance test, not a grid of 1e7^3 cells),
-and the three cells cx-1, cx, cx+1 of a row are one contiguous run of the sorted
-particles, so a particle's 27 neighbouring cells are 9 runs.
+For every particle i (numbered in cell order, :mod:`toystar.neighbours.cells`), all
+others j closer than max(H_i, H_j) + skin, as rows ``index[start[k]:end[k]]`` (uint32)
+in the fixed order of the cell runs: the pairs every SPH sum needs, whether it
+gathers (W(r, H_i)) or is symmetric in i and j (W(r, H_j) too). The cells' side is the
+largest H + skin. With every H equal (fixed h, the sheet's case) this is the list of
+radius h + skin.
 
-Verlet list. For every particle (numbered in cell order), all others closer than
-``radius`` = h + skin, as rows ``index[start[k]:end[k]]`` (uint32) in the fixed order
-of the runs. The rows are written in one pass over the distances into regions of the
-list that each chunk of 256 particles owns, sized from the previous build (so the rows
-need ``end`` as well as ``start``); only the first build, or one where a chunk
-outgrows its room, counts the neighbours first. It stays valid until some particle has
-moved more than skin/2 from where it was when the list was built (``x_ref``): no pair
-further apart than h + skin can then have come closer than h.
+The rows are written in one pass over the distances into regions of the list that
+each chunk of 256 particles owns, sized from the previous build (so the rows need
+``end`` as well as ``start``); only the first build, or one where a chunk outgrows its
+room, counts the neighbours first.
 
-Sorting by cell puts particles that are neighbours in space next to each other in
-memory, which is what keeps the cost per particle flat up to N = 10^6 (the SPH loops
-read the sorted copies ``X``, ``Y``, ``Z``, ``m`` of the positions and masses).
+The list stays valid while 2 d + g <= skin, with d the largest distance a particle has
+moved since the build (``x_ref``) and g the largest growth of any H_i since then
+(``h_ref``): a pair further apart than max(H_i, H_j) + skin at the build can then not
+have come within max(H_i, H_j) of each other.
 
-Everything here is a deterministic function of ``x_ref``: a run resumed from a
-snapshot that stores ``x_ref`` rebuilds exactly the same order and list and
+Everything here is a deterministic function of ``x_ref`` and ``h_ref``: a run resumed
+from a snapshot that stores them rebuilds exactly the same order and list and
 reproduces the uninterrupted run bit for bit. Parallel loops write only their own
 particles' entries.
 """
 
-from math import floor, sqrt
+from math import sqrt
 
 import numpy as np
 from numba import njit, prange
 
-# Elementwise loops (gather, scatter, kick, drift) run serially below this many
-# particles: there a parallel launch costs more than the loop itself.
-PARALLEL_MIN_PARTICLES = 20000
-# The list build and the SPH sums run on one thread below this many particles (below
-# 1000 there are too few chunks to share). At N = 1000 a pass takes ~0.1 ms and runs
-# 1.5 times faster on 2 threads, as long as they are spinning, not asleep (see
-# toystar/__init__.py): the production run takes 0.68 s so, 0.95 s on one thread. The
-# choice depends on N alone, never on the number of threads.
-PARALLEL_SUMS_MIN_PARTICLES = 1000
+from toystar.neighbours.cells import most_candidates, sort_into_cells
+from toystar.neighbours.loops import gather_sorted
+from toystar.parallel import PARALLEL_MIN_PARTICLES, PARALLEL_SUMS_MIN_PARTICLES
 
 
 @njit(cache=True)
-def grid_period(n):
-    """P, a power of two >= 4 with P^3 >= n/2: the periodic bucket grid is P^3."""
-    p = 4
-    while 2 * p * p * p < n:
-        p *= 2
-    return p
-
-
-@njit(cache=True)
-def _cell(x, inv_size):
-    return np.int64(floor(x * inv_size))
-
-
-@njit(cache=True)
-def _bucket_rows(x, inv, period, bucket, lo, hi):
-    mask = period - 1
-    for i in range(lo, hi):
-        bucket[i] = (((_cell(x[i, 2], inv) & mask) * period + (_cell(x[i, 1], inv) & mask)) * period
-                     + (_cell(x[i, 0], inv) & mask))
-
-
-@njit(parallel=True, cache=True)
-def _bucket_parallel(x, inv, period, bucket):
-    n = x.shape[0]
-    chunk = 4096
-    for c in prange((n + chunk - 1) // chunk):
-        _bucket_rows(x, inv, period, bucket, c * chunk, min(n, (c + 1) * chunk))
-
-
-_RADIX_BITS = 11
-
-
-@njit(cache=True)
-def _radix_sort(keys, nbits):
-    """(perm, sorted keys): a stable LSD radix sort of non-negative keys < 2^nbits, in
-    passes of _RADIX_BITS bits. Each pass counts into and scatters to 2048 places,
-    which stay in cache; one counting sort over all P^3 buckets (2^21 at N = 1e6) made
-    random accesses to 16 MB and took 3 times as long."""
-    n = keys.shape[0]
-    perm = np.arange(n)
-    keys = keys.copy()
-    perm_next = np.empty(n, dtype=np.int64)
-    keys_next = np.empty(n, dtype=np.int64)
-    radix = 1 << _RADIX_BITS
-    shift = 0
-    while shift < nbits:
-        place = np.zeros(radix + 1, dtype=np.int64)
-        for k in range(n):
-            place[((keys[k] >> shift) & (radix - 1)) + 1] += 1
-        for d in range(radix):
-            place[d + 1] += place[d]
-        for k in range(n):
-            d = (keys[k] >> shift) & (radix - 1)
-            perm_next[place[d]] = perm[k]
-            keys_next[place[d]] = keys[k]
-            place[d] += 1
-        perm, perm_next = perm_next, perm
-        keys, keys_next = keys_next, keys
-        shift += _RADIX_BITS
-    return perm, keys
-
-
-@njit(cache=True)
-def _bucket_starts(sorted_bucket, nbuckets):
-    cell_start = np.empty(nbuckets + 1, dtype=np.int64)
-    k = 0
-    n = sorted_bucket.shape[0]
-    for b in range(nbuckets + 1):
-        while k < n and sorted_bucket[k] < b:
-            k += 1
-        cell_start[b] = k
-    return cell_start
-
-
-def sort_into_cells(x, cell_size):
-    """Stable sort of the particles by bucket.
-
-    Returns (perm, cell_start, P, bucket): the sorted particle k is particle perm[k]
-    of x and lies in bucket[k];
-    the particles of bucket b are the sorted ones cell_start[b]:cell_start[b+1]
-    (in increasing original index); P is the grid period. Bucket b holds the cells
-    (cx, cy, cz) with b = ((cz mod P) P + (cy mod P)) P + (cx mod P).
-    """
-    n = x.shape[0]
-    period = grid_period(n)
-    bucket = np.empty(n, dtype=np.int64)
-    if n >= PARALLEL_MIN_PARTICLES:
-        _bucket_parallel(x, 1.0 / cell_size, period, bucket)
-    else:
-        _bucket_rows(x, 1.0 / cell_size, period, bucket, 0, n)
-    nbuckets = period * period * period
-    perm, sorted_bucket = _radix_sort(bucket, int(nbuckets - 1).bit_length())
-    return perm, _bucket_starts(sorted_bucket, nbuckets), period, sorted_bucket
-
-
-@njit(cache=True)
-def _gather_candidates(b, xs, cell_start, period, CX, CY, CZ, CJ):
+def _gather_candidates(b, xs, cell_start, period, CX, CY, CZ, CR, CJ):
     """Copy the particles of the 27 buckets around bucket b (those of every particle in
-    b: the buckets fold the cells onto the periodic grid) from xs (N, 3), the sorted
-    positions, into the contiguous buffers CX, CY, CZ (positions) and CJ (sorted
-    indices); return how many, and where in them b's own particles begin. (Rows of xs
-    make the 9 runs 9 streams of memory instead of 27 for separate X, Y, Z arrays: the
-    build ran 16-28 % faster so on one thread.)
+    b: the buckets fold the cells onto the periodic grid) from xs (N, 4), the sorted
+    positions and squared search radii, into the contiguous buffers CX, CY, CZ, CR and
+    CJ (sorted indices); return how many, and where in them b's own particles begin.
+    (Rows of xs make the 9 runs 9 streams of memory instead of 36 for separate arrays.)
 
     Row by row (dz, dy), each row's three buckets cx-1, cx, cx+1 are one run of the
     sorted particles unless the row wraps around the grid. Every bucket is visited
@@ -176,21 +69,22 @@ def _gather_candidates(b, xs, cell_start, period, CX, CY, CZ, CJ):
                     CX[c] = xs[j, 0]
                     CY[c] = xs[j, 1]
                     CZ[c] = xs[j, 2]
+                    CR[c] = xs[j, 3]
                     CJ[c] = j
                     c += 1
     return c, own
 
 
 @njit(cache=True)
-def _mask_closer(k, xs, ncand, CX, CY, CZ, r2max, mask, self_at):
-    """mask[t] = 1 for the candidates closer than sqrt(r2max), k itself (candidate
+def _mask_closer(k, xs, ncand, CX, CY, CZ, CR, mask, self_at):
+    """mask[t] = 1 for the candidates t closer than the pair's search radius
+    max(R_k, R_t) (xs[k, 3] and CR hold the squared radii), k itself (candidate
     self_at) excluded; returns how many. A loop without stores that depend on the mask,
-    so it vectorises; computing the mask inside the compaction loop made the build 3
-    times slower there (and testing CJ[t] != k in it 2-7 % slower)."""
-    xi, yi, zi = xs[k, 0], xs[k, 1], xs[k, 2]
+    so it vectorises (computing the mask inside the compaction loop does not)."""
+    xi, yi, zi, r2i = xs[k, 0], xs[k, 1], xs[k, 2], xs[k, 3]
     found = 0
     for t in range(ncand):
-        close = np.int64(((xi - CX[t]) ** 2 + (yi - CY[t]) ** 2 + (zi - CZ[t]) ** 2) < r2max)
+        close = np.int64(((xi - CX[t]) ** 2 + (yi - CY[t]) ** 2 + (zi - CZ[t]) ** 2) < max(r2i, CR[t]))
         mask[t] = close
         found += close
     found -= mask[self_at]
@@ -205,47 +99,7 @@ _BUILD_CHUNK = 256
 
 
 @njit(cache=True)
-def _most_candidates_rows(cell_start, period, lo, hi):
-    mask = period - 1
-    most = 0
-    for b in range(lo, hi):
-        if cell_start[b + 1] == cell_start[b]:
-            continue
-        bx = b & mask
-        by = (b // period) & mask
-        bz = b // (period * period)
-        c = 0
-        for dz in range(-1, 2):
-            for dy in range(-1, 2):
-                row = (((bz + dz) & mask) * period + ((by + dy) & mask)) * period
-                for dx in range(-1, 2):
-                    bb = row + ((bx + dx) & mask)
-                    c += cell_start[bb + 1] - cell_start[bb]
-        most = max(most, c)
-    return most
-
-
-@njit(parallel=True, cache=True)
-def _most_candidates_parallel(cell_start, period):
-    nb = cell_start.shape[0] - 1
-    chunk = 1 << 14
-    most = np.zeros((nb + chunk - 1) // chunk, dtype=np.int64)
-    for c in prange(most.shape[0]):
-        most[c] = _most_candidates_rows(cell_start, period, c * chunk, min(nb, (c + 1) * chunk))
-    return most.max()
-
-
-def most_candidates(cell_start, period):
-    """The largest number of particles in the 27 buckets around any bucket (the max
-    is exact in any order)."""
-    nb = cell_start.shape[0] - 1
-    if nb >= 2 * PARALLEL_MIN_PARTICLES:
-        return _most_candidates_parallel(cell_start, period)
-    return _most_candidates_rows(cell_start, period, 0, nb)
-
-
-@njit(cache=True)
-def _list_chunk(c, xs, cell_start, period, bucket, r2max, width, base, cap, index, start, end):
+def _list_chunk(c, xs, cell_start, period, bucket, width, base, cap, index, start, end):
     """The neighbours of the sorted particles of chunk c. The candidates of a bucket are
     copied once for all its particles; then each particle's distances to them.
 
@@ -258,6 +112,7 @@ def _list_chunk(c, xs, cell_start, period, bucket, r2max, width, base, cap, inde
     CX = np.empty(width)
     CY = np.empty(width)
     CZ = np.empty(width)
+    CR = np.empty(width)
     CJ = np.empty(width, dtype=np.int64)
     mask = np.empty(width, dtype=np.int64)
     counting = index.shape[0] == 0
@@ -270,8 +125,8 @@ def _list_chunk(c, xs, cell_start, period, bucket, r2max, width, base, cap, inde
     for k in range(first, last):
         if bucket[k] != current:
             current = bucket[k]
-            ncand, own = _gather_candidates(current, xs, cell_start, period, CX, CY, CZ, CJ)
-        found = _mask_closer(k, xs, ncand, CX, CY, CZ, r2max, mask, own + k - cell_start[current])
+            ncand, own = _gather_candidates(current, xs, cell_start, period, CX, CY, CZ, CR, CJ)
+        found = _mask_closer(k, xs, ncand, CX, CY, CZ, CR, mask, own + k - cell_start[current])
         total += found
         if counting:
             end[k] = found
@@ -287,50 +142,49 @@ def _list_chunk(c, xs, cell_start, period, bucket, r2max, width, base, cap, inde
 
 
 @njit(cache=True)
-def _list_serial(chunks, xs, cell_start, period, bucket, r2max, width, base, cap, index, start, end,
-                 totals):
+def _list_serial(chunks, xs, cell_start, period, bucket, width, base, cap, index, start, end, totals):
     for q in range(chunks.shape[0]):
         c = chunks[q]
-        totals[c] = _list_chunk(c, xs, cell_start, period, bucket, r2max, width, base, cap, index,
-                                start, end)
+        totals[c] = _list_chunk(c, xs, cell_start, period, bucket, width, base, cap, index, start, end)
 
 
 @njit(parallel=True, cache=True)
-def _list_parallel(chunks, xs, cell_start, period, bucket, r2max, width, base, cap, index, start, end,
-                   totals):
+def _list_parallel(chunks, xs, cell_start, period, bucket, width, base, cap, index, start, end, totals):
     for q in prange(chunks.shape[0]):
         c = chunks[q]
-        totals[c] = _list_chunk(c, xs, cell_start, period, bucket, r2max, width, base, cap, index,
-                                start, end)
+        totals[c] = _list_chunk(c, xs, cell_start, period, bucket, width, base, cap, index, start, end)
 
 
 @njit(cache=True)
-def _sorted_copy_rows(x, perm, xs, X, Y, Z, lo, hi):
+def _sorted_copy_rows(x, radius, perm, xs, X, Y, Z, lo, hi):
     for k in range(lo, hi):
+        i = perm[k]
         for d in range(3):
-            xs[k, d] = x[perm[k], d]
+            xs[k, d] = x[i, d]
+        xs[k, 3] = radius[i] * radius[i]
         X[k] = xs[k, 0]
         Y[k] = xs[k, 1]
         Z[k] = xs[k, 2]
 
 
 @njit(parallel=True, cache=True)
-def _sorted_copy_parallel(x, perm, xs, X, Y, Z):
+def _sorted_copy_parallel(x, radius, perm, xs, X, Y, Z):
     n = x.shape[0]
     chunk = 4096
     for c in prange((n + chunk - 1) // chunk):
-        _sorted_copy_rows(x, perm, xs, X, Y, Z, c * chunk, min(n, (c + 1) * chunk))
+        _sorted_copy_rows(x, radius, perm, xs, X, Y, Z, c * chunk, min(n, (c + 1) * chunk))
 
 
-def sorted_copy(x, perm):
-    """(xs, X, Y, Z): the positions in cell order, xs[k] = x[perm[k]] (N, 3), for the
-    list build, and X[k], Y[k], Z[k] the same as three arrays, for the SPH sums."""
+def sorted_copy(x, radius, perm):
+    """(xs, X, Y, Z): xs[k] = (x[perm[k]], radius[perm[k]]^2) (N, 4), the positions and
+    squared search radii in cell order for the list build, and X[k], Y[k], Z[k] the
+    positions as three arrays, for the pair loops."""
     n = x.shape[0]
-    xs, X, Y, Z = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)
+    xs, X, Y, Z = np.empty((n, 4)), np.empty(n), np.empty(n), np.empty(n)
     if n >= PARALLEL_MIN_PARTICLES:
-        _sorted_copy_parallel(x, perm, xs, X, Y, Z)
+        _sorted_copy_parallel(x, radius, perm, xs, X, Y, Z)
     else:
-        _sorted_copy_rows(x, perm, xs, X, Y, Z, 0, n)
+        _sorted_copy_rows(x, radius, perm, xs, X, Y, Z, 0, n)
     return xs, X, Y, Z
 
 
@@ -340,12 +194,13 @@ CAPACITY_MARGIN = 1.25
 
 
 def build_verlet_list(x, radius, previous_totals=None, out=None):
-    """All pairs closer than radius, in cell order.
+    """All pairs (i, j) closer than max(radius_i, radius_j), in cell order.
 
-    x (N, 3) positions. Returns (perm, start, end, index, totals, X, Y, Z): the sorted
-    particle k is particle perm[k] of x, at (X[k], Y[k], Z[k]); its neighbours are the
-    sorted particles index[start[k]:end[k]] (uint32; never k itself), in a fixed order;
-    totals[c] is the number of entries of build chunk c.
+    x (N, 3) positions, radius (N,) each particle's search radius (H + skin). Returns
+    (perm, start, end, index, totals, X, Y, Z): the sorted particle k is particle
+    perm[k] of x, at (X[k], Y[k], Z[k]); its neighbours are the sorted particles
+    index[start[k]:end[k]] (uint32; never k itself), in a fixed order; totals[c] is the
+    number of entries of build chunk c.
 
     The rows are written in one pass over the distances when `previous_totals` (the
     totals of the previous build) says how much room each chunk needs (with
@@ -356,16 +211,17 @@ def build_verlet_list(x, radius, previous_totals=None, out=None):
     enough.
 
     (Plain Python around small compiled passes: one parallel function holding the
-    whole build took 6 s to compile, these take 1.)
+    whole build compiles several times slower.)
     """
     x = np.ascontiguousarray(x, dtype=np.float64)
-    perm, cell_start, period, bucket = sort_into_cells(x, radius)
-    xs, X, Y, Z = sorted_copy(x, perm)
-    return (perm, *_rows(xs, cell_start, period, bucket, radius, previous_totals, out), X, Y, Z)
+    radius = np.ascontiguousarray(radius, dtype=np.float64)
+    perm, cell_start, period, bucket = sort_into_cells(x, float(radius.max()) if radius.size else 1.0)
+    xs, X, Y, Z = sorted_copy(x, radius, perm)
+    return (perm, *_rows(xs, cell_start, period, bucket, previous_totals, out), X, Y, Z)
 
 
-def _rows(xs, cell_start, period, bucket, radius, previous_totals, out):
-    """(start, end, index, totals) of build_verlet_list, from the sorted positions xs."""
+def _rows(xs, cell_start, period, bucket, previous_totals, out):
+    """(start, end, index, totals) of build_verlet_list, from the sorted xs (N, 4)."""
     n = xs.shape[0]
     width = most_candidates(cell_start, period) + 1
     nchunks = (n + _BUILD_CHUNK - 1) // _BUILD_CHUNK
@@ -373,7 +229,7 @@ def _rows(xs, cell_start, period, bucket, radius, previous_totals, out):
     end = np.empty(n, dtype=np.int64)
     totals = np.empty(nchunks, dtype=np.int64)
     passes = _list_parallel if n >= PARALLEL_SUMS_MIN_PARTICLES else _list_serial  # by N alone
-    args = (xs, cell_start, period, bucket, radius * radius, width)
+    args = (xs, cell_start, period, bucket, width)
     every = np.arange(nchunks)
     if previous_totals is None or previous_totals.shape[0] != nchunks:
         return _counted_rows(passes, every, args, start, end, totals, 0, out)
@@ -413,15 +269,14 @@ def _counted_rows(passes, chunks, args, start, end, totals, at, out):
 
 @njit(cache=True)
 def brute_force_pairs(x, radius):
-    """The O(N^2) reference: all pairs closer than radius, as a CSR list
+    """The O(N^2) reference: all pairs closer than max(radius_i, radius_j), as a CSR list
     (start (N+1,), index) in the original particle numbering."""
     n = x.shape[0]
-    r2max = radius * radius
     counts = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         for j in range(n):
             if j != i and ((x[i, 0] - x[j, 0]) ** 2 + (x[i, 1] - x[j, 1]) ** 2
-                           + (x[i, 2] - x[j, 2]) ** 2) < r2max:
+                           + (x[i, 2] - x[j, 2]) ** 2) < max(radius[i], radius[j]) ** 2:
                 counts[i + 1] += 1
     for i in range(n):
         counts[i + 1] += counts[i]
@@ -430,103 +285,36 @@ def brute_force_pairs(x, radius):
     for i in range(n):
         for j in range(n):
             if j != i and ((x[i, 0] - x[j, 0]) ** 2 + (x[i, 1] - x[j, 1]) ** 2
-                           + (x[i, 2] - x[j, 2]) ** 2) < r2max:
+                           + (x[i, 2] - x[j, 2]) ** 2) < max(radius[i], radius[j]) ** 2:
                 index[k] = j
                 k += 1
     return counts, index
 
 
 @njit(cache=True)
-def count_pairs_within(X, Y, Z, start, end, index, radius):
+def count_pairs_within(X, Y, Z, inv_h, start, end, index):
     """How many entries of the list (in cell order, as VerletList keeps it) are
-    closer than radius: the neighbours within h, without the skin."""
+    closer than the particle's own support radius H_k: the neighbours within H."""
     found = 0
     for k in range(X.shape[0]):
+        h2 = 1.0 / (inv_h[k] * inv_h[k])
         for t in range(start[k], end[k]):
             j = index[t]
-            found += (X[k] - X[j]) ** 2 + (Y[k] - Y[j]) ** 2 + (Z[k] - Z[j]) ** 2 < radius * radius
+            found += (X[k] - X[j]) ** 2 + (Y[k] - Y[j]) ** 2 + (Z[k] - Z[j]) ** 2 < h2
     return found
 
 
-@njit(cache=True)
-def _gather_rows(x, x_ref, perm, X, Y, Z, lo, hi):
-    """With X, Y, Z: copy rows lo:hi of x into cell order; without (empty): read x in its
-    own order. Either way, the largest squared distance a particle has moved from x_ref."""
-    copy = X.shape[0] > 0
-    d2max = 0.0
-    for k in range(lo, hi):
-        i = perm[k] if copy else k
-        if copy:
-            X[k] = x[i, 0]
-            Y[k] = x[i, 1]
-            Z[k] = x[i, 2]
-        d2max = max(d2max, (x[i, 0] - x_ref[i, 0]) ** 2 + (x[i, 1] - x_ref[i, 1]) ** 2
-                    + (x[i, 2] - x_ref[i, 2]) ** 2)
-    return d2max
-
-
-@njit(cache=True)
-def gather_sorted(x, x_ref, perm, X, Y, Z):
-    """Copy the positions into cell order (X[k] = x[perm[k], 0], ...; no copy when X is
-    empty) and return the largest squared distance any particle has moved from x_ref."""
-    return _gather_rows(x, x_ref, perm, X, Y, Z, 0, x.shape[0])
-
-
-@njit(parallel=True, cache=True)
-def gather_sorted_parallel(x, x_ref, perm, X, Y, Z):
-    """gather_sorted in parallel chunks (the max is exact in any order)."""
-    n = x.shape[0]
-    chunk = 4096
-    nchunks = (n + chunk - 1) // chunk
-    d2 = np.zeros(nchunks)
-    for c in prange(nchunks):
-        d2[c] = _gather_rows(x, x_ref, perm, X, Y, Z, c * chunk, min(n, (c + 1) * chunk))
-    return d2.max() if nchunks else 0.0
-
-
-_NO_COPY = np.empty(0)
-
-
-@njit(cache=True)
-def _scatter_rows(perm, rho_s, p_s, c_s, a_s, rho, p, c, a, lo, hi):
-    for k in range(lo, hi):
-        i = perm[k]
-        rho[i] = rho_s[k]
-        p[i] = p_s[k]
-        c[i] = c_s[k]
-        a[i, 0] += a_s[k, 0]
-        a[i, 1] += a_s[k, 1]
-        a[i, 2] += a_s[k, 2]
-
-
-@njit(cache=True)
-def scatter_sorted(perm, rho_s, p_s, c_s, a_s, rho, p, c, a):
-    """The inverse of gather_sorted for the SPH results: rho[perm[k]] = rho_s[k] (and
-    p, c), a[perm[k]] += a_s[k]. A loop of its own: at N = 1e6 these random writes,
-    done inside the force loop, made it 2.6 times slower."""
-    _scatter_rows(perm, rho_s, p_s, c_s, a_s, rho, p, c, a, 0, perm.shape[0])
-
-
-@njit(parallel=True, cache=True)
-def scatter_sorted_parallel(perm, rho_s, p_s, c_s, a_s, rho, p, c, a):
-    """scatter_sorted in parallel chunks (perm is a permutation: no two writes meet)."""
-    n = perm.shape[0]
-    chunk = 4096
-    for q in prange((n + chunk - 1) // chunk):
-        _scatter_rows(perm, rho_s, p_s, c_s, a_s, rho, p, c, a, q * chunk, min(n, (q + 1) * chunk))
-
-
 def adapted_skin(rate, build_cost=2.0, largest=0.5):
-    """The skin (as a fraction of h) that makes a step cheapest when the fastest
-    particle moves `rate` h per step.
+    """The skin (as a fraction of H) that makes a step cheapest when the fastest
+    particle moves `rate` H per step.
 
-    A list of skin s holds (1+s)^3 times the pairs within h, and lasts s/(2 rate)
+    A list of skin s holds (1+s)^3 times the pairs within H, and lasts s/(2 rate)
     steps; a step costs the two passes over it, plus a rebuild (`build_cost` times the
     passes) every s/(2 rate) steps:  cost(s) = (1+s)^3 (1 + c/s), c = 2 build_cost rate.
     Its minimum solves 3 s^2 + 2 c s - c = 0; when even that costs more than
     rebuilding a list of skin 0 every step (1 + build_cost), the skin is 0.
-    build_cost = 2 is what a build costs against the two passes on the development
-    machine (1.5 at N = 1e3, 2 at N = 1e5).
+    build_cost = 2 is what a build measured against the two passes (README,
+    "Performance").
     """
     if rate <= 0.0:
         return largest
@@ -538,40 +326,46 @@ def adapted_skin(rate, build_cost=2.0, largest=0.5):
 
 
 class VerletList:
-    """A neighbour list of radius h + skin, in cell order, that rebuilds itself only
+    """A neighbour list of radius H + skin, in cell order, that rebuilds itself only
     when needed.
 
-    ``update(x, m, step)`` copies the positions into cell order (``X``, ``Y``, ``Z``;
-    the masses ``m`` once per list) and rebuilds the list instead if some particle has
-    moved more than skin/2 from ``x_ref``, the positions the list was built from; it
-    returns True when it rebuilt. With ``skin_fraction = "auto"`` each rebuild picks the next skin
-    from how fast the particles moved since the last one (:func:`adapted_skin`): a
-    wide skin for a settling star, none when particles cross a fair part of h every
-    step.
+    ``update(x, h, m, step)`` puts the positions, 1/H and (once per list) the masses
+    in cell order (``X``, ``Y``, ``Z``, ``inv_h``, ``m``), and rebuilds the list
+    instead when it is no longer valid (module docstring); it returns True when it
+    rebuilt. The skin is a fraction of the largest H; with ``skin_fraction = "auto"``
+    each rebuild picks the next fraction from how fast the particles moved since the
+    last one (:func:`adapted_skin`): a wide skin for a settling star, none when
+    particles cross a fair part of H every step.
 
-    Everything the next steps depend on (x_ref, the skin, the step it was built at)
-    is in :meth:`state`; :meth:`restore` rebuilds the identical rows from it on resume
-    (where in ``index`` they lie may differ: that depends on the earlier builds).
+    Everything the next steps depend on (x_ref, h_ref, the skin, the step it was
+    built at) is in :meth:`state`; :meth:`restore` rebuilds the identical rows from it
+    on resume (where in ``index`` they lie may differ: that depends on the earlier
+    builds).
     """
 
-    def __init__(self, h, skin_fraction=0.25):
-        self.h = h
+    def __init__(self, skin_fraction=0.25):
         self.adaptive = skin_fraction == "auto"
-        self.skin = (0.25 if self.adaptive else skin_fraction) * h
+        self.skin_fraction = 0.25 if self.adaptive else skin_fraction
+        self.skin = None  # absolute; set by the first build from the largest H
         self.built_at = 0  # the step the list was built at
-        self.x_ref = None
+        self.x_ref = self.h_ref = None
         self.perm = self.start = self.end = self.index = None
         self.totals = None  # entries per build chunk, the room the next build gives them
-        self.entries = 0
-        self.X = self.Y = self.Z = self.m = None
+        self.entries = 0  # entries of the list (each pair twice, once in each particle's row)
+        self.X = self.Y = self.Z = self.m = self.inv_h = None
         self.builds = 0
 
-    def build(self, x_ref, step=0):
-        """Build the list of radius h + skin from the positions x_ref; X, Y, Z are then
-        x_ref in cell order, and the masses are sorted at the next update."""
+    def build(self, x_ref, h_ref, step=0):
+        """Build the list of radius H + skin from the positions x_ref and the support
+        radii h_ref; X, Y, Z and inv_h are then theirs in cell order, and the masses are
+        sorted at the next update."""
         self.x_ref = np.array(x_ref, dtype=np.float64)
+        self.h_ref = np.array(h_ref, dtype=np.float64)
+        if self.skin is None:
+            self.skin = self.skin_fraction * float(self.h_ref.max())
         (self.perm, self.start, self.end, self.index, self.totals, self.X, self.Y,
-         self.Z) = build_verlet_list(self.x_ref, self.h + self.skin, self.totals, self.index)
+         self.Z) = build_verlet_list(self.x_ref, self.h_ref + self.skin, self.totals, self.index)
+        self.inv_h = 1.0 / self.h_ref[self.perm]
         self.entries = int(self.totals.sum())
         self.built_at = step
         self.m = None
@@ -579,45 +373,42 @@ class VerletList:
 
     def state(self):
         """The arrays that determine the list and its next rebuilds."""
-        return {"reference_positions": self.x_ref, "skin": np.array([self.skin]),
-                "built_at": np.array([self.built_at])}
+        return {"reference_positions": self.x_ref, "reference_smoothing_lengths": self.h_ref,
+                "skin": np.array([self.skin]), "built_at": np.array([self.built_at])}
 
-    def restore(self, state):
-        """Rebuild the list saved by state() (a snapshot's copy of it)."""
+    def restore(self, state, h):
+        """Rebuild the list saved by state() (a snapshot's copy of it); h, the current
+        support radii, stands in for a file written before h_ref was saved."""
         if "skin" in state:
             self.skin = float(np.asarray(state["skin"]).reshape(-1)[0])
         built_at = int(np.asarray(state["built_at"]).reshape(-1)[0]) if "built_at" in state else 0
-        self.build(state["reference_positions"], built_at)
+        self.build(state["reference_positions"], state.get("reference_smoothing_lengths", h), built_at)
 
-    def update(self, x, m, step=0):
-        rebuilt = False
+    def update(self, x, h, m, step=0):
         if self.x_ref is None or self.x_ref.shape != x.shape:
-            self.build(x, step)
+            self.build(x, h, step)
             rebuilt = True
         else:
-            gather = gather_sorted_parallel if x.shape[0] >= PARALLEL_MIN_PARTICLES else gather_sorted
             if self.skin == 0.0:
                 # any motion rebuilds a list without a skin, and the build sorts x itself:
                 # measure the motion only (for the next skin), reading x in its own order
-                moved2 = gather(x, self.x_ref, self.perm, _NO_COPY, _NO_COPY, _NO_COPY)
-                if moved2 == 0.0:
-                    gather(x, self.x_ref, self.perm, self.X, self.Y, self.Z)
+                moved2, grown = gather_sorted(x, self.x_ref, h, self.h_ref, self.perm, None, None, None, None)
+                if moved2 == 0.0 and grown <= 0.0:
+                    gather_sorted(x, self.x_ref, h, self.h_ref, self.perm, self.X, self.Y, self.Z, self.inv_h)
             else:
-                moved2 = gather(x, self.x_ref, self.perm, self.X, self.Y, self.Z)
-            if moved2 > (0.5 * self.skin) ** 2:
+                moved2, grown = gather_sorted(x, self.x_ref, h, self.h_ref, self.perm, self.X, self.Y, self.Z,
+                                              self.inv_h)
+            grown = max(grown, 0.0)
+            rebuilt = grown > self.skin or moved2 > (0.5 * (self.skin - grown)) ** 2
+            if rebuilt:
                 if self.adaptive:
                     steps = max(1, step - self.built_at)
-                    self.skin = adapted_skin(sqrt(moved2) / (steps * self.h)) * self.h
-                self.build(x, step)  # also sorts x into X, Y, Z
-                rebuilt = True
+                    h_scale = float(self.h_ref.max())
+                    self.skin = adapted_skin(sqrt(moved2) / (steps * h_scale)) * h_scale
+                self.build(x, h, step)  # also sorts x into X, Y, Z
         if self.m is None:  # the masses never change: sorted once per list
             self.m = np.ascontiguousarray(m, dtype=np.float64)[self.perm]
         return rebuilt
-
-    @property
-    def pairs(self):
-        """Entries of the list (each pair twice, once in each particle's row)."""
-        return self.entries
 
     def rows(self):
         """The list as one row per sorted particle (for tests and inspection)."""

@@ -9,20 +9,7 @@ from math import pi
 
 from numba import njit
 
-CUBIC_SPLINE = 0
-WENDLAND_C2 = 1
-WENDLAND_C4 = 2
-
-KERNELS = {
-    "cubic_spline": CUBIC_SPLINE,
-    "wendland_c2": WENDLAND_C2,
-    "wendland_c4": WENDLAND_C4,
-}
-KERNEL_HELP = {
-    "cubic_spline": "cubic B-spline, support h (the sheet's kernel)",
-    "wendland_c2": "Wendland C2, support h: free of the pairing instability",
-    "wendland_c4": "Wendland C4, support h: smoother, more neighbours per particle",
-}
+from toystar.physics import CUBIC_SPLINE, KERNEL_HELP, KERNELS, WENDLAND_C2, WENDLAND_C4  # noqa: F401
 
 
 @njit(cache=True)
@@ -68,13 +55,15 @@ def kernel_dwdr(r, h, kernel):
     return -495.0 / (32.0 * pi * h * h * h) * 56.0 / 3.0 * q * (1.0 - q) ** 5 * (1.0 + 5.0 * q) / h
 
 
-# -- the same kernels without branches, for the compiled SPH loops -------------------
+# -- the same kernels without branches, for the pair terms ---------------------------
 # W(r, h) = KERNEL_NORM[kernel] / h^3 * kernel_shape(q) and
 # dW/dr = KERNEL_NORM[kernel] / h^4 * kernel_shape_dq(q), with q = r/h. They use
 # (1 - q)+ = max(1 - q, 0), so they vanish for q >= 1 without an `if`: a loop over a
 # neighbour list that also holds particles beyond h then has no unpredictable branch
-# and vectorises. tests/test_kernels.py checks them against kernel_w / kernel_dwdr for
-# every kernel in KERNELS: a new kernel needs a shape here too.
+# and vectorises. The pair terms call kernel_value and kernel_gradient, which take 1/h
+# (a multiplication per pair instead of a division). tests/test_kernels.py checks them
+# against kernel_w / kernel_dwdr for every kernel in KERNELS: a new kernel needs a
+# shape here too.
 
 KERNEL_NORM = (8.0 / pi, 21.0 / (2.0 * pi), 495.0 / (32.0 * pi))
 
@@ -111,3 +100,16 @@ def kernel_shape_dq(q, kernel):
     if kernel == WENDLAND_C2:
         return -20.0 * q * a2 * a
     return -56.0 / 3.0 * q * a2 * a2 * a * (1.0 + 5.0 * q)
+
+
+@njit(cache=True, inline="always")
+def kernel_value(r, inv_h, kernel):
+    """W(r, h), branch-free, from 1/h."""
+    return KERNEL_NORM[kernel] * inv_h * inv_h * inv_h * kernel_shape(r * inv_h, kernel)
+
+
+@njit(cache=True, inline="always")
+def kernel_gradient(r, inv_h, kernel):
+    """dW/dr (r, h), branch-free, from 1/h; grad_i W_ij = dW/dr (x_i - x_j)/r."""
+    inv_h2 = inv_h * inv_h
+    return KERNEL_NORM[kernel] * inv_h2 * inv_h2 * kernel_shape_dq(r * inv_h, kernel)

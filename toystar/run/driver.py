@@ -20,9 +20,10 @@ import numpy as np
 
 from toystar import __version__
 from toystar.analysis.diagnostics import density_error, energies, moments
-from toystar.effects.base import System, build_effects
+from toystar.effects import build_effects
+from toystar.effects.system import System
 from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
-from toystar.integrators.schemes import INTEGRATORS
+from toystar.integrators import integrator
 from toystar.io.particles import atomic_write, read_particles, write_particles
 from toystar.io.snapshots import SnapshotWriter, load_snapshot
 from toystar.io.source import source_digest
@@ -74,6 +75,12 @@ def make_initial_state(scene):
     return State(x=x, v=v, m=m, ids=np.arange(1, len(m) + 1))
 
 
+def first_non_finite(state):
+    """The first particle whose position, velocity or acceleration is NaN or Inf, or -1."""
+    bad = np.flatnonzero(~np.isfinite(np.hstack((state.x, state.v, state.a))).all(axis=1))
+    return int(bad[0]) if bad.size else -1
+
+
 def time_scales(effects, state):
     scales = {}
     for effect in effects:
@@ -103,11 +110,11 @@ def stability_report(scene, effects, state):
     else PRESSURE_SCALE_SAFETY times its time scales (pressure's sound crossing and acceleration scales); a drag is
     integrated exactly and sets none."""
     limits = {}
-    integrator, drag_rate = scene.time["integrator"], sum(e.drag_rate for e in effects)
+    system = System(effects)
     for effect in effects:
         if effect.drag_rate > 0.0:
             continue
-        known = effect.stability_limits(integrator, drag_rate)
+        known = effect.stability_limits(scene.time["integrator"], system)
         limits.update(known if known else {f"{PRESSURE_SCALE_SAFETY:g} x {term}": PRESSURE_SCALE_SAFETY * scale
                                            for term, scale in effect.time_scales(state).items()})
     if not limits:
@@ -137,7 +144,7 @@ class Run:
         self.outdir = Path(outdir)
         self.effects = build_effects(scene.effects, scene.star)
         self.system = System(self.effects)
-        self.integrator = INTEGRATORS[scene.time["integrator"]]
+        self.integrator = integrator(scene.time["integrator"])
         self.progress = progress
         self.diagnostics = []
         self._rows_written = 0  # rows of self.diagnostics already in diagnostics.csv
@@ -148,7 +155,7 @@ class Run:
         self.attributes = self.system.attributes()
         self.h = self.attributes.get("h")
         self.lam = self.attributes.get("lambda")
-        self.writer = SnapshotWriter(scene, scene_text, self.lam, self.h)
+        self.writer = SnapshotWriter(scene, scene_text, self.lam)
         self.output_seconds = 0.0  # wall time in snapshots and diagnostics (_output_timed)
 
     # -- outputs -----------------------------------------------------------------
@@ -232,7 +239,8 @@ class Run:
         interval = self.scene.output["snapshot_interval"]
         index = int(math.floor(state.t / interval + 1e-9)) + 1 if interval > 0 else None
         backup = State(x=state.x.copy(), v=state.v.copy(), m=state.m, ids=state.ids,
-                       a=state.a.copy(), t=state.t, step=state.step)
+                       a=state.a.copy(), t=state.t, step=state.step,
+                       h=None if state.h is None else state.h.copy())
         if self.diagnostics_every is None:
             self.set_diagnostics_every(state)
         handlers = self._install_signal_handlers()
@@ -358,7 +366,9 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None):
     state = make_initial_state(scene)
     run = Run(scene, text, outdir, progress)
     # everything that can fail on the input comes before the first byte of output
-    bad = run.system.accelerate(state)
+    run.system.prepare(state)
+    run.system.accelerate(state)
+    bad = first_non_finite(state)
     if bad >= 0:
         raise NumericalError(f"the initial state already has a non-finite position, velocity or "
                              f"acceleration (particle id {state.ids[bad]}): check [star], the "
@@ -398,10 +408,11 @@ def resume_run(outdir, progress=None, plot=None):
     if snap.time >= scene.time["t_end"]:
         raise InputError(f"{outdir}: the run already reached t_end = {scene.time['t_end']:g}")
     state = State(x=snap["Coordinates"], v=snap["Velocities"], m=snap["Masses"],
-                  ids=snap["ParticleIDs"], t=snap.time, step=snap.step)
+                  ids=snap["ParticleIDs"], t=snap.time, step=snap.step, h=snap.data.get("SmoothingLength"))
     run = Run(scene, text, outdir, progress)
+    run.system.prepare(state)
     for effect in run.effects:
-        effect.restore(snap.restart)
+        effect.restore(snap.restart, state)
     run.system.accelerate(state)
     run.set_diagnostics_every(state, snap.restart.get("diagnostics_every"))
     run.read_diagnostics(snap.step)

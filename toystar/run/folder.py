@@ -9,7 +9,7 @@ from pathlib import Path
 
 import h5py
 
-from toystar.effects.base import build_effects
+from toystar.effects import build_effects
 from toystar.errors import InputError
 from toystar.figures.plots import diagnostics_plot, read_diagnostics, snapshot_radial_plot
 from toystar.io.snapshots import load_snapshot

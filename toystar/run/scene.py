@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from toystar.effects.base import REGISTRY
+from toystar.effects import REGISTRY
 from toystar.errors import ConfigError
-from toystar.integrators.schemes import INTEGRATORS
+from toystar.integrators import INTEGRATORS
 from toystar.schema import (
     REQUIRED,
     Param,

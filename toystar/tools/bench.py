@@ -84,19 +84,20 @@ def _pressure_floor(state, steps, repeats=200):
     what the production run would cost with free list builds, outputs and integrator."""
     import numpy as np
 
-    from toystar.effects.base import Pressure, System
+    from toystar.effects.pressure import Pressure
+    from toystar.effects.system import System
     from toystar.state import State
     pressure = Pressure({"h": TABLE_1["effects"]["pressure"]["h"], "kernel": "cubic_spline",
                          "neighbours": "verlet", "skin": 0.0}, TABLE_1["star"])
     system = System([pressure])
-    probe = State(x=state.x.copy(), v=state.v.copy(), m=state.m, ids=state.ids)
-    system.field_acceleration(probe)
+    probe = State(x=state.x.copy(), v=state.v.copy(), m=state.m, ids=state.ids, h=state.h)
+    system.accelerate(probe)
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        system.field_acceleration(probe)
+        system.accelerate(probe)
         times.append(time.perf_counter() - t0)
-    return {"seconds": steps * float(np.median(times)), "entries_per_particle": pressure.verlet.pairs / state.n}
+    return {"seconds": steps * float(np.median(times)), "entries_per_particle": pressure.verlet.entries / state.n}
 
 
 def production(workdir, repeats, reference_steps, t_end=20.0):
@@ -146,6 +147,7 @@ def scaling(n, steps):
     system, integrate, dt = run.system, run.integrator, scene.time["dt"]
     pressure = system.find("pressure")
     nl = pressure.verlet
+    system.prepare(state)
     system.accelerate(state)
     integrate(state, system, dt)  # warm-up: caches warm
     state.step += 1
@@ -165,15 +167,15 @@ def scaling(n, steps):
     builds = []
     for _ in range(max(1, min(3, steps))):
         t0 = time.perf_counter()
-        nl.build(state.x, state.step)
+        nl.build(state.x, state.h, state.step)
         builds.append(time.perf_counter() - t0)
-    nl.update(state.x, state.m, state.step)
-    within = count_pairs_within(nl.X, nl.Y, nl.Z, nl.start, nl.end, nl.index, h)
+    nl.update(state.x, state.h, state.m, state.step)
+    within = count_pairs_within(nl.X, nl.Y, nl.Z, nl.inv_h, nl.start, nl.end, nl.index)
     step, force = float(np.median(times)), float(np.median(forces))
     return {"N": n, "h": h, "step": _stats(times), "per_particle_step": step / n,
             "rebuilds_in_timed_steps": rebuilds, "force_evaluation": _stats(forces),
-            "neighbours_per_particle": within / n, "list_entries_per_particle": nl.pairs / n,
-            "pair_terms_per_second": 2 * nl.pairs / force, "list_build": _stats(builds)}
+            "neighbours_per_particle": within / n, "list_entries_per_particle": nl.entries / n,
+            "pair_terms_per_second": 2 * nl.entries / force, "list_build": _stats(builds)}
 
 
 def _run_process(args, cwd, env):
@@ -266,19 +268,20 @@ def speed_check(repeats=300):
     75 us)."""
     import numpy as np
 
-    from toystar.neighbours.verlet import build_verlet_list
+    from toystar.neighbours.loops import density_pass
+    from toystar.neighbours.verlet import VerletList
+    from toystar.physics.particles import empty_particles
     from toystar.physics.polytrope import sample_ball
-    from toystar.physics.sph import _density_rows
     x, _, m = sample_ball(1000, 0.75, 2.0, seed=42)
-    perm, start, end, index, _, X, Y, Z = build_verlet_list(x, 0.2)
-    m = m[perm]
-    rho, p, c, p_over_rho2 = (np.empty(1000) for _ in range(4))
-    args = (0, 1000, X, Y, Z, m, 0.2, 0, start, end, index, 0.1, 2.0, rho, p, c, p_over_rho2)
-    _density_rows(*args)
+    nl = VerletList(0.0)
+    nl.update(x, np.full(1000, 0.2), m)
+    P = empty_particles(1000, 0, 0.1, 2.0)._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
+    args = (0, 1000, P, nl.start, nl.end, nl.index, None)
+    density_pass.rows(*args)
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
-        _density_rows(*args)
+        density_pass.rows(*args)
         best = min(best, time.perf_counter() - t0)
     return best * 1e6
 

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from toystar import __version__
+from toystar.analysis.report import density_error_line, energy_line, lambda_line
 from toystar.errors import InputError
 from toystar.io.particles import atomic_write, read_particles
 from toystar.io.snapshots import load_snapshot
@@ -91,20 +92,16 @@ def summary_text(folder, summary, files, initial_note, source_note, has_pyprojec
     for name, values in scene.effects.items():
         body = ", ".join(f"{k} = {_fmt(v)}" for k, v in values.items())
         lines.append(f"  effect {name}: {body or 'no parameters'}")
-    if summary.get("lambda") is not None:
-        lines.append(f"  lambda = {summary['lambda']:.15g}")
+    if lambda_line(summary) is not None:
+        lines.append(f"  {lambda_line(summary)}")
     lines += ["", f"Result at t = {summary['t']:g} after {summary['steps']} steps",
               (f"  wall time: {summary['compute_seconds']:.3f} s for the time loop "
                f"({summary.get('steps_this_run', summary['steps'])} steps, N = {summary['N']})")]
     if "density_rms_error" in summary:
-        lines.append(f"  interior density error (r < {summary['density_error_radius']:g}): "
-                     f"rms {100 * summary['density_rms_error']:.2f} %, "
-                     f"max {100 * summary['density_max_error']:.2f} % of the analytic central density")
+        lines.append(f"  {density_error_line(summary)}")
         lines.append(f"  max particle density {summary['central_density']:.4g}")
     lines.append(f"  outer radius {summary['outer_radius']:.4g} (R = {_fmt(star['R'])})")
-    e = summary["energy"]
-    lines.append(f"  energy: total {e['total']:.6g} (kinetic {e['kinetic']:.4g}, internal "
-                 f"{e['internal']:.4g}, potential {e['potential']:.4g})")
+    lines.append(f"  {energy_line(summary)}")
     lines += ["", (f"Code: toystar {summary.get('code_version', __version__)}, source sha256 "
                    f"{summary.get('source_digest', 'not recorded')}"), f"  {source_note}",
               f"  initial particles: {initial_note}",

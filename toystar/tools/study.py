@@ -34,9 +34,9 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from toystar.errors import ConfigError, NumericalError, ToystarError
-from toystar.integrators.schemes import INTEGRATORS
+from toystar.integrators import INTEGRATORS
 from toystar.io.particles import atomic_write
-from toystar.physics.kernels import KERNELS
+from toystar.physics import KERNELS
 from toystar.run.scene import dump_toml, parse_scene, read_toml
 from toystar.schema import Param, non_negative, one_of, positive, read_table
 

@@ -1,0 +1,228 @@
+"""The loops over the neighbour list: they run the pair terms of
+:mod:`toystar.physics.sph` for every particle, and move the particle data into and
+out of the list's cell order.
+
+A pair loop is made from its terms once, at import (``PairLoop``), as SWIFT's
+neighbour loops call its ``runner_iact_*`` functions: the loop reads the rows of the
+Verlet list, computes dx = x_i - x_j and r for each entry, and adds the terms'
+contributions to particle i.
+
+* A scalar loop (a density) starts from the terms at j = i (eq. 1 counts the particle
+  itself), sums them over the row and hands the sum to ``finish(i, s, P)``.
+* A vector loop (a force) sums the (ax, ay, az) of its terms over the row (j = i is
+  left out: an antisymmetric term is 0 there) into out[i].
+
+Up to three terms share one pass (``PairLoop(name, term_a, term_b)``), so a term such
+as an artificial viscosity adds no pass of its own. Each particle's terms are added in
+the fixed order of its row and each chunk of particles is written by one thread, so
+the result does not depend on the number of threads. The loops are compiled with
+SIMD_FASTMATH: LLVM adds a row's terms in SIMD lanes.
+
+How a loop is specialised to its terms: a template below names its terms as globals
+(TERM_A, ...); ``PairLoop`` copies the template with those globals bound to the terms
+and compiles the copy. numba caches each copy under its own name, which carries a
+digest of the physics sources, so a changed term is never served from a stale cache.
+"""
+
+import hashlib
+import types
+from math import sqrt
+from pathlib import Path
+
+import numpy as np
+from numba import njit, prange
+
+from toystar.parallel import PARALLEL_MIN_PARTICLES, PARALLEL_SUMS_MIN_PARTICLES
+from toystar.physics import SIMD_FASTMATH
+from toystar.physics.sph import density_term, equation_of_state, pressure_term
+
+_CHUNK = 512  # particles a parallel task sums
+
+
+@njit(cache=True, inline="always")
+def no_term(i, j, dx, dy, dz, r, P):
+    """The empty slot of a loop with fewer than three terms (compiled away)."""
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def no_vector_term(i, j, dx, dy, dz, r, P):
+    return 0.0, 0.0, 0.0
+
+
+# -- the templates: TERM_A, TERM_B, TERM_C, FINISH and ROWS are bound per loop ----------
+
+def _scalar_rows(first, last, P, start, end, index, out):
+    for i in range(first, last):
+        s = TERM_A(i, i, 0.0, 0.0, 0.0, 0.0, P) + TERM_B(i, i, 0.0, 0.0, 0.0, 0.0, P) \
+            + TERM_C(i, i, 0.0, 0.0, 0.0, 0.0, P)  # noqa: F821
+        for t in range(start[i], end[i]):
+            j = index[t]
+            dx = P.x[i] - P.x[j]
+            dy = P.y[i] - P.y[j]
+            dz = P.z[i] - P.z[j]
+            r = sqrt(dx * dx + dy * dy + dz * dz)
+            s += TERM_A(i, j, dx, dy, dz, r, P) + TERM_B(i, j, dx, dy, dz, r, P) \
+                + TERM_C(i, j, dx, dy, dz, r, P)  # noqa: F821
+        FINISH(i, s, P)  # noqa: F821
+
+
+def _vector_rows(first, last, P, start, end, index, out):
+    for i in range(first, last):
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        for t in range(start[i], end[i]):
+            j = index[t]
+            dx = P.x[i] - P.x[j]
+            dy = P.y[i] - P.y[j]
+            dz = P.z[i] - P.z[j]
+            r = sqrt(dx * dx + dy * dy + dz * dz)
+            ax_a, ay_a, az_a = TERM_A(i, j, dx, dy, dz, r, P)  # noqa: F821
+            ax_b, ay_b, az_b = TERM_B(i, j, dx, dy, dz, r, P)  # noqa: F821
+            ax_c, ay_c, az_c = TERM_C(i, j, dx, dy, dz, r, P)  # noqa: F821
+            ax += ax_a + ax_b + ax_c
+            ay += ay_a + ay_b + ay_c
+            az += az_a + az_b + az_c
+        out[i, 0] = ax
+        out[i, 1] = ay
+        out[i, 2] = az
+
+
+def _parallel_rows(P, start, end, index, out):
+    n = P.x.shape[0]
+    for q in prange((n + _CHUNK - 1) // _CHUNK):
+        ROWS(q * _CHUNK, min(n, (q + 1) * _CHUNK), P, start, end, index, out)  # noqa: F821
+
+
+def _physics_digest():
+    folder = Path(__file__).resolve().parent.parent / "physics"
+    digest = hashlib.sha256()
+    for path in sorted(folder.glob("*.py")):
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:12]
+
+
+_DIGEST = _physics_digest()
+
+
+def _specialise(template, name, parallel=False, **bound):
+    """A compiled copy of `template` whose globals `bound` are the given functions."""
+    code = template.__code__
+    copy = types.FunctionType(code, {**template.__globals__, **bound}, name)
+    copy.__qualname__ = f"{name}_{_DIGEST}"
+    copy.__doc__ = template.__doc__
+    return njit(fastmath=SIMD_FASTMATH, cache=True, parallel=parallel)(copy)
+
+
+class PairLoop:
+    """A loop that sums pair terms over every particle's row of the Verlet list.
+
+    ``PairLoop(name, *terms, finish=f)`` is a scalar loop (each term returns a number,
+    the sum goes to ``f(i, s, P)``); without ``finish`` a vector loop (each term returns
+    (ax, ay, az), the sum goes into out[i]). Calling it, ``loop(P, nl, out)`` with P the
+    particles in cell order and nl the VerletList, runs it: in parallel chunks from
+    PARALLEL_SUMS_MIN_PARTICLES on.
+    """
+
+    def __init__(self, name, *terms, finish=None):
+        if not 1 <= len(terms) <= 3:
+            raise ValueError("a pair loop runs one to three terms")
+        self.name, self.terms, self.vector = name, terms, finish is None
+        empty = no_vector_term if self.vector else no_term
+        slots = dict(zip(("TERM_A", "TERM_B", "TERM_C"), terms + (empty,) * (3 - len(terms))))
+        template = _vector_rows if self.vector else _scalar_rows
+        self.rows = _specialise(template, f"{name}_rows", **slots, FINISH=finish)
+        self.parallel = _specialise(_parallel_rows, f"{name}_parallel", parallel=True, ROWS=self.rows)
+
+    def __call__(self, P, nl, out):
+        if P.x.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
+            self.parallel(P, nl.start, nl.end, nl.index, out)
+        else:
+            self.rows(0, P.x.shape[0], P, nl.start, nl.end, nl.index, out)
+
+
+# -- into and out of cell order ------------------------------------------------------
+
+@njit(cache=True)
+def _gather_rows(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h, copy, lo, hi):
+    """With copy: rows lo:hi of x and 1/h into cell order; else read x in its own order.
+    Either way, the largest squared distance a particle has moved from x_ref and the
+    largest growth of an h over h_ref."""
+    d2max = 0.0
+    grown = -1e300
+    for k in range(lo, hi):
+        i = perm[k] if copy else k
+        if copy:
+            X[k] = x[i, 0]
+            Y[k] = x[i, 1]
+            Z[k] = x[i, 2]
+            inv_h[k] = 1.0 / h[i]
+        d2max = max(d2max, (x[i, 0] - x_ref[i, 0]) ** 2 + (x[i, 1] - x_ref[i, 1]) ** 2
+                    + (x[i, 2] - x_ref[i, 2]) ** 2)
+        grown = max(grown, h[i] - h_ref[i])
+    return d2max, grown
+
+
+@njit(parallel=True, cache=True)
+def _gather_parallel(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h, copy):
+    n = x.shape[0]
+    chunk = 4096
+    nchunks = (n + chunk - 1) // chunk
+    d2 = np.zeros(nchunks)
+    grown = np.zeros(nchunks)
+    for c in prange(nchunks):
+        d2[c], grown[c] = _gather_rows(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h, copy, c * chunk,
+                                       min(n, (c + 1) * chunk))
+    return (d2.max(), grown.max()) if nchunks else (0.0, 0.0)
+
+
+def gather_sorted(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h):
+    """Copy the positions and 1/h into cell order (X[k] = x[perm[k], 0], ...,
+    inv_h[k] = 1/h[perm[k]]; no copy when X is None) and return (the largest squared
+    distance any particle has moved from x_ref, the largest h - h_ref). The maxima are
+    exact in any order."""
+    copy = X is not None
+    if not copy:
+        X = Y = Z = inv_h = x[:0, 0]
+    if x.shape[0] >= PARALLEL_MIN_PARTICLES:
+        return _gather_parallel(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h, copy)
+    return _gather_rows(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h, copy, 0, x.shape[0])
+
+
+@njit(cache=True)
+def _scatter_rows(perm, P, a_s, rho, p, c, a, lo, hi):
+    for k in range(lo, hi):
+        i = perm[k]
+        rho[i] = P.rho[k]
+        p[i] = P.p[k]
+        c[i] = P.c[k]
+        a[i, 0] += a_s[k, 0]
+        a[i, 1] += a_s[k, 1]
+        a[i, 2] += a_s[k, 2]
+
+
+@njit(parallel=True, cache=True)
+def _scatter_parallel(perm, P, a_s, rho, p, c, a):
+    n = perm.shape[0]
+    chunk = 4096
+    for q in prange((n + chunk - 1) // chunk):
+        _scatter_rows(perm, P, a_s, rho, p, c, a, q * chunk, min(n, (q + 1) * chunk))
+
+
+def scatter_sorted(perm, P, a_s, rho, p, c, a):
+    """Back from cell order: rho[perm[k]] = P.rho[k] (and p, c), a[perm[k]] += a_s[k].
+    A loop of its own: random writes inside the force loop would slow it down at large
+    N. In parallel chunks from PARALLEL_MIN_PARTICLES on (perm is a permutation: no two
+    writes meet)."""
+    if perm.shape[0] >= PARALLEL_MIN_PARTICLES:
+        _scatter_parallel(perm, P, a_s, rho, p, c, a)
+    else:
+        _scatter_rows(perm, P, a_s, rho, p, c, a, 0, perm.shape[0])
+
+
+# -- the registered loops: a new pair term is its function in toystar/physics and a
+# line here (or one more term of an existing loop) -----------------------------------
+
+density_pass = PairLoop("density", density_term, finish=equation_of_state)  # eq. (1) and the EOS
+pressure_force_pass = PairLoop("pressure_force", pressure_term)  # eq. (2)
