@@ -2,15 +2,20 @@
 
 import copy
 
-TABLE_1 = {
-    "title": "toystar",
-    "star": {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0},
-    "initial": {"N": 1000, "seed": 42},
-    "time": {"t_end": 20.0, "dt": 0.01, "integrator": "leapfrog"},
-    "output": {"dir": "output", "snapshot_interval": 1.0, "plot": False},
-    "effects": {"pressure": {"h": 0.2, "kernel": "cubic_spline"},
-                "linear_gravity": {"lambda": "auto"}, "damping": {"nu": 0.1}},
-}
+from toystar.run.scene import table_1
+
+
+def _table_1():
+    """Table 1 from its one source (the built-in toystar scene), with the mk_ini ball
+    drawn in memory instead of read from a file, and no figures."""
+    t = table_1()
+    t["initial"] = {"N": t["initial"]["N"], "seed": t["initial"]["seed"]}
+    t["output"]["plot"] = False
+    t.pop("description", None)
+    return t
+
+
+TABLE_1 = _table_1()
 
 
 def scene(**changes):

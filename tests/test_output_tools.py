@@ -15,7 +15,8 @@ from scenes import scene
 from toystar.analysis.diagnostics import density_error
 from toystar.cli import EXAMPLES, main
 from toystar.errors import InputError
-from toystar.figures.plots import energy_budget, read_diagnostics, snapshot_radial_plot
+from toystar.figures.plots import energy_budget, snapshot_radial_plot
+from toystar.io.diagnostics_file import read_columns as read_diagnostics
 from toystar.io.snapshots import load_snapshot, load_with_yt
 from toystar.io.source import package_files
 from toystar.physics.kernels import CUBIC_SPLINE, kernel_w

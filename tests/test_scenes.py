@@ -49,6 +49,12 @@ def test_typo_in_a_scene_is_one_line_error(in_tmp, bad, message):
     assert not (in_tmp / "output").exists()
 
 
+def test_params_toml_is_the_built_in_sheet_scene():
+    """Table 1 is written once: the built-in toystar scene. params.toml, the file a
+    student runs, is a copy of it, byte for byte."""
+    assert ROOT_PARAMS.read_bytes() == builtin_scenes()["toystar"].read_bytes()
+
+
 def test_scene_without_pressure_does_no_density_sum_and_no_neighbour_search(in_tmp):
     """Cost follows the scene: a run of gravity and damping never imports the kernels,
     the pair terms or the neighbour search (so it cannot run them), and its state has

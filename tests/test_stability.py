@@ -13,7 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from scenes import scene
+from scenes import TABLE_1, scene
 
 import toystar.effects as effects
 from toystar.cli import main
@@ -28,7 +28,7 @@ from toystar.run.scene import dump_toml
 TESTS = Path(__file__).resolve().parent
 LAM = linear_gravity_constant(2.0, 0.75, 0.1, 1.0)
 W0_CUBIC = 8.0 / (pi * 0.2 ** 3)  # cubic spline W(0) for h = 0.2
-TABLE_1_EFFECTS = {"pressure": {"h": 0.2}, "linear_gravity": {"lambda": "auto"}, "damping": {"nu": 0.1}}
+TABLE_1_EFFECTS = TABLE_1["effects"]
 
 
 def from_particles(tmp, x, v, m, **changes):

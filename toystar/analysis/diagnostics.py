@@ -103,14 +103,18 @@ def moments(state, with_kinetic=False):
     return com, momentum, float(outer)
 
 
-def density_error(x, rho, star, lam, r_max):
-    """rms and max of (rho_i - rho_analytic(r_i)) / rho_analytic(0) over particles with
-    r_i < r_max (r from the origin, the centre of the linear gravity)."""
+def density_residuals(x, rho, star, lam, r_max):
+    """(rho_i - rho_analytic(r_i)) / rho_analytic(0) of the particles with r_i < r_max
+    (r from the origin, the centre of the linear gravity)."""
     r = np.sqrt(np.sum(x ** 2, axis=1))
     inside = r < r_max
-    if not np.any(inside):
-        return float("nan"), float("nan")
     args = (star["M"], star["R"], star["K"], star["n"], lam)
-    rho_c = float(analytic_density(0.0, *args))
-    err = (rho[inside] - analytic_density(r[inside], *args)) / rho_c
+    return (rho[inside] - analytic_density(r[inside], *args)) / float(analytic_density(0.0, *args))
+
+
+def density_error(x, rho, star, lam, r_max):
+    """rms and max of |density_residuals| (NaN where no particle is inside r_max)."""
+    err = density_residuals(x, rho, star, lam, r_max)
+    if err.size == 0:
+        return float("nan"), float("nan")
     return float(np.sqrt(np.mean(err ** 2))), float(np.max(np.abs(err)))

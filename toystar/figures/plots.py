@@ -80,18 +80,6 @@ def snapshot_radial_plot(snapshot_path, path):
     return path
 
 
-def read_diagnostics(path):
-    """diagnostics.csv as {column: array}."""
-    try:
-        table = np.genfromtxt(path, delimiter=",", names=True)
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{path}: cannot read the diagnostics table ({exc})") from None
-    if table.dtype.names is None or "t" not in table.dtype.names:
-        raise InputError(f"{path}: not a toystar diagnostics table (no column 't')")
-    table = np.atleast_1d(table)
-    return {name: table[name] for name in table.dtype.names}
-
-
 def energy_budget(t, e_total, e_kinetic, drag_rate):
     """The total energy a run should have if only the damping removes energy:
     E(t) = E(0) - integral_0^t 2 nu E_kin dt' (the damping a = -nu v dissipates

@@ -99,12 +99,11 @@ _BUILD_CHUNK = 256
 
 
 @njit(cache=True)
-def _list_chunk(c, xs, cell_start, period, bucket, width, base, cap, index, start, end):
+def _list_chunk(c, xs, cell_start, period, bucket, width, counting, base, cap, index, start, end):
     """The neighbours of the sorted particles of chunk c. The candidates of a bucket are
     copied once for all its particles; then each particle's distances to them.
 
-    With `index` empty, only count: end[k] = how many, and return the chunk's total.
-    Else write row k at index[start[k]:end[k]], the rows one after another from
+    Counting, only count: end[k] = how many, and return the chunk's total. Else write row k at index[start[k]:end[k]], the rows one after another from
     base[c]; return the chunk's total, or -1 (rows left unfinished) when they would
     not fit in its cap[c] entries (one more than the rows: the compaction writes a slot
     past the row it fills)."""
@@ -115,7 +114,6 @@ def _list_chunk(c, xs, cell_start, period, bucket, width, base, cap, index, star
     CR = np.empty(width)
     CJ = np.empty(width, dtype=np.int64)
     mask = np.empty(width, dtype=np.int64)
-    counting = index.shape[0] == 0
     o = base[c] if not counting else 0
     stop = o + cap[c] if not counting else 0
     total = 0
@@ -142,17 +140,21 @@ def _list_chunk(c, xs, cell_start, period, bucket, width, base, cap, index, star
 
 
 @njit(cache=True)
-def _list_serial(chunks, xs, cell_start, period, bucket, width, base, cap, index, start, end, totals):
+def _list_serial(chunks, xs, cell_start, period, bucket, width, counting, base, cap, index, start, end,
+                 totals):
     for q in range(chunks.shape[0]):
         c = chunks[q]
-        totals[c] = _list_chunk(c, xs, cell_start, period, bucket, width, base, cap, index, start, end)
+        totals[c] = _list_chunk(c, xs, cell_start, period, bucket, width, counting, base, cap, index, start,
+                                end)
 
 
 @njit(parallel=True, cache=True)
-def _list_parallel(chunks, xs, cell_start, period, bucket, width, base, cap, index, start, end, totals):
+def _list_parallel(chunks, xs, cell_start, period, bucket, width, counting, base, cap, index, start, end,
+                   totals):
     for q in prange(chunks.shape[0]):
         c = chunks[q]
-        totals[c] = _list_chunk(c, xs, cell_start, period, bucket, width, base, cap, index, start, end)
+        totals[c] = _list_chunk(c, xs, cell_start, period, bucket, width, counting, base, cap, index, start,
+                                end)
 
 
 @njit(cache=True)
@@ -240,7 +242,7 @@ def _rows(xs, cell_start, period, bucket, previous_totals, out):
     # room for the chunks that outgrow theirs, written again after the others
     spill = size // 8
     index = out if out is not None and out.shape[0] >= size + spill else np.empty(size + spill, np.uint32)
-    passes(every, *args, base, cap, index, start, end, totals)
+    passes(every, *args, False, base, cap, index, start, end, totals)
     over = np.flatnonzero(totals < 0)
     if over.shape[0] == 0:
         return start, end, index, totals
@@ -252,7 +254,7 @@ def _counted_rows(passes, chunks, args, start, end, totals, at, out):
     from index[at] (the index is `out` when that has room, else a new one that holds
     out[:at] too)."""
     unused = np.zeros(totals.shape[0], dtype=np.int64)
-    passes(chunks, *args, unused, unused, np.empty(0, dtype=np.uint32), start, end, totals)
+    passes(chunks, *args, True, unused, unused, np.empty(0, dtype=np.uint32), start, end, totals)
     cap = np.zeros(totals.shape[0], dtype=np.int64)
     cap[chunks] = totals[chunks] + 1  # + the slot the compaction writes past a row
     base = np.zeros(totals.shape[0], dtype=np.int64)
@@ -263,7 +265,7 @@ def _counted_rows(passes, chunks, args, start, end, totals, at, out):
         if at:
             grown[:at] = out[:at]
         out = grown
-    passes(chunks, *args, base, cap, out, start, end, totals)
+    passes(chunks, *args, False, base, cap, out, start, end, totals)
     return start, end, out, totals
 
 

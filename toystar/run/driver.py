@@ -24,6 +24,8 @@ from toystar.effects import build_effects
 from toystar.effects.system import System
 from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
 from toystar.integrators import integrator
+from toystar.io.diagnostics_file import NAME as DIAGNOSTICS
+from toystar.io.diagnostics_file import DiagnosticsFile, read_columns
 from toystar.io.particles import atomic_write, read_particles, write_particles
 from toystar.io.snapshots import SnapshotWriter, load_snapshot
 from toystar.io.source import source_digest
@@ -146,8 +148,7 @@ class Run:
         self.system = System(self.effects)
         self.integrator = integrator(scene.time["integrator"])
         self.progress = progress
-        self.diagnostics = []
-        self._rows_written = 0  # rows of self.diagnostics already in diagnostics.csv
+        self.diagnostics = DiagnosticsFile(self.outdir / DIAGNOSTICS)
         self.diagnostics_every = None  # steps between diagnostics rows, fixed for the whole run
         self.stop_signal = None
         # what the effects say of the run: h (the kernel's support), lambda (the
@@ -192,42 +193,9 @@ class Run:
             t_end = self.scene.time["t_end"]
             self.diagnostics_every = max(1, round(t_end / (self._dt_guess(state) * 400)))
 
-    def read_diagnostics(self, upto_step):
-        """Take back the rows of diagnostics.csv up to a step (for a resumed run); a line
-        cut short by a killed run is skipped. The next write rewrites the file."""
-        path = self.outdir / "diagnostics.csv"
-        if not path.exists():
-            return
-        lines = path.read_text().splitlines()
-        keys = lines[0].split(",")
-        for line in lines[1:]:
-            values = line.split(",")
-            try:
-                row = {k: int(v) if k == "step" else float(v) for k, v in zip(keys, values, strict=True)}
-            except ValueError:
-                continue
-            if row["step"] <= upto_step:
-                self.diagnostics.append(row)
-        self._rows_written = 0
-
     @_output_timed
     def write_diagnostics(self):
-        """diagnostics.csv: written whole (atomically) the first time, then the new rows
-        are appended (rewriting it at every snapshot cost O(rows x snapshots))."""
-        path = self.outdir / "diagnostics.csv"
-        keys = list(self.diagnostics[0])
-
-        def lines(rows):
-            return "".join(",".join(repr(row[k]) if isinstance(row[k], int) else f"{row[k]:.12g}"
-                                    for k in keys) + "\n" for row in rows)
-
-        if self._rows_written == 0 or not path.exists():
-            with atomic_write(path) as tmp:
-                tmp.write_text(",".join(keys) + "\n" + lines(self.diagnostics))
-        else:
-            with open(path, "a") as f:
-                f.write(lines(self.diagnostics[self._rows_written:]))
-        self._rows_written = len(self.diagnostics)
+        self.diagnostics.write()
 
     # -- the loop ------------------------------------------------------------------
     def _on_signal(self, signum, frame):
@@ -415,7 +383,7 @@ def resume_run(outdir, progress=None, plot=None):
         effect.restore(snap.restart, state)
     run.system.accelerate(state)
     run.set_diagnostics_every(state, snap.restart.get("diagnostics_every"))
-    run.read_diagnostics(snap.step)
+    run.diagnostics.take_back(snap.step)
     log.info("resuming %s from %s (t = %g, step %d)", outdir, Path(snap.path).name, snap.time, snap.step)
     return _finish(run, state, plot)
 
@@ -432,7 +400,7 @@ def _finish(run, state, plot):
         if run.progress is not None:
             run.progress.close()
     compute, compute_cpu = wallclock.perf_counter() - t0, wallclock.process_time() - cpu0
-    if not run.diagnostics or run.diagnostics[-1]["step"] != state.step:
+    if not run.diagnostics.rows or run.diagnostics.rows[-1]["step"] != state.step:
         run.record(state)
     split = {what: seconds - split0[what] for what, seconds in run.system.time_split().items()}
     split["snapshots and diagnostics"] = run.output_seconds - output0
@@ -483,8 +451,8 @@ def write_final(run, state, summary, plot):
                             run.scene.star, run.lam, state.t, run.scene.title,
                             summary.get("density_rms_error"))
     if plot:
-        from toystar.figures.plots import diagnostics_plot, read_diagnostics
-        diagnostics_plot(out / "diagnostics.png", read_diagnostics(out / "diagnostics.csv"),
+        from toystar.figures.plots import diagnostics_plot
+        diagnostics_plot(out / "diagnostics.png", read_columns(out / DIAGNOSTICS),
                          run.scene.star, run.lam, run.system.drag_rate, run.scene.title)
     with atomic_write(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2) + "\n")

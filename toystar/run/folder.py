@@ -11,7 +11,8 @@ import h5py
 
 from toystar.effects import build_effects
 from toystar.errors import InputError
-from toystar.figures.plots import diagnostics_plot, read_diagnostics, snapshot_radial_plot
+from toystar.figures.plots import diagnostics_plot, snapshot_radial_plot
+from toystar.io.diagnostics_file import read_columns
 from toystar.io.snapshots import load_snapshot
 from toystar.run.scene import parse_scene
 
@@ -106,7 +107,7 @@ def redraw_run_figures(outdir):
         written.append(snapshot_radial_plot(final, folder.path / "radial_density.png"))
     diag = folder.path / "diagnostics.csv"
     if diag.is_file():
-        diagnostics_plot(folder.path / "diagnostics.png", read_diagnostics(diag), folder.scene.star,
+        diagnostics_plot(folder.path / "diagnostics.png", read_columns(diag), folder.scene.star,
                          folder.lam, folder.drag_rate, folder.scene.title)
         written.append(folder.path / "diagnostics.png")
     return written

@@ -101,6 +101,13 @@ def builtin_scenes():
             if p.name.endswith(".toml")}
 
 
+def table_1():
+    """The sheet's production run (Table 1) as the scene's TOML tables: the built-in
+    ``toystar`` scene, the one place Table 1 is written (``params.toml`` is a copy of
+    that file, checked by a test). The bench, the study and the tests start from it."""
+    return tomllib.loads(builtin_scenes()["toystar"].read_text())
+
+
 def resolve_scene(name_or_path):
     """A path to a scene file: an existing file, else a built-in scene's name."""
     path = Path(name_or_path)

@@ -31,15 +31,6 @@ from pathlib import Path
 
 # numpy and numba are imported where they are used, so that building the command
 # line (which registers this command's options) stays cheap
-TABLE_1 = {
-    "title": "toystar",
-    "star": {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0},
-    "initial": {"file": "random_distribution.dat", "N": 1000, "seed": 42},
-    "time": {"t_end": 20.0, "dt": 0.01, "integrator": "leapfrog"},
-    "output": {"dir": "output", "snapshot_interval": 1.0, "plot": True},
-    "effects": {"pressure": {"h": 0.2, "kernel": "cubic_spline"},
-                "linear_gravity": {"lambda": "auto"}, "damping": {"nu": 0.1}},
-}
 SIZES = (1000, 10_000, 100_000, 1_000_000)
 TARGETS = {
     "production_s": 0.25, "speedup": 20.0, "flatness": 2.0, "step_1e6_s": 0.5,
@@ -53,8 +44,13 @@ def scaled_h(n):
     return 0.2 * (1000.0 / n) ** (1.0 / 3.0)
 
 
+def _table_1():
+    from toystar.run.scene import table_1
+    return table_1()
+
+
 def _scene(n=1000, h=0.2, t_end=20.0, neighbours="verlet", snapshot_interval=1.0, outdir="output"):
-    scene = json.loads(json.dumps(TABLE_1))
+    scene = _table_1()
     scene["initial"] = {"N": n, "seed": 42}  # the mk_ini ball, generated in memory
     scene["time"]["t_end"] = t_end
     scene["output"].update(dir=str(outdir), snapshot_interval=snapshot_interval, plot=False)
@@ -87,8 +83,9 @@ def _pressure_floor(state, steps, repeats=200):
     from toystar.effects.pressure import Pressure
     from toystar.effects.system import System
     from toystar.state import State
-    pressure = Pressure({"h": TABLE_1["effects"]["pressure"]["h"], "kernel": "cubic_spline",
-                         "neighbours": "verlet", "skin": 0.0}, TABLE_1["star"])
+    table_1 = _table_1()
+    pressure = Pressure({**table_1["effects"]["pressure"], "neighbours": "verlet", "skin": 0.0},
+                        table_1["star"])
     system = System([pressure])
     probe = State(x=state.x.copy(), v=state.v.copy(), m=state.m, ids=state.ids, h=state.h)
     system.accelerate(probe)
@@ -112,7 +109,7 @@ def production(workdir, repeats, reference_steps, t_end=20.0):
                 neighbour_list_builds=runs[0]["neighbour_list_builds"],
                 time_split=_median_split([s["time_split"] for s in runs]),
                 floor=_pressure_floor(results[-1].state, runs[0]["steps"]))
-    t_ref = TABLE_1["time"]["dt"] * reference_steps
+    t_ref = _table_1()["time"]["dt"] * reference_steps
     ref_scene = _scene(outdir=out, neighbours="all_pairs", t_end=t_ref)
     ref = run_scene(ref_scene).summary
     # the reference costs the same every step: scale a shortened run to 2000 steps
@@ -194,7 +191,7 @@ def whole_process(workdir, repeats, cold=True):
     folder = Path(workdir) / "process"
     cache = Path(workdir) / "numba-cache"
     folder.mkdir()
-    (folder / "params.toml").write_text(dump_toml(TABLE_1))
+    (folder / "params.toml").write_text(dump_toml(_table_1()))
     env = dict(os.environ, MPLBACKEND="Agg")
     if cold:
         env["NUMBA_CACHE_DIR"] = str(cache)

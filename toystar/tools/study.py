@@ -37,15 +37,18 @@ from toystar.errors import ConfigError, NumericalError, ToystarError
 from toystar.integrators import INTEGRATORS
 from toystar.io.particles import atomic_write
 from toystar.physics import KERNELS
-from toystar.run.scene import dump_toml, parse_scene, read_toml
+from toystar.run.scene import dump_toml, parse_scene, read_toml, table_1
 from toystar.schema import Param, non_negative, one_of, positive, read_table
 
 log = logging.getLogger("toystar")
 
-# The sheet's Table 1: every run starts from it.
-TABLE_1_STAR = {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0}
-TABLE_1 = {"N": 1000, "h": 0.2, "kernel": "cubic_spline", "integrator": "leapfrog", "dt": 0.01,
-           "courant": 0.3, "nu": 0.1, "t_end": 20.0}
+# The sheet's Table 1 (the built-in toystar scene): every run starts from it.
+_T1 = table_1()
+TABLE_1_STAR = _T1["star"]
+TABLE_1 = {"N": _T1["initial"]["N"], "h": _T1["effects"]["pressure"]["h"],
+           "kernel": _T1["effects"]["pressure"]["kernel"], "integrator": _T1["time"]["integrator"],
+           "dt": _T1["time"]["dt"], "courant": _T1["time"]["courant"], "nu": _T1["effects"]["damping"]["nu"],
+           "t_end": _T1["time"]["t_end"]}
 
 STUDY = {
     "seed": Param("int", 42, "random seed of the initial ball", non_negative),
@@ -350,10 +353,10 @@ def _warm_up():
 
 
 def _energy_errors(outdir, final_total):
-    with open(Path(outdir) / "diagnostics.csv") as f:
-        rows = list(csv.DictReader(f))
-    e0 = float(rows[0]["E_total"])
-    totals = [float(r["E_total"]) for r in rows] + [final_total]
+    from toystar.io.diagnostics_file import NAME, read_rows
+    rows = read_rows(Path(outdir) / NAME)
+    e0 = rows[0]["E_total"]
+    totals = [r["E_total"] for r in rows] + [final_total]
     return abs(final_total - e0) / abs(e0), max(abs(e - e0) for e in totals) / abs(e0)
 
 
@@ -412,12 +415,9 @@ def _density_bias(state, summary):
     (positive: too few neighbours, the self term dominates; negative: smoothing)."""
     import numpy as np
 
-    from toystar.physics.polytrope import analytic_density
-    r = np.sqrt(np.sum(state.x ** 2, axis=1))
-    inside = r < summary["density_error_radius"]
-    star = TABLE_1_STAR
-    args = (star["M"], star["R"], star["K"], star["n"], summary["lambda"])
-    err = (state.fields["density"][inside] - analytic_density(r[inside], *args)) / analytic_density(0.0, *args)
+    from toystar.analysis.diagnostics import density_residuals
+    err = density_residuals(state.x, state.fields["density"], TABLE_1_STAR, summary["lambda"],
+                            summary["density_error_radius"])
     return float(np.mean(err))
 
 
