@@ -3,8 +3,8 @@ and the diagnostics time series of a run (diagnostics.png)."""
 
 import numpy as np
 
-# Figure objects without pyplot (which also loads its backend machinery: 0.8 s to
-# import against 0.45 s, in every run's final outputs); they draw with Agg
+# Figure objects without pyplot, which also loads its backend machinery at import (in
+# every run's final outputs); they draw with Agg
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogFormatter
 
@@ -13,8 +13,8 @@ from toystar.errors import InputError
 from toystar.io.particles import atomic_write
 from toystar.physics.polytrope import analytic_density
 
-# labels in plain Unicode, not mathtext: building matplotlib's mathtext parser took
-# ~0.2 s of every run's final outputs
+# labels in plain Unicode, not mathtext: building matplotlib's mathtext parser costs
+# more than drawing the figure
 
 def radial_profile(r, rho, r_max, bins=30):
     """Mean density in equal radial bins on [0, r_max]: (bin centres, means), empty bins dropped."""
@@ -55,7 +55,7 @@ def radial_density_plot(path, x, rho, star, lam, time, title="toy star", error=N
     ax.set_title(f"{title}: radial density", fontsize=11)
     ax.text(0.98, 0.97, note, transform=ax.transAxes, ha="right", va="top", fontsize=8.5)
     ax.legend(loc="lower left", fontsize=8.5, frameon=False)
-    # fixed margins: tight_layout measured every label by drawing, 0.3 s a figure
+    # fixed margins: tight_layout measures every label by drawing the figure once more
     fig.subplots_adjust(left=0.11, right=0.975, bottom=0.115, top=0.925)
     with atomic_write(path) as tmp:
         fig.savefig(tmp, format="png")

@@ -103,10 +103,11 @@ def _list_chunk(c, xs, cell_start, period, bucket, width, counting, base, cap, i
     """The neighbours of the sorted particles of chunk c. The candidates of a bucket are
     copied once for all its particles; then each particle's distances to them.
 
-    Counting, only count: end[k] = how many, and return the chunk's total. Else write row k at index[start[k]:end[k]], the rows one after another from
-    base[c]; return the chunk's total, or -1 (rows left unfinished) when they would
-    not fit in its cap[c] entries (one more than the rows: the compaction writes a slot
-    past the row it fills)."""
+    Counting, only count: end[k] = how many, and return the chunk's total. Else write
+    row k at index[start[k]:end[k]], the rows one after another from base[c]; return
+    the chunk's total, or -1 (rows left unfinished) when they would not fit in its
+    cap[c] entries (one more than the rows: the compaction writes a slot past the row
+    it fills)."""
     first, last = c * _BUILD_CHUNK, min(xs.shape[0], (c + 1) * _BUILD_CHUNK)
     CX = np.empty(width)
     CY = np.empty(width)

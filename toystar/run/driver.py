@@ -22,16 +22,17 @@ from toystar import __version__
 from toystar.analysis.diagnostics import density_error, energies, moments
 from toystar.effects import build_effects
 from toystar.effects.system import System
-from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
+from toystar.errors import InputError, NumericalError, ToystarError
 from toystar.integrators import integrator
 from toystar.io.diagnostics_file import NAME as DIAGNOSTICS
 from toystar.io.diagnostics_file import DiagnosticsFile, read_columns
-from toystar.io.particles import atomic_write, read_particles, write_particles
+from toystar.io.particles import atomic_write, write_particles
 from toystar.io.snapshots import SnapshotWriter, load_snapshot
 from toystar.io.source import source_digest
-from toystar.physics.polytrope import sample_ball
-from toystar.run.folder import SCENE_COPY
+from toystar.run.folder import SCENE_COPY, check_outdir, prepare_outdir
+from toystar.run.initial import make_initial_state
 from toystar.run.scene import dump_toml, load_scene, parse_scene, resolve_scene
+from toystar.run.timestep import choose_dt, first_non_finite, warn_if_unstable
 from toystar.state import State
 
 log = logging.getLogger("toystar")
@@ -47,82 +48,6 @@ class RunResult:
     state: State
     outdir: Path
     summary: dict
-
-
-def make_initial_state(scene):
-    """The particles of [initial]: a particle file (created with the mk_ini logic if
-    it does not exist) or generated bodies."""
-    if scene.initial["file"] is not None:
-        path = Path(scene.initial["file"])
-        if not path.exists():
-            x, v, m = sample_ball(scene.initial["N"], scene.star["R"], scene.star["M"],
-                                  scene.initial["seed"])
-            path.parent.mkdir(parents=True, exist_ok=True)
-            write_particles(path, x, v, m)
-            log.info("created %s: N = %d uniform in a ball of R = %g, M = %g, seed %d "
-                     "(as mk_ini.py does)", path, len(m), scene.star["R"], scene.star["M"],
-                     scene.initial["seed"])
-        x, v, m = read_particles(path)
-        if not math.isclose(m.sum(), scene.star["M"], rel_tol=1e-6):
-            log.warning("%s: total particle mass %.6g differs from [star] M = %g", path,
-                        m.sum(), scene.star["M"])
-    else:
-        parts = []
-        for body in scene.bodies:
-            xb, vb, mb = sample_ball(body.N, body.R, body.M, body.seed)
-            if body.centre:
-                xb -= np.sum(mb[:, None] * xb, axis=0) / np.sum(mb)
-            parts.append((xb + np.array(body.offset), vb + np.array(body.velocity), mb))
-        x, v, m = (np.concatenate(p) for p in zip(*parts))
-    return State(x=x, v=v, m=m, ids=np.arange(1, len(m) + 1))
-
-
-def first_non_finite(state):
-    """The first particle whose position, velocity or acceleration is NaN or Inf, or -1."""
-    bad = np.flatnonzero(~np.isfinite(np.hstack((state.x, state.v, state.a))).all(axis=1))
-    return int(bad[0]) if bad.size else -1
-
-
-def time_scales(effects, state):
-    scales = {}
-    for effect in effects:
-        scales.update(effect.time_scales(state))
-    return scales
-
-
-def choose_dt(scene, effects, state):
-    """The scene's fixed dt, or C times the shortest time scale of the effects."""
-    if scene.time["dt"] != "auto":
-        return scene.time["dt"]
-    scales = time_scales(effects, state)
-    if not scales:  # free particles: nothing to resolve
-        return scene.time["t_end"] / 100.0
-    return scene.time["courant"] * min(scales.values())
-
-
-# Fixed-dt leapfrog runs of the sheet's star lose their energy (> 10 % by t = 10) from
-# 0.63-0.70 times the smallest pressure time scale on (h = 0.1-0.3, K = 0.1-1; README,
-# "Numerical stability"): the estimate takes half of it.
-PRESSURE_SCALE_SAFETY = 0.5
-
-
-def stability_report(scene, effects, state):
-    """(limit, term): the estimated largest stable fixed dt and what sets it. An effect's
-    stability limit for the scene's integrator and drag where it knows one (gravity),
-    else PRESSURE_SCALE_SAFETY times its time scales (pressure's sound crossing and acceleration scales); a drag is
-    integrated exactly and sets none."""
-    limits = {}
-    system = System(effects)
-    for effect in effects:
-        if effect.drag_rate > 0.0:
-            continue
-        known = effect.stability_limits(scene.time["integrator"], system)
-        limits.update(known if known else {f"{PRESSURE_SCALE_SAFETY:g} x {term}": PRESSURE_SCALE_SAFETY * scale
-                                           for term, scale in effect.time_scales(state).items()})
-    if not limits:
-        return math.inf, None
-    term = min(limits, key=limits.get)
-    return limits[term], term
 
 
 def _output_timed(method):
@@ -284,40 +209,6 @@ class Run:
             f"non-finite value (NaN/Inf) at step {state.step}, t = {state.t:.6g}, particle id "
             f"{state.ids[bad]} (position {state.x[bad].tolist()}); last good state "
             f"(t = {backup.t:.6g}, step {backup.step}) saved to {self.outdir / 'last_good.hdf5'}")
-
-
-def warn_if_unstable(scene, effects, state):
-    """Log a warning when a fixed dt exceeds the estimated stability limit."""
-    if scene.time["dt"] == "auto":
-        return
-    limit, term = stability_report(scene, effects, state)
-    if scene.time["dt"] > limit:
-        log.warning("dt = %g exceeds the estimated stability limit %.3g set by %s; the run may "
-                    "go wrong (energy not conserved, particles thrown out; the watchdog stops it "
-                    "if it turns NaN/Inf): use a smaller dt or dt = \"auto\"",
-                    scene.time["dt"], limit, term)
-
-
-def check_outdir(outdir):
-    """Fail early, writing nothing, when the output folder cannot be made: its nearest
-    existing ancestor is not a folder (prepare_outdir then tries a real write)."""
-    path = Path(outdir)
-    existing = next((p for p in (path, *path.absolute().parents) if p.exists()), None)
-    if existing is not None and not existing.is_dir():
-        raise ConfigError(f"{path}: output folder cannot be created ({existing} is not a folder)")
-
-
-def prepare_outdir(outdir):
-    """Create the output folder; a folder that cannot be written is a one-line error."""
-    outdir = Path(outdir)
-    try:
-        outdir.mkdir(parents=True, exist_ok=True)
-        probe = outdir / ".toystar-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise ConfigError(f"{outdir}: output folder cannot be written ({exc.strerror or exc})") from None
-    return outdir
 
 
 def run_scene(scene_ref, outdir=None, progress=None, plot=None):

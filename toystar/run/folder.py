@@ -10,11 +10,34 @@ from pathlib import Path
 import h5py
 
 from toystar.effects import build_effects
-from toystar.errors import InputError
+from toystar.errors import ConfigError, InputError
 from toystar.figures.plots import diagnostics_plot, snapshot_radial_plot
 from toystar.io.diagnostics_file import read_columns
 from toystar.io.snapshots import load_snapshot
 from toystar.run.scene import parse_scene
+
+
+def check_outdir(outdir):
+    """Fail early, writing nothing, when the output folder cannot be made: its nearest
+    existing ancestor is not a folder (prepare_outdir then tries a real write)."""
+    path = Path(outdir)
+    existing = next((p for p in (path, *path.absolute().parents) if p.exists()), None)
+    if existing is not None and not existing.is_dir():
+        raise ConfigError(f"{path}: output folder cannot be created ({existing} is not a folder)")
+
+
+def prepare_outdir(outdir):
+    """Create the output folder; a folder that cannot be written is a one-line error."""
+    outdir = Path(outdir)
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+        probe = outdir / ".toystar-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"{outdir}: output folder cannot be written ({exc.strerror or exc})") from None
+    return outdir
+
 
 SCENE_COPY = "scene.toml"  # the scene that ran, copied into its output folder
 

@@ -133,7 +133,8 @@ def scaling(n, steps):
     import numpy as np
 
     from toystar.neighbours.verlet import count_pairs_within
-    from toystar.run.driver import Run, make_initial_state
+    from toystar.run.driver import Run
+    from toystar.run.initial import make_initial_state
     from toystar.run.scene import dump_toml, parse_scene
     h = scaled_h(n)
     raw = _scene(n=n, h=h)
@@ -261,8 +262,7 @@ def speed_check(repeats=300):
     """The machine's speed just now: one serial density pass over a fixed list (the
     mk_ini ball, N = 1000, h = 0.2), best of `repeats`, in microseconds. A VM's speed
     drifts; this figure, taken before and after the bench, says how fast the machine was
-    while it ran (on the development machine three checks a minute apart gave 53, 70 and
-    75 us)."""
+    while it ran."""
     import numpy as np
 
     from toystar.neighbours.loops import density_pass

@@ -456,7 +456,8 @@ def run_study(study, outdir=None, quick=False, jobs=None):
     each with cores/jobs numba threads), then write the tables, findings and figures."""
     from toystar.analysis.study_findings import compute_findings, findings_markdown
     from toystar.figures.study_plots import convergence_plot, energy_plot, pareto_plot
-    from toystar.run.driver import Interrupted, prepare_outdir
+    from toystar.run.driver import Interrupted
+    from toystar.run.folder import prepare_outdir
 
     specs = sorted(expand(study, quick), key=RunSpec.cost_estimate, reverse=True)
     check_scenes(study, specs)

@@ -1,0 +1,79 @@
+"""The package's layers: every import of a toystar module (at the top of a file or
+inside a function) goes to the same or a lower layer, and reading a scene imports no
+numba."""
+
+import ast
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent.parent / "toystar"
+
+# lowest first; a module may import its own layer and the layers below it
+LAYERS = [
+    {"toystar", "toystar.errors", "toystar.parallel", "toystar.state", "toystar.schema"},
+    {"toystar.physics"},
+    {"toystar.neighbours"},
+    {"toystar.integrators"},
+    {"toystar.effects"},
+    {"toystar.io", "toystar.analysis"},
+    {"toystar.figures"},
+    {"toystar.run"},
+    {"toystar.tools"},
+    {"toystar.cli", "toystar.__main__"},
+]
+
+
+def layer_of(module):
+    parts = module.split(".")
+    for depth in range(len(parts), 0, -1):
+        name = ".".join(parts[:depth])
+        for k, layer in enumerate(LAYERS):
+            if name in layer:
+                return k
+    raise AssertionError(f"{module} is in no layer")
+
+
+def module_name(path):
+    rel = path.relative_to(PACKAGE.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def toystar_imports(path):
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names if a.name.split(".")[0] == "toystar")
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "toystar":
+            yield node.module
+
+
+def test_imports_go_only_downward():
+    upward = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        here = module_name(path)
+        for target in toystar_imports(path):
+            if layer_of(target) > layer_of(here):
+                upward.append(f"{here} imports {target}")
+    assert not upward, upward
+
+
+def test_every_package_module_has_a_layer():
+    for path in PACKAGE.rglob("*.py"):
+        layer_of(module_name(path))
+
+
+def test_reading_a_scene_imports_no_numba():
+    """Parsing and checking a scene (every built-in one) is light: no numba, no SPH."""
+    code = ("import sys, json\n"
+            "from toystar.run.scene import builtin_scenes, load_scene\n"
+            "for path in builtin_scenes().values():\n"
+            "    load_scene(path)\n"
+            "print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in ('numba', 'toystar'))))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    loaded = json.loads(done.stdout.strip().splitlines()[-1])
+    assert "numba" not in loaded
+    assert not any(m.startswith(("toystar.neighbours", "toystar.physics.kernels")) for m in loaded), loaded
