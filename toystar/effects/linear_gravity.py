@@ -27,11 +27,15 @@ class LinearGravity(Effect):
         super().__init__(values, star)
         lam = values["lambda"]
         self.lam = linear_gravity_constant(star["M"], star["R"], star["K"], star["n"]) if lam == "auto" else lam
+        self._term = None
 
     def accelerate(self, state, a):
         """a += -lambda x."""
+        if self._term is None or self._term.shape != a.shape:
+            self._term = np.empty_like(a)  # no temporary array a step
         with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is the watchdog's to report
-            a -= self.lam * state.x
+            np.multiply(state.x, -self.lam, out=self._term)
+            a += self._term
 
     def attributes(self):
         return {"lambda": self.lam}

@@ -49,7 +49,8 @@ class Pressure(Effect):
         self.kernel = KERNELS[values["kernel"]]
         self.K = star["K"]
         self.gamma = 1.0 + 1.0 / star["n"]
-        self.verlet = VerletList(values["skin"]) if values["neighbours"] == "verlet" else None
+        # h is fixed: the list need not watch the smoothing lengths change
+        self.verlet = VerletList(values["skin"], fixed_h=True) if values["neighbours"] == "verlet" else None
         self.rho = self.p = self.c = None
         self.pair_evaluations = 0  # (i, j) terms visited, density and force passes together
         # wall seconds in the neighbour search (a Verlet list only), eq. (1) with the EOS, and
@@ -73,14 +74,18 @@ class Pressure(Effect):
         state.fields.update(density=self.rho, pressure=self.p, sound_speed=self.c)
 
     def accelerate(self, state, a):
-        self.prepare(state)
-        self._allocate(state)
+        if (self.rho is None or state.h is None or self.rho.shape[0] != state.n
+                or state.fields.get("density") is not self.rho):
+            self.prepare(state)
+            self._allocate(state)
         if self.verlet is None:
             return self._accelerate_all_pairs(state, a)
         nl, P, loops = self.verlet, self._sorted, self._loops
         t0 = perf_counter()
-        nl.update(state.x, state.h, state.m, state.step)  # x, 1/h and m in cell order: nl.X, ...
-        P = self._sorted = P._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
+        if nl.update(state.x, state.h, state.m, state.step) or P.m is not nl.m:
+            # a new list: new arrays of x, 1/h and m in its cell order (nl.X, ...), which
+            # each update refreshes in place
+            P = self._sorted = P._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
         t1 = perf_counter()
         loops.density_pass(P, nl, None)
         t2 = perf_counter()

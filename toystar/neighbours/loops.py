@@ -34,6 +34,7 @@ from numba import njit, prange
 
 from toystar.parallel import PARALLEL_MIN_PARTICLES, PARALLEL_SUMS_MIN_PARTICLES
 from toystar.physics import SIMD_FASTMATH
+from toystar.physics.particles import Particles
 from toystar.physics.sph import density_term, equation_of_state, pressure_term
 
 _CHUNK = 512  # particles a parallel task sums
@@ -95,6 +96,17 @@ def _parallel_rows(P, start, end, index, out):
         ROWS(q * _CHUNK, min(n, (q + 1) * _CHUNK), P, start, end, index, out)  # noqa: F821
 
 
+# The entry point takes the container's fields one by one and builds it inside: numba
+# checks the types of plain array arguments faster than those of a named tuple.
+
+def _entry(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, out, parallel):
+    P = PARTICLES(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma)  # noqa: F821
+    if parallel:
+        PARALLEL(P, start, end, index, out)  # noqa: F821
+    else:
+        ROWS(0, x.shape[0], P, start, end, index, out)  # noqa: F821
+
+
 def _physics_digest():
     folder = Path(__file__).resolve().parent.parent / "physics"
     digest = hashlib.sha256()
@@ -134,80 +146,99 @@ class PairLoop:
         template = _vector_rows if self.vector else _scalar_rows
         self.rows = _specialise(template, f"{name}_rows", **slots, FINISH=finish)
         self.parallel = _specialise(_parallel_rows, f"{name}_parallel", parallel=True, ROWS=self.rows)
+        self.entry = _specialise(_entry, f"{name}_entry", ROWS=self.rows, PARALLEL=self.parallel,
+                                 PARTICLES=Particles)
 
     def __call__(self, P, nl, out):
-        if P.x.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
-            self.parallel(P, nl.start, nl.end, nl.index, out)
-        else:
-            self.rows(0, P.x.shape[0], P, nl.start, nl.end, nl.index, out)
+        self.entry(*P, nl.start, nl.end, nl.index, out, P.x.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES)
 
 
 # -- into and out of cell order ------------------------------------------------------
 
 @njit(cache=True)
-def _gather_rows(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h, copy, lo, hi):
-    """With copy: rows lo:hi of x and 1/h into cell order; else read x in its own order.
-    Either way, the largest squared distance a particle has moved from x_ref and the
-    largest growth of an h over h_ref."""
+def _gather_rows(x, x_ref, perm, X, Y, Z, copy, lo, hi):
+    """With copy: rows lo:hi of x into cell order; else read x in its own order. Either
+    way, the largest squared distance a particle has moved from x_ref."""
     d2max = 0.0
-    grown = -1e300
     for k in range(lo, hi):
         i = perm[k] if copy else k
         if copy:
             X[k] = x[i, 0]
             Y[k] = x[i, 1]
             Z[k] = x[i, 2]
-            inv_h[k] = 1.0 / h[i]
         d2max = max(d2max, (x[i, 0] - x_ref[i, 0]) ** 2 + (x[i, 1] - x_ref[i, 1]) ** 2
                     + (x[i, 2] - x_ref[i, 2]) ** 2)
-        grown = max(grown, h[i] - h_ref[i])
-    return d2max, grown
+    return d2max
 
 
 @njit(parallel=True, cache=True)
-def _gather_parallel(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h, copy):
+def _gather_parallel(x, x_ref, perm, X, Y, Z, copy):
     n = x.shape[0]
     chunk = 4096
     nchunks = (n + chunk - 1) // chunk
     d2 = np.zeros(nchunks)
-    grown = np.zeros(nchunks)
     for c in prange(nchunks):
-        d2[c], grown[c] = _gather_rows(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h, copy, c * chunk,
-                                       min(n, (c + 1) * chunk))
-    return (d2.max(), grown.max()) if nchunks else (0.0, 0.0)
+        d2[c] = _gather_rows(x, x_ref, perm, X, Y, Z, copy, c * chunk, min(n, (c + 1) * chunk))
+    return d2.max() if nchunks else 0.0
+
+
+@njit(cache=True)
+def _growth(h, h_ref):
+    """The largest h - h_ref, and whether any h differs from its h_ref (one pass over
+    both in their own order)."""
+    grown = 0.0
+    shrunk = 0.0
+    for i in range(h.shape[0]):
+        d = h[i] - h_ref[i]
+        grown = max(grown, d)
+        shrunk = min(shrunk, d)
+    return grown, grown != 0.0 or shrunk != 0.0
+
+
+@njit(cache=True)
+def _inverse_sorted(h, perm, inv_h):
+    for k in range(perm.shape[0]):
+        inv_h[k] = 1.0 / h[perm[k]]
 
 
 def gather_sorted(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h):
     """Copy the positions and 1/h into cell order (X[k] = x[perm[k], 0], ...,
     inv_h[k] = 1/h[perm[k]]; no copy when X is None) and return (the largest squared
     distance any particle has moved from x_ref, the largest h - h_ref). The maxima are
-    exact in any order."""
+    exact in any order. inv_h is left alone while every h equals its h_ref (the build
+    wrote 1/h_ref); h None says the radii never change, and they are not read."""
     copy = X is not None
-    if not copy:
-        X = Y = Z = inv_h = x[:0, 0]
+    args = (x, x_ref, perm, X, Y, Z, copy) if copy else (x, x_ref, perm, x[:0, 0], x[:0, 0], x[:0, 0], False)
     if x.shape[0] >= PARALLEL_MIN_PARTICLES:
-        return _gather_parallel(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h, copy)
-    return _gather_rows(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h, copy, 0, x.shape[0])
+        moved2 = _gather_parallel(*args)
+    else:
+        moved2 = _gather_rows(*args, 0, x.shape[0])
+    if h is None:  # the support radii never change (VerletList's fixed_h)
+        return moved2, 0.0
+    grown, changed = _growth(h, h_ref)
+    if copy and changed:
+        _inverse_sorted(h, perm, inv_h)
+    return moved2, grown
 
 
 @njit(cache=True)
-def _scatter_rows(perm, P, a_s, rho, p, c, a, lo, hi):
+def _scatter_rows(perm, rho_s, p_s, c_s, a_s, rho, p, c, a, lo, hi):
     for k in range(lo, hi):
         i = perm[k]
-        rho[i] = P.rho[k]
-        p[i] = P.p[k]
-        c[i] = P.c[k]
+        rho[i] = rho_s[k]
+        p[i] = p_s[k]
+        c[i] = c_s[k]
         a[i, 0] += a_s[k, 0]
         a[i, 1] += a_s[k, 1]
         a[i, 2] += a_s[k, 2]
 
 
 @njit(parallel=True, cache=True)
-def _scatter_parallel(perm, P, a_s, rho, p, c, a):
+def _scatter_parallel(perm, rho_s, p_s, c_s, a_s, rho, p, c, a):
     n = perm.shape[0]
     chunk = 4096
     for q in prange((n + chunk - 1) // chunk):
-        _scatter_rows(perm, P, a_s, rho, p, c, a, q * chunk, min(n, (q + 1) * chunk))
+        _scatter_rows(perm, rho_s, p_s, c_s, a_s, rho, p, c, a, q * chunk, min(n, (q + 1) * chunk))
 
 
 def scatter_sorted(perm, P, a_s, rho, p, c, a):
@@ -215,10 +246,11 @@ def scatter_sorted(perm, P, a_s, rho, p, c, a):
     A loop of its own: random writes inside the force loop would slow it down at large
     N. In parallel chunks from PARALLEL_MIN_PARTICLES on (perm is a permutation: no two
     writes meet)."""
+    args = (perm, P.rho, P.p, P.c, a_s, rho, p, c, a)
     if perm.shape[0] >= PARALLEL_MIN_PARTICLES:
-        _scatter_parallel(perm, P, a_s, rho, p, c, a)
+        _scatter_parallel(*args)
     else:
-        _scatter_rows(perm, P, a_s, rho, p, c, a, 0, perm.shape[0])
+        _scatter_rows(*args, 0, perm.shape[0])
 
 
 # -- the registered loops: a new pair term is its function in toystar/physics and a

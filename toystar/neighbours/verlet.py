@@ -35,12 +35,13 @@ from toystar.parallel import PARALLEL_MIN_PARTICLES, PARALLEL_SUMS_MIN_PARTICLES
 
 
 @njit(cache=True)
-def _gather_candidates(b, xs, cell_start, period, CX, CY, CZ, CR, CJ):
+def _gather_candidates(b, xs, rs, cell_start, period, CX, CY, CZ, CR, CJ, uniform):
     """Copy the particles of the 27 buckets around bucket b (those of every particle in
-    b: the buckets fold the cells onto the periodic grid) from xs (N, 4), the sorted
-    positions and squared search radii, into the contiguous buffers CX, CY, CZ, CR and
-    CJ (sorted indices); return how many, and where in them b's own particles begin.
-    (Rows of xs make the 9 runs 9 streams of memory instead of 36 for separate arrays.)
+    b: the buckets fold the cells onto the periodic grid) from xs (N, 3), the sorted
+    positions, and rs (N,), their squared search radii, into the contiguous buffers CX,
+    CY, CZ, CR and CJ (sorted indices; CR only where the radii differ: `uniform` is
+    False); return how many, and where in them b's own particles begin. (Rows of xs
+    make the 9 runs 9 streams of memory instead of 27 for separate X, Y, Z arrays.)
 
     Row by row (dz, dy), each row's three buckets cx-1, cx, cx+1 are one run of the
     sorted particles unless the row wraps around the grid. Every bucket is visited
@@ -69,19 +70,34 @@ def _gather_candidates(b, xs, cell_start, period, CX, CY, CZ, CR, CJ):
                     CX[c] = xs[j, 0]
                     CY[c] = xs[j, 1]
                     CZ[c] = xs[j, 2]
-                    CR[c] = xs[j, 3]
+                    if not uniform:
+                        CR[c] = rs[j]
                     CJ[c] = j
                     c += 1
     return c, own
 
 
 @njit(cache=True)
-def _mask_closer(k, xs, ncand, CX, CY, CZ, CR, mask, self_at):
-    """mask[t] = 1 for the candidates t closer than the pair's search radius
-    max(R_k, R_t) (xs[k, 3] and CR hold the squared radii), k itself (candidate
+def _mask_closer(k, xs, r2max, ncand, CX, CY, CZ, mask, self_at):
+    """mask[t] = 1 for the candidates t closer than sqrt(r2max), k itself (candidate
     self_at) excluded; returns how many. A loop without stores that depend on the mask,
     so it vectorises (computing the mask inside the compaction loop does not)."""
-    xi, yi, zi, r2i = xs[k, 0], xs[k, 1], xs[k, 2], xs[k, 3]
+    xi, yi, zi = xs[k, 0], xs[k, 1], xs[k, 2]
+    found = 0
+    for t in range(ncand):
+        close = np.int64(((xi - CX[t]) ** 2 + (yi - CY[t]) ** 2 + (zi - CZ[t]) ** 2) < r2max)
+        mask[t] = close
+        found += close
+    found -= mask[self_at]
+    mask[self_at] = 0
+    return found
+
+
+@njit(cache=True)
+def _mask_closer_pairwise(k, xs, rs, ncand, CX, CY, CZ, CR, mask, self_at):
+    """_mask_closer for unequal radii: closer than the pair's max(R_k, R_t) (rs[k] and
+    CR hold the squared radii)."""
+    xi, yi, zi, r2i = xs[k, 0], xs[k, 1], xs[k, 2], rs[k]
     found = 0
     for t in range(ncand):
         close = np.int64(((xi - CX[t]) ** 2 + (yi - CY[t]) ** 2 + (zi - CZ[t]) ** 2) < max(r2i, CR[t]))
@@ -99,7 +115,7 @@ _BUILD_CHUNK = 256
 
 
 @njit(cache=True)
-def _list_chunk(c, xs, cell_start, period, bucket, width, counting, base, cap, index, start, end):
+def _list_chunk(c, xs, rs, cell_start, period, bucket, width, uniform, counting, base, cap, index, start, end):
     """The neighbours of the sorted particles of chunk c. The candidates of a bucket are
     copied once for all its particles; then each particle's distances to them.
 
@@ -124,8 +140,12 @@ def _list_chunk(c, xs, cell_start, period, bucket, width, counting, base, cap, i
     for k in range(first, last):
         if bucket[k] != current:
             current = bucket[k]
-            ncand, own = _gather_candidates(current, xs, cell_start, period, CX, CY, CZ, CR, CJ)
-        found = _mask_closer(k, xs, ncand, CX, CY, CZ, CR, mask, own + k - cell_start[current])
+            ncand, own = _gather_candidates(current, xs, rs, cell_start, period, CX, CY, CZ, CR, CJ, uniform)
+        self_at = own + k - cell_start[current]
+        if uniform:  # every radius equal (fixed h): the candidates' radii are not read
+            found = _mask_closer(k, xs, rs[0], ncand, CX, CY, CZ, mask, self_at)
+        else:
+            found = _mask_closer_pairwise(k, xs, rs, ncand, CX, CY, CZ, CR, mask, self_at)
         total += found
         if counting:
             end[k] = found
@@ -141,54 +161,59 @@ def _list_chunk(c, xs, cell_start, period, bucket, width, counting, base, cap, i
 
 
 @njit(cache=True)
-def _list_serial(chunks, xs, cell_start, period, bucket, width, counting, base, cap, index, start, end,
-                 totals):
+def _list_serial(chunks, xs, rs, cell_start, period, bucket, width, uniform, counting, base, cap, index, start,
+                 end, totals):
     for q in range(chunks.shape[0]):
         c = chunks[q]
-        totals[c] = _list_chunk(c, xs, cell_start, period, bucket, width, counting, base, cap, index, start,
-                                end)
+        totals[c] = _list_chunk(c, xs, rs, cell_start, period, bucket, width, uniform, counting, base, cap, index,
+                                start, end)
 
 
 @njit(parallel=True, cache=True)
-def _list_parallel(chunks, xs, cell_start, period, bucket, width, counting, base, cap, index, start, end,
-                   totals):
+def _list_parallel(chunks, xs, rs, cell_start, period, bucket, width, uniform, counting, base, cap, index,
+                   start, end, totals):
     for q in prange(chunks.shape[0]):
         c = chunks[q]
-        totals[c] = _list_chunk(c, xs, cell_start, period, bucket, width, counting, base, cap, index, start,
-                                end)
+        totals[c] = _list_chunk(c, xs, rs, cell_start, period, bucket, width, uniform, counting, base, cap, index,
+                                start, end)
 
 
 @njit(cache=True)
-def _sorted_copy_rows(x, radius, perm, xs, X, Y, Z, lo, hi):
+def _sorted_copy_rows(x, radius, perm, xs, rs, X, Y, Z, each, lo, hi):
     for k in range(lo, hi):
         i = perm[k]
         for d in range(3):
             xs[k, d] = x[i, d]
-        xs[k, 3] = radius[i] * radius[i]
+        if each:
+            rs[k] = radius[i] * radius[i]
         X[k] = xs[k, 0]
         Y[k] = xs[k, 1]
         Z[k] = xs[k, 2]
 
 
 @njit(parallel=True, cache=True)
-def _sorted_copy_parallel(x, radius, perm, xs, X, Y, Z):
+def _sorted_copy_parallel(x, radius, perm, xs, rs, X, Y, Z, each):
     n = x.shape[0]
     chunk = 4096
     for c in prange((n + chunk - 1) // chunk):
-        _sorted_copy_rows(x, radius, perm, xs, X, Y, Z, c * chunk, min(n, (c + 1) * chunk))
+        _sorted_copy_rows(x, radius, perm, xs, rs, X, Y, Z, each, c * chunk, min(n, (c + 1) * chunk))
 
 
 def sorted_copy(x, radius, perm):
-    """(xs, X, Y, Z): xs[k] = (x[perm[k]], radius[perm[k]]^2) (N, 4), the positions and
-    squared search radii in cell order for the list build, and X[k], Y[k], Z[k] the
-    positions as three arrays, for the pair loops."""
+    """(xs, rs, X, Y, Z) in cell order: xs[k] = x[perm[k]] (N, 3) and rs[k] =
+    radius[perm[k]]^2 for the list build (radius (N,); with one float radius for all,
+    rs is [radius^2]), and X[k], Y[k], Z[k] the positions as three arrays, for the pair
+    loops."""
     n = x.shape[0]
-    xs, X, Y, Z = np.empty((n, 4)), np.empty(n), np.empty(n), np.empty(n)
+    each = not isinstance(radius, float)
+    xs, X, Y, Z = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)
+    rs = np.empty(n) if each else np.array([radius * radius])
+    args = (x, radius if each else rs, perm, xs, rs, X, Y, Z, each)
     if n >= PARALLEL_MIN_PARTICLES:
-        _sorted_copy_parallel(x, radius, perm, xs, X, Y, Z)
+        _sorted_copy_parallel(*args)
     else:
-        _sorted_copy_rows(x, radius, perm, xs, X, Y, Z, 0, n)
-    return xs, X, Y, Z
+        _sorted_copy_rows(*args, 0, n)
+    return xs, rs, X, Y, Z
 
 
 # a chunk's room in a rebuilt list: this many times its entries in the previous build,
@@ -199,7 +224,8 @@ CAPACITY_MARGIN = 1.25
 def build_verlet_list(x, radius, previous_totals=None, out=None):
     """All pairs (i, j) closer than max(radius_i, radius_j), in cell order.
 
-    x (N, 3) positions, radius (N,) each particle's search radius (H + skin). Returns
+    x (N, 3) positions, radius (N,) each particle's search radius (H + skin), or one
+    float for all (then the candidates' radii are never read). Returns
     (perm, start, end, index, totals, X, Y, Z): the sorted particle k is particle
     perm[k] of x, at (X[k], Y[k], Z[k]); its neighbours are the sorted particles
     index[start[k]:end[k]] (uint32; never k itself), in a fixed order; totals[c] is the
@@ -217,14 +243,18 @@ def build_verlet_list(x, radius, previous_totals=None, out=None):
     whole build compiles several times slower.)
     """
     x = np.ascontiguousarray(x, dtype=np.float64)
-    radius = np.ascontiguousarray(radius, dtype=np.float64)
-    perm, cell_start, period, bucket = sort_into_cells(x, float(radius.max()) if radius.size else 1.0)
-    xs, X, Y, Z = sorted_copy(x, radius, perm)
-    return (perm, *_rows(xs, cell_start, period, bucket, previous_totals, out), X, Y, Z)
+    if isinstance(radius, float):
+        uniform, cell = True, radius
+    else:
+        radius = np.ascontiguousarray(radius, dtype=np.float64)
+        uniform, cell = False, float(radius.max()) if radius.size else 1.0
+    perm, cell_start, period, bucket = sort_into_cells(x, cell)
+    xs, rs, X, Y, Z = sorted_copy(x, radius, perm)
+    return (perm, *_rows(xs, rs, cell_start, period, bucket, uniform, previous_totals, out), X, Y, Z)
 
 
-def _rows(xs, cell_start, period, bucket, previous_totals, out):
-    """(start, end, index, totals) of build_verlet_list, from the sorted xs (N, 4)."""
+def _rows(xs, rs, cell_start, period, bucket, uniform, previous_totals, out):
+    """(start, end, index, totals) of build_verlet_list, from the sorted xs and rs."""
     n = xs.shape[0]
     width = most_candidates(cell_start, period) + 1
     nchunks = (n + _BUILD_CHUNK - 1) // _BUILD_CHUNK
@@ -232,7 +262,7 @@ def _rows(xs, cell_start, period, bucket, previous_totals, out):
     end = np.empty(n, dtype=np.int64)
     totals = np.empty(nchunks, dtype=np.int64)
     passes = _list_parallel if n >= PARALLEL_SUMS_MIN_PARTICLES else _list_serial  # by N alone
-    args = (xs, cell_start, period, bucket, width)
+    args = (xs, rs, cell_start, period, bucket, width, uniform)
     every = np.arange(nchunks)
     if previous_totals is None or previous_totals.shape[0] != nchunks:
         return _counted_rows(passes, every, args, start, end, totals, 0, out)
@@ -346,7 +376,10 @@ class VerletList:
     builds).
     """
 
-    def __init__(self, skin_fraction=0.25):
+    def __init__(self, skin_fraction=0.25, fixed_h=False):
+        """fixed_h: the support radii never change after the first build (the pressure
+        effect's fixed h), so updates need not compare them with h_ref."""
+        self.fixed_h = fixed_h
         self.adaptive = skin_fraction == "auto"
         self.skin_fraction = 0.25 if self.adaptive else skin_fraction
         self.skin = None  # absolute; set by the first build from the largest H
@@ -364,11 +397,15 @@ class VerletList:
         sorted at the next update."""
         self.x_ref = np.array(x_ref, dtype=np.float64)
         self.h_ref = np.array(h_ref, dtype=np.float64)
+        h_min, h_max = (float(self.h_ref.min()), float(self.h_ref.max())) if self.h_ref.size else (1.0, 1.0)
         if self.skin is None:
-            self.skin = self.skin_fraction * float(self.h_ref.max())
+            self.skin = self.skin_fraction * h_max
+        # one radius for all when every H is equal (fixed h): the build reads no radii
+        radius = h_max + self.skin if h_min == h_max else self.h_ref + self.skin
         (self.perm, self.start, self.end, self.index, self.totals, self.X, self.Y,
-         self.Z) = build_verlet_list(self.x_ref, self.h_ref + self.skin, self.totals, self.index)
-        self.inv_h = 1.0 / self.h_ref[self.perm]
+         self.Z) = build_verlet_list(self.x_ref, radius, self.totals, self.index)
+        self.inv_h = np.full(self.h_ref.shape[0], 1.0 / h_max) if h_min == h_max else 1.0 / self.h_ref[self.perm]
+        self.h_max = h_max
         self.entries = int(self.totals.sum())
         self.built_at = step
         self.m = None
@@ -392,6 +429,7 @@ class VerletList:
             self.build(x, h, step)
             rebuilt = True
         else:
+            h = None if self.fixed_h else h
             if self.skin == 0.0:
                 # any motion rebuilds a list without a skin, and the build sorts x itself:
                 # measure the motion only (for the next skin), reading x in its own order
@@ -401,14 +439,12 @@ class VerletList:
             else:
                 moved2, grown = gather_sorted(x, self.x_ref, h, self.h_ref, self.perm, self.X, self.Y, self.Z,
                                               self.inv_h)
-            grown = max(grown, 0.0)
             rebuilt = grown > self.skin or moved2 > (0.5 * (self.skin - grown)) ** 2
             if rebuilt:
                 if self.adaptive:
                     steps = max(1, step - self.built_at)
-                    h_scale = float(self.h_ref.max())
-                    self.skin = adapted_skin(sqrt(moved2) / (steps * h_scale)) * h_scale
-                self.build(x, h, step)  # also sorts x into X, Y, Z
+                    self.skin = adapted_skin(sqrt(moved2) / (steps * self.h_max)) * self.h_max
+                self.build(x, self.h_ref if h is None else h, step)  # also sorts x into X, Y, Z
         if self.m is None:  # the masses never change: sorted once per list
             self.m = np.ascontiguousarray(m, dtype=np.float64)[self.perm]
         return rebuilt
