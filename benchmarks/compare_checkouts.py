@@ -1,7 +1,14 @@
 """Side-by-side speed of two toystar checkouts, e.g. the code before and after a change.
 
     git worktree add /tmp/before 2961c52
-    python benchmarks/compare_checkouts.py /tmp/before .
+    python benchmarks/compare_checkouts.py /tmp/before .                 # separate processes
+    python benchmarks/compare_checkouts.py --in-process /tmp/before      # one process
+
+--in-process imports the first checkout's package under another name (a copy with its
+imports rewritten, in a temporary folder) beside the installed toystar, and runs the
+production run with each alternately in one process: the fairest comparison on a
+machine whose speed drifts. It prints the medians, the bests and the best run's time
+split of each.
 
 Each measurement runs in a fresh process with PYTHONPATH set to one checkout, the two
 checkouts alternating, after one warm-up run each (so both read their numba caches):
@@ -48,8 +55,59 @@ def measure(checkout, n, t_end, snap):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def in_process(before, repeats=5, snapshot_interval=1.0):
+    import re
+    import shutil
+    folder = tempfile.mkdtemp()
+    shutil.copytree(os.path.join(before, "toystar"), os.path.join(folder, "toystar_before"),
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    for root, _, files in os.walk(os.path.join(folder, "toystar_before")):
+        for name in files:
+            if name.endswith(".py"):
+                path = os.path.join(root, name)
+                with open(path) as f:
+                    text = f.read()
+                text = re.sub(r"\btoystar\.", "toystar_before.", text).replace("from toystar import",
+                                                                             "from toystar_before import")
+                with open(path, "w") as f:
+                    f.write(text)
+    sys.path.insert(0, folder)
+    import importlib
+    runners = {}
+    for label, package in (("before", "toystar_before"), ("now", "toystar")):
+        for module in (f"{package}.run.driver", f"{package}.driver"):
+            try:
+                runners[label] = importlib.import_module(module).run_scene
+                break
+            except ImportError:
+                continue
+
+    def scene():
+        return {"title": "toystar", "star": {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0},
+                "initial": {"N": 1000, "seed": 42}, "time": {"t_end": 20.0, "dt": 0.01, "integrator": "leapfrog"},
+                "output": {"dir": tempfile.mkdtemp(), "snapshot_interval": snapshot_interval, "plot": False},
+                "effects": {"pressure": {"h": 0.2, "kernel": "cubic_spline"}, "linear_gravity": {"lambda": "auto"},
+                            "damping": {"nu": 0.1}}}
+    for run in runners.values():  # warm-up
+        run(scene())
+    runs = {label: [] for label in runners}
+    for _ in range(repeats):
+        for label, run in runners.items():
+            runs[label].append(run(scene()).summary)
+    for label, summaries in runs.items():
+        times = [s["compute_seconds"] for s in summaries]
+        best = min(summaries, key=lambda s: s["compute_seconds"])
+        split = ", ".join(f"{k} {v:.3f}" for k, v in best["time_split"].items())
+        print(f"production run (snapshot_interval {snapshot_interval:g}), {label}: median "
+              f"{statistics.median(times):.3f} s, best {min(times):.3f} s ({split})")
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "--in-process":
+        for interval in (1.0, 0.0):
+            in_process(argv[1], int(argv[2]) if len(argv) > 2 else 5, interval)
+        return 0
     if len(argv) < 2:
         print(__doc__)
         return 2

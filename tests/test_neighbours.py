@@ -171,3 +171,7 @@ def test_adapted_skin_minimises_the_cost_model():
         best = 0.0 if cost.min() >= 1 + b else s[np.argmin(cost)]
         assert adapted_skin(rate, b) == pytest.approx(best, abs=1e-3)
     assert adapted_skin(0.2) == 0.0 and 0.1 < adapted_skin(0.022) < 0.2
+    # a blow-up's motion (a fixed dt far past the stability limit) asks for no skin,
+    # never a ZeroDivisionError: the watchdog is the one to stop the run
+    for rate in (1e15, 1e300, float("inf"), float("nan")):
+        assert adapted_skin(rate) == 0.0

@@ -27,15 +27,13 @@ class LinearGravity(Effect):
         super().__init__(values, star)
         lam = values["lambda"]
         self.lam = linear_gravity_constant(star["M"], star["R"], star["K"], star["n"]) if lam == "auto" else lam
-        self._term = None
+        from toystar.physics.external import add_linear_force  # compiled: only when a scene has gravity
+
+        self._add_linear_force = add_linear_force
 
     def accelerate(self, state, a):
         """a += -lambda x."""
-        if self._term is None or self._term.shape != a.shape:
-            self._term = np.empty_like(a)  # no temporary array a step
-        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is the watchdog's to report
-            np.multiply(state.x, -self.lam, out=self._term)
-            a += self._term
+        self._add_linear_force(a, state.x, self.lam)
 
     def attributes(self):
         return {"lambda": self.lam}

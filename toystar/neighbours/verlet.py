@@ -349,11 +349,13 @@ def adapted_skin(rate, build_cost=2.0, largest=0.5):
     build_cost = 2 is what a build measured against the two passes (README,
     "Performance").
     """
+    if not rate < 1e100:  # a blow-up (inf, NaN, absurd speeds): rebuild every step
+        return 0.0
     if rate <= 0.0:
         return largest
     c = 2.0 * build_cost * rate
     s = (sqrt(c * c + 3.0 * c) - c) / 3.0
-    if (1.0 + s) ** 3 * (1.0 + c / s) >= 1.0 + build_cost:
+    if s <= 0.0 or (1.0 + s) ** 3 * (1.0 + c / s) >= 1.0 + build_cost:  # s = 0: c beyond round-off
         return 0.0
     return min(s, largest)
 
