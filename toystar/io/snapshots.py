@@ -16,7 +16,8 @@ Layout of every ``snapshot_NNNN.hdf5`` and ``final.hdf5``:
   /Parameters  attributes: every scene parameter as "section/key" (effects as
                "effects/name/key"; "resolved/..." with the defaults filled in), lambda,
                gamma, the scene TOML text, the code version and its source digest
-  /Toystar     attributes step, time; datasets a resumed run needs (RestartData/*)
+  /Toystar     attributes step, time; what a resumed run needs (RestartData: arrays as
+               datasets, single numbers as its attributes)
 
 Conventions a reader must know:
 
@@ -98,11 +99,11 @@ def _write_header_constants(header):
 def _write_header_of_state(header, state):
     """The Header attributes that describe this state: particle counts, time, box."""
     counts = np.array([state.n, 0, 0, 0, 0, 0], dtype=np.uint64)
-    header.attrs["NumPart_ThisFile"] = counts.astype(np.int32)
-    header.attrs["NumPart_Total"] = (counts & 0xFFFFFFFF).astype(np.uint32)
-    header.attrs["NumPart_Total_HighWord"] = (counts >> 32).astype(np.uint32)
-    header.attrs["Time"] = float(state.t)
-    header.attrs["BoxSize"] = _box_size(state)
+    _attribute(header, "NumPart_ThisFile", counts.astype(np.int32))
+    _attribute(header, "NumPart_Total", (counts & 0xFFFFFFFF).astype(np.uint32))
+    _attribute(header, "NumPart_Total_HighWord", (counts >> 32).astype(np.uint32))
+    _attribute(header, "Time", np.float64(state.t))
+    _attribute(header, "BoxSize", np.float64(_box_size(state)))
 
 
 def _write_parameters(params, scene, scene_text, lam):
@@ -129,6 +130,14 @@ def _dataset(group, name, values):
     space = h5py.h5s.create_simple(values.shape) if values.ndim else h5py.h5s.create(h5py.h5s.SCALAR)
     h5py.h5d.create(group.id, name.encode(), h5py.h5t.py_create(values.dtype), space, dcpl=_NO_TIMES).write(
         h5py.h5s.ALL, h5py.h5s.ALL, values)
+
+
+def _attribute(obj, name, value):
+    """obj.attrs[name] = value through h5py's low-level calls (as _dataset)."""
+    value = np.asarray(value)
+    space = h5py.h5s.create_simple(value.shape) if value.ndim else h5py.h5s.create(h5py.h5s.SCALAR)
+    h5py.h5a.create(obj.id, name.encode(), h5py.h5t.py_create(value.dtype), space).write(
+        value if value.flags.c_contiguous else value.copy())
 
 
 # no modification times in the datasets' headers, as h5py's own writes: a resumed run's
@@ -167,11 +176,15 @@ class SnapshotWriter:
                                  "Masses": state.m, "ParticleIDs": state.ids, **fields}.items():
                 _dataset(particles, name, values)
             toy = f.create_group("Toystar")
-            toy.attrs["step"] = np.int64(state.step)
-            toy.attrs["time"] = np.float64(state.t)
+            _attribute(toy, "step", np.int64(state.step))
+            _attribute(toy, "time", np.float64(state.t))
             data = toy.create_group("RestartData")
             for key, value in restart.items():
-                _dataset(data, key, value)
+                value = np.asarray(value)
+                if value.size == 1:  # a single number: an attribute is cheaper than a dataset
+                    _attribute(data, key, value.reshape(()))
+                else:
+                    _dataset(data, key, value)
 
 
 @dataclass
@@ -217,8 +230,8 @@ def load_snapshot(path):
             params = dict(f["Parameters"].attrs) if "Parameters" in f else {}
             toy = f.get("Toystar")
             step = int(toy.attrs["step"]) if toy is not None else 0
-            restart = ({k: v[()] for k, v in toy["RestartData"].items()}
-                       if toy is not None and "RestartData" in toy else {})
+            saved = toy["RestartData"] if toy is not None and "RestartData" in toy else None
+            restart = {} if saved is None else {**{k: v[()] for k, v in saved.items()}, **dict(saved.attrs)}
             time = float(header["Time"])
     except FileNotFoundError:
         raise InputError(f"{path}: snapshot not found") from None

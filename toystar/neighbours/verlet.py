@@ -415,8 +415,11 @@ class VerletList:
 
     def state(self):
         """The arrays that determine the list and its next rebuilds."""
-        return {"reference_positions": self.x_ref, "reference_smoothing_lengths": self.h_ref,
-                "skin": np.array([self.skin]), "built_at": np.array([self.built_at])}
+        state = {"reference_positions": self.x_ref, "skin": np.array([self.skin]),
+                 "built_at": np.array([self.built_at])}
+        if not self.fixed_h:  # else they are the snapshot's smoothing lengths
+            state["reference_smoothing_lengths"] = self.h_ref
+        return state
 
     def restore(self, state, h):
         """Rebuild the list saved by state() (a snapshot's copy of it); h, the current
