@@ -115,6 +115,19 @@ def test_signal_saves_the_state_exits_130_and_resume_is_bit_identical(reference,
     assert_same_outputs(out, uninterrupted)
 
 
+@pytest.mark.slow
+def test_a_run_that_compiles_equals_a_run_from_the_cache(tmp_path):
+    """The numba cache changes no result: a run in a fresh cache folder (it compiles
+    every kernel) and a second one that loads them give identical files. (A resumed run
+    loads what the interrupted one compiled: this is what bit-identical resume needs.)"""
+    (tmp_path / "s.toml").write_text(SCENE.format(dt=0.01).replace("t_end = 5.0", "t_end = 0.5"))
+    env = dict(__import__("os").environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    for out in ("cold", "warm"):
+        subprocess.run([sys.executable, "-m", "toystar", "run", "-q", "s.toml", "-o", out], cwd=tmp_path,
+                       env=env, check=True)
+    assert_same_outputs(tmp_path / "cold", tmp_path / "warm", local=TIMES)
+
+
 def test_killed_run_leaves_only_complete_files_and_resumes_bit_identically(reference, tmp_path):
     """SIGKILL cannot be caught: whatever the moment, every .hdf5 in the folder is a
     complete snapshot (files are written under a temporary name, then renamed), and

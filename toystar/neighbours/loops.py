@@ -22,6 +22,11 @@ How a loop is specialised to its terms: a template below names its terms as glob
 (TERM_A, ...); ``PairLoop`` copies the template with those globals bound to the terms
 and compiles the copy. numba caches each copy under its own name, which carries a
 digest of the physics sources, so a changed term is never served from a stale cache.
+Python calls the loops themselves (an njit function that calls a row loop is compiled
+otherwise when numba loads it from its cache than in the process that compiled it:
+the sums come out in another order). The parallel loop still calls the row loop, so
+it differs at round-off between the process that compiled it and later ones (README,
+"Nothing lost; resume").
 """
 
 import hashlib
@@ -53,7 +58,8 @@ def no_vector_term(i, j, dx, dy, dz, r, P):
 
 # -- the templates: TERM_A, TERM_B, TERM_C, FINISH and ROWS are bound per loop ----------
 
-def _scalar_rows(first, last, P, start, end, index, out):
+def _scalar_rows(first, last, x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, out):
+    P = PARTICLES(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma)  # noqa: F821
     for i in range(first, last):
         s = TERM_A(i, i, 0.0, 0.0, 0.0, 0.0, P) + TERM_B(i, i, 0.0, 0.0, 0.0, 0.0, P) \
             + TERM_C(i, i, 0.0, 0.0, 0.0, 0.0, P)  # noqa: F821
@@ -68,7 +74,8 @@ def _scalar_rows(first, last, P, start, end, index, out):
         FINISH(i, s, P)  # noqa: F821
 
 
-def _vector_rows(first, last, P, start, end, index, out):
+def _vector_rows(first, last, x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, out):
+    P = PARTICLES(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma)  # noqa: F821
     for i in range(first, last):
         ax = 0.0
         ay = 0.0
@@ -90,21 +97,11 @@ def _vector_rows(first, last, P, start, end, index, out):
         out[i, 2] = az
 
 
-def _parallel_rows(P, start, end, index, out):
-    n = P.x.shape[0]
+def _parallel_rows(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, out):
+    n = x.shape[0]
     for q in prange((n + _CHUNK - 1) // _CHUNK):
-        ROWS(q * _CHUNK, min(n, (q + 1) * _CHUNK), P, start, end, index, out)  # noqa: F821
-
-
-# The entry point takes the container's fields one by one and builds it inside: numba
-# checks the types of plain array arguments faster than those of a named tuple.
-
-def _entry(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, out, parallel):
-    P = PARTICLES(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma)  # noqa: F821
-    if parallel:
-        PARALLEL(P, start, end, index, out)  # noqa: F821
-    else:
-        ROWS(0, x.shape[0], P, start, end, index, out)  # noqa: F821
+        ROWS(q * _CHUNK, min(n, (q + 1) * _CHUNK), x, y, z, m, inv_h, rho, p, c,  # noqa: F821
+             pressure_factor, kernel, K, gamma, start, end, index, out)
 
 
 def _physics_digest():
@@ -118,13 +115,13 @@ def _physics_digest():
 _DIGEST = _physics_digest()
 
 
-def _specialise(template, name, parallel=False, **bound):
+def _specialise(template, name, fastmath=False, parallel=False, **bound):
     """A compiled copy of `template` whose globals `bound` are the given functions."""
     code = template.__code__
     copy = types.FunctionType(code, {**template.__globals__, **bound}, name)
     copy.__qualname__ = f"{name}_{_DIGEST}"
     copy.__doc__ = template.__doc__
-    return njit(fastmath=SIMD_FASTMATH, cache=True, parallel=parallel)(copy)
+    return njit(fastmath=fastmath, cache=True, parallel=parallel)(copy)
 
 
 class PairLoop:
@@ -144,13 +141,17 @@ class PairLoop:
         empty = no_vector_term if self.vector else no_term
         slots = dict(zip(("TERM_A", "TERM_B", "TERM_C"), terms + (empty,) * (3 - len(terms))))
         template = _vector_rows if self.vector else _scalar_rows
-        self.rows = _specialise(template, f"{name}_rows", **slots, FINISH=finish)
+        self.rows = _specialise(template, f"{name}_rows", fastmath=SIMD_FASTMATH, **slots, FINISH=finish,
+                                PARTICLES=Particles)
         self.parallel = _specialise(_parallel_rows, f"{name}_parallel", parallel=True, ROWS=self.rows)
-        self.entry = _specialise(_entry, f"{name}_entry", ROWS=self.rows, PARALLEL=self.parallel,
-                                 PARTICLES=Particles)
 
     def __call__(self, P, nl, out):
-        self.entry(*P, nl.start, nl.end, nl.index, out, P.x.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES)
+        # the container's fields one by one: numba checks the types of plain array
+        # arguments faster than those of a named tuple, and builds the tuple inside
+        if P.x.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
+            self.parallel(*P, nl.start, nl.end, nl.index, out)
+        else:
+            self.rows(0, P.x.shape[0], *P, nl.start, nl.end, nl.index, out)
 
 
 # -- into and out of cell order ------------------------------------------------------

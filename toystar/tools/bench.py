@@ -273,7 +273,7 @@ def speed_check(repeats=300):
     nl = VerletList(0.0)
     nl.update(x, np.full(1000, 0.2), m)
     P = empty_particles(1000, 0, 0.1, 2.0)._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
-    args = (0, 1000, P, nl.start, nl.end, nl.index, None)
+    args = (0, 1000, *P, nl.start, nl.end, nl.index, None)
     density_pass.rows(*args)
     best = np.inf
     for _ in range(repeats):
