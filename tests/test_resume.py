@@ -119,8 +119,10 @@ def test_signal_saves_the_state_exits_130_and_resume_is_bit_identical(reference,
 def test_a_run_that_compiles_equals_a_run_from_the_cache(tmp_path):
     """The numba cache changes no result: a run in a fresh cache folder (it compiles
     every kernel) and a second one that loads them give identical files. (A resumed run
-    loads what the interrupted one compiled: this is what bit-identical resume needs.)"""
-    (tmp_path / "s.toml").write_text(SCENE.format(dt=0.01).replace("t_end = 5.0", "t_end = 0.5"))
+    loads what the interrupted one compiled: this is what bit-identical resume needs.)
+    N = 1000: the SPH sums run in parallel there, serially below."""
+    (tmp_path / "s.toml").write_text(SCENE.format(dt=0.01).replace("t_end = 5.0", "t_end = 0.5")
+                                     .replace("N = 300", "N = 1000"))
     env = dict(__import__("os").environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     for out in ("cold", "warm"):
         subprocess.run([sys.executable, "-m", "toystar", "run", "-q", "s.toml", "-o", out], cwd=tmp_path,

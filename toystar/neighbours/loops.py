@@ -22,11 +22,12 @@ How a loop is specialised to its terms: a template below names its terms as glob
 (TERM_A, ...); ``PairLoop`` copies the template with those globals bound to the terms
 and compiles the copy. numba caches each copy under its own name, which carries a
 digest of the physics sources, so a changed term is never served from a stale cache.
-Python calls the loops themselves (an njit function that calls a row loop is compiled
-otherwise when numba loads it from its cache than in the process that compiled it:
-the sums come out in another order). The parallel loop still calls the row loop, so
-it differs at round-off between the process that compiled it and later ones (README,
-"Nothing lost; resume").
+The parallel loop calls the row loop, and the row loop is loaded before it, in every
+process: numba's cached parallel loop carries a copy of the row loop of its own,
+optimised otherwise (the sums come out in another order), which the process would run
+when the row loop is not loaded yet; in the process that compiled them, the row loop
+always was. Loading it first makes a cold-cache run and a resumed one agree bit for
+bit (tests/test_resume.py).
 """
 
 import hashlib
@@ -138,6 +139,7 @@ class PairLoop:
         if not 1 <= len(terms) <= 3:
             raise ValueError("a pair loop runs one to three terms")
         self.name, self.terms, self.vector = name, terms, finish is None
+        self._rows_loaded = False
         empty = no_vector_term if self.vector else no_term
         slots = dict(zip(("TERM_A", "TERM_B", "TERM_C"), terms + (empty,) * (3 - len(terms))))
         template = _vector_rows if self.vector else _scalar_rows
@@ -149,6 +151,9 @@ class PairLoop:
         # the container's fields one by one: numba checks the types of plain array
         # arguments faster than those of a named tuple, and builds the tuple inside
         if P.x.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
+            if not self._rows_loaded:  # the row loop before the parallel one (module docstring)
+                self.rows(0, 0, *P, nl.start, nl.end, nl.index, out)
+                self._rows_loaded = True
             self.parallel(*P, nl.start, nl.end, nl.index, out)
         else:
             self.rows(0, P.x.shape[0], *P, nl.start, nl.end, nl.index, out)
