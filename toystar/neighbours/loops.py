@@ -15,7 +15,7 @@ contributions to particle i.
 Up to three terms share one pass (``PairLoop(name, term_a, term_b)``), so a term such
 as an artificial viscosity adds no pass of its own. Each particle's terms are added in
 the fixed order of its row and each chunk of particles is written by one thread, so
-the result does not depend on the number of threads. The loops are compiled with
+the result does not depend on the number of threads. The row loops are compiled with
 SIMD_FASTMATH: LLVM adds a row's terms in SIMD lanes.
 
 How a loop is specialised to its terms: a template below names its terms as globals
