@@ -18,7 +18,7 @@ checkouts alternating, after one warm-up run each (so both read their numba cach
   time loop of 10 steps, divided by 10),
 
 and prints the medians and their ratio (second / first). Works with the layout before
-the core redesign (toystar.driver) and after it (toystar.run.driver).
+the core redesign (toystar.driver) and after it (toystar.simulation.driver).
 """
 
 import json
@@ -31,7 +31,7 @@ import tempfile
 CHILD = r'''
 import json, sys, tempfile
 try:
-    from toystar.run.driver import run_scene
+    from toystar.simulation.driver import run_scene
 except ImportError:
     from toystar.driver import run_scene
 n, t_end, snap = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])

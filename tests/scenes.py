@@ -2,7 +2,7 @@
 
 import copy
 
-from toystar.run.scene import table_1
+from toystar.simulation.scene import table_1
 
 
 def _table_1():

@@ -12,16 +12,16 @@ PACKAGE = Path(__file__).resolve().parent.parent / "toystar"
 
 # lowest first; a module may import its own layer and the layers below it
 LAYERS = [
-    {"toystar", "toystar.errors", "toystar.parallel", "toystar.state", "toystar.schema"},
+    {"toystar.version", "toystar.errors", "toystar.parallel", "toystar.state", "toystar.schema"},
     {"toystar.physics"},
     {"toystar.neighbours"},
     {"toystar.integrators"},
     {"toystar.effects"},
     {"toystar.io", "toystar.analysis"},
     {"toystar.figures"},
-    {"toystar.run"},
+    {"toystar.simulation"},
     {"toystar.tools"},
-    {"toystar.cli", "toystar.__main__"},
+    {"toystar.cli", "toystar.__main__", "toystar.api", "toystar"},  # the package itself: its API
 ]
 
 
@@ -69,7 +69,7 @@ def test_every_package_module_has_a_layer():
 def test_reading_a_scene_imports_no_numba():
     """Parsing and checking a scene (every built-in one) is light: no numba, no SPH."""
     code = ("import sys, json\n"
-            "from toystar.run.scene import builtin_scenes, load_scene\n"
+            "from toystar.simulation.scene import builtin_scenes, load_scene\n"
             "for path in builtin_scenes().values():\n"
             "    load_scene(path)\n"
             "print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in ('numba', 'toystar'))))\n")

@@ -20,8 +20,8 @@ from toystar.io.diagnostics_file import read_columns as read_diagnostics
 from toystar.io.snapshots import load_snapshot, load_with_yt
 from toystar.io.source import package_files
 from toystar.physics.kernels import CUBIC_SPLINE, kernel_w
-from toystar.run.driver import run_scene
-from toystar.run.folder import redraw_run_figures
+from toystar.simulation.driver import run_scene
+from toystar.simulation.folder import redraw_run_figures
 from toystar.tools.bundle import make_bundle
 
 N, T_END, INTERVAL = 400, 2.0, 0.5
@@ -167,7 +167,7 @@ def _render(movie, k):
 def test_gif_shows_the_snapshots_in_time_order(run):
     """One GIF picture per snapshot: the first is the initial ball, the last the final
     state (each matches its own rendering far better than the other's)."""
-    from toystar.run.folder import RunFolder
+    from toystar.simulation.folder import RunFolder
     from toystar.tools.animation import Movie, animate
 
     root, _ = run

@@ -2,7 +2,7 @@
 
 import io
 
-from toystar.run.progress import ProgressBar, format_duration
+from toystar.simulation.progress import ProgressBar, format_duration
 from toystar.state import State
 
 

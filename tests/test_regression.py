@@ -10,7 +10,7 @@ import numpy as np
 from scenes import scene
 
 from toystar.io.particles import write_particles
-from toystar.run.driver import run_scene
+from toystar.simulation.driver import run_scene
 
 DATA = Path(__file__).resolve().parent / "data" / "production_50_steps.npz"
 

@@ -16,7 +16,7 @@ import pytest
 from toystar.cli import main
 from toystar.io.particles import atomic_write
 from toystar.io.snapshots import load_snapshot
-from toystar.run.driver import resume_run, run_scene
+from toystar.simulation.driver import resume_run, run_scene
 
 SCENE = """title = "resume-test"
 [initial]

@@ -13,7 +13,7 @@ from scenes import ROOT_PARAMS, scene
 from toystar.io.particles import read_particles
 from toystar.io.snapshots import load_snapshot
 from toystar.physics.polytrope import linear_gravity_constant
-from toystar.run.driver import run_scene
+from toystar.simulation.driver import run_scene
 
 
 def test_gravity_only_particle_follows_the_cosine(in_tmp):

@@ -11,8 +11,8 @@ from scenes import ROOT_PARAMS
 from toystar.analysis.diagnostics import density_error
 from toystar.io.snapshots import load_snapshot
 from toystar.physics.polytrope import linear_gravity_constant
-from toystar.run.driver import run_scene
-from toystar.run.scene import builtin_scenes, dump_toml, load_scene
+from toystar.simulation.driver import run_scene
+from toystar.simulation.scene import builtin_scenes, dump_toml, load_scene
 
 SCENES = ["collision", "damped-harmonic", "free-expansion", "harmonic", "polytrope-n1.5",
           "toystar", "undamped"]
@@ -60,7 +60,7 @@ def test_scene_without_pressure_does_no_density_sum_and_no_neighbour_search(in_t
     the pair terms or the neighbour search (so it cannot run them), and its state has
     no SPH fields."""
     code = ("import sys, json\n"
-            "from toystar.run.driver import run_scene\n"
+            "from toystar.simulation.driver import run_scene\n"
             "result = run_scene('damped-harmonic', outdir='out')\n"
             "print(json.dumps({'fields': sorted(result.state.fields), 'h': result.state.h is None,\n"
             "                  'rms': 'density_rms_error' in result.summary,\n"

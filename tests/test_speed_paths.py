@@ -15,9 +15,9 @@ from scenes import scene
 
 from toystar.cli import main
 from toystar.io.snapshots import load_snapshot
-from toystar.run.driver import Run, resume_run, run_scene
-from toystar.run.initial import make_initial_state
-from toystar.run.scene import dump_toml, parse_scene
+from toystar.simulation.driver import Run, resume_run, run_scene
+from toystar.simulation.initial import make_initial_state
+from toystar.simulation.scene import dump_toml, parse_scene
 from toystar.tools.bench import scaled_h
 
 two_threads = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,

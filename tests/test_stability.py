@@ -22,8 +22,8 @@ from toystar.errors import NumericalError
 from toystar.io.particles import write_particles
 from toystar.io.snapshots import load_snapshot
 from toystar.physics.polytrope import analytic_density, linear_gravity_constant, sample_ball
-from toystar.run.driver import run_scene
-from toystar.run.scene import dump_toml
+from toystar.simulation.driver import run_scene
+from toystar.simulation.scene import dump_toml
 
 TESTS = Path(__file__).resolve().parent
 LAM = linear_gravity_constant(2.0, 0.75, 0.1, 1.0)
@@ -202,7 +202,7 @@ def test_particle_at_a_million_does_not_grow_the_neighbour_structure(in_tmp):
         import numpy as np
         sys.path.insert(0, "tests")
         from scenes import scene
-        from toystar.run.driver import run_scene
+        from toystar.simulation.driver import run_scene
         from toystar.io.particles import write_particles
         from toystar.physics.polytrope import sample_ball
 

@@ -1,4 +1,11 @@
-"""toystar: a fast smoothed-particle hydrodynamics simulator of a polytropic toy star."""
+"""toystar: a fast smoothed-particle hydrodynamics simulator of a polytropic toy star.
+
+In a notebook::
+
+    import toystar
+    result = toystar.run("params.toml")          # or a built-in scene's name, a dict, a Scene
+    snap = toystar.load(result.paths["final"])   # positions centred on the star
+"""
 
 import os
 
@@ -12,4 +19,16 @@ import os
 if "OMP_WAIT_POLICY" not in os.environ and "GOMP_SPINCOUNT" not in os.environ:
     os.environ["GOMP_SPINCOUNT"] = "20000"
 
-__version__ = "0.1.0"
+from toystar.version import __version__  # noqa: E402
+
+__all__ = ["__version__", "load", "run"]
+
+
+def __getattr__(name):
+    """toystar.run and toystar.load (toystar/api.py), imported on first use, so that
+    ``import toystar`` stays light."""
+    if name in ("run", "load"):
+        from toystar import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'toystar' has no attribute {name!r}")

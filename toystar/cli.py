@@ -8,9 +8,9 @@ import argparse
 import logging
 import sys
 
-from toystar import __version__
 from toystar.analysis.report import density_error_line, energy_line, lambda_line
 from toystar.errors import ToystarError
+from toystar.version import __version__
 
 log = logging.getLogger("toystar")
 
@@ -48,8 +48,8 @@ def _print_summary(summary, outdir):
 
 
 def cmd_run(args):
-    from toystar.run.driver import resume_run, run_scene
-    from toystar.run.progress import ProgressBar
+    from toystar.simulation.driver import resume_run, run_scene
+    from toystar.simulation.progress import ProgressBar
     progress = ProgressBar.for_terminal(quiet=args.quiet)
     if args.resume:
         result = resume_run(args.resume, progress=progress)
@@ -61,7 +61,7 @@ def cmd_run(args):
 
 
 def cmd_scenes(args):
-    from toystar.run.scene import builtin_scenes, load_scene
+    from toystar.simulation.scene import builtin_scenes, load_scene
     for name, path in builtin_scenes().items():
         scene = load_scene(path)
         print(f"{name:18s} {scene.description}")
@@ -72,7 +72,7 @@ def cmd_plot(args):
     from pathlib import Path
 
     from toystar.figures.plots import snapshot_radial_plot
-    from toystar.run.folder import redraw_run_figures
+    from toystar.simulation.folder import redraw_run_figures
     target = Path(args.path)
     if target.is_dir():
         written = redraw_run_figures(target)

@@ -34,7 +34,7 @@ def non_negative(v):
 
 
 def courant_range(v):
-    # beyond 0.5 an adaptive step passes the estimated stability limit (run.timestep.stability_report)
+    # beyond 0.5 an adaptive step passes the estimated stability limit (simulation.timestep.stability_report)
     return None if 0 < v <= 0.5 else f"must be in (0, 0.5], got {v}"
 
 

@@ -50,10 +50,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from toystar import __version__
 from toystar.errors import InputError
 from toystar.io.particles import atomic_write
 from toystar.io.source import source_digest
+from toystar.version import __version__
 
 UNIT_NAMES = ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)",
               "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)")
@@ -198,9 +198,25 @@ class Snapshot:
     data: dict
     params: dict
     restart: dict = field(default_factory=dict)
+    # where the origin of data["Coordinates"] lies in the file's coordinates (centred())
+    centre: tuple = (0.0, 0.0, 0.0)
 
     def __getitem__(self, name):
         return self.data[name]
+
+    def centred(self):
+        """The snapshot with positions relative to the particles' centre of mass (the
+        star's centre, wherever it drifted): for radial profiles of any scene."""
+        x, m = self.data["Coordinates"], self.data["Masses"]
+        com = (m[:, None] * x).sum(axis=0) / m.sum() if m.size else np.zeros(3)
+        data = {**self.data, "Coordinates": x - com}
+        return Snapshot(self.path, self.time, self.step, data, self.params, self.restart,
+                        tuple(float(c) for c in np.asarray(self.centre) + com))
+
+    @property
+    def r(self):
+        """Each particle's distance from the origin of the coordinates (N,)."""
+        return np.sqrt(np.sum(self.data["Coordinates"] ** 2, axis=1))
 
     def __contains__(self, name):
         return name in self.data

@@ -21,7 +21,7 @@ from matplotlib import animation  # noqa: E402
 from toystar.errors import InputError  # noqa: E402
 from toystar.figures.plots import radial_profile  # noqa: E402
 from toystar.physics.polytrope import analytic_density  # noqa: E402
-from toystar.run.folder import RunFolder  # noqa: E402
+from toystar.simulation.folder import RunFolder  # noqa: E402
 
 log = logging.getLogger("toystar")
 

@@ -45,7 +45,7 @@ def scaled_h(n):
 
 
 def _table_1():
-    from toystar.run.scene import table_1
+    from toystar.simulation.scene import table_1
     return table_1()
 
 
@@ -99,7 +99,7 @@ def _pressure_floor(state, steps, repeats=200):
 
 def production(workdir, repeats, reference_steps, t_end=20.0):
     """The production run warm (compute as the run reports it) and the O(N^2) reference."""
-    from toystar.run.driver import run_scene
+    from toystar.simulation.driver import run_scene
     out = Path(workdir) / "production"
     run_scene(_scene(outdir=out, t_end=t_end))  # compiles or loads every kernel
     results = [run_scene(_scene(outdir=out, t_end=t_end)) for _ in range(repeats)]
@@ -133,9 +133,9 @@ def scaling(n, steps):
     import numpy as np
 
     from toystar.neighbours.verlet import count_pairs_within
-    from toystar.run.driver import Run
-    from toystar.run.initial import make_initial_state
-    from toystar.run.scene import dump_toml, parse_scene
+    from toystar.simulation.driver import Run
+    from toystar.simulation.initial import make_initial_state
+    from toystar.simulation.scene import dump_toml, parse_scene
     h = scaled_h(n)
     raw = _scene(n=n, h=h)
     raw["effects"]["pressure"]["skin"] = 0.0
@@ -188,7 +188,7 @@ def _run_process(args, cwd, env):
 def whole_process(workdir, repeats, cold=True):
     """`toystar run params.toml` in a fresh folder: cold (empty numba cache), then warm
     (without `cold`, warm with the numba cache this process uses)."""
-    from toystar.run.scene import dump_toml
+    from toystar.simulation.scene import dump_toml
     folder = Path(workdir) / "process"
     cache = Path(workdir) / "numba-cache"
     folder.mkdir()
@@ -200,7 +200,7 @@ def whole_process(workdir, repeats, cold=True):
     cold = _run_process(cmd, folder, env)[0] if cold else None
     warm = [_run_process(cmd, folder, env)[0] for _ in range(repeats)]
     summary = json.loads((folder / "output" / "summary.json").read_text())
-    imports = [_run_process([sys.executable, "-c", "import toystar.run.driver, toystar.figures.plots"], folder,
+    imports = [_run_process([sys.executable, "-c", "import toystar.simulation.driver, toystar.figures.plots"], folder,
                             env)[0] for _ in range(repeats)]
     bare = [_run_process([sys.executable, "-c", "pass"], folder, env)[0] for _ in range(repeats)]
     return {"cold": cold, "warm": _stats(warm), "compute_seconds_last_warm": summary["compute_seconds"],
@@ -225,7 +225,7 @@ def peak_memory(n, steps):
 
 def long_run(workdir, n=100_000):
     """A full run to t = 20 at N = 1e5 (h scaled), snapshots every 1.0 included."""
-    from toystar.run.driver import run_scene
+    from toystar.simulation.driver import run_scene
     t0 = time.perf_counter()
     summary = run_scene(_scene(n=n, h=scaled_h(n), outdir=Path(workdir) / "long")).summary
     return {"N": n, "wall": time.perf_counter() - t0, "compute_seconds": summary["compute_seconds"],
@@ -236,7 +236,7 @@ def long_run(workdir, n=100_000):
 def scene_cost(workdir, n=100_000, steps=20, repeats=3):
     """Cost follows the scene (issue 4): time per step of the full toy star (pressure,
     gravity, damping) against gravity + damping alone at the same N, best of repeats."""
-    from toystar.run.driver import run_scene
+    from toystar.simulation.driver import run_scene
     h = scaled_h(n)
     scenes = {"full": {"pressure": {"h": h}, "linear_gravity": {}, "damping": {"nu": 0.1}},
               "gravity_damping": {"linear_gravity": {}, "damping": {"nu": 0.1}}}

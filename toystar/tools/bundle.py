@@ -20,13 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
-from toystar import __version__
 from toystar.analysis.report import density_error_line, energy_line, lambda_line
 from toystar.errors import InputError
 from toystar.io.particles import atomic_write, read_particles
 from toystar.io.snapshots import load_snapshot
 from toystar.io.source import digest_on_disk, package_files, project_files
-from toystar.run.folder import RunFolder
+from toystar.simulation.folder import RunFolder
+from toystar.version import __version__
 
 log = logging.getLogger("toystar")
 
@@ -140,7 +140,7 @@ def make_bundle(outdir, path=None, allow_changed_source=False):
     # a figure missing (a run with plot = false; a scene without density has no radial plot,
     # and the redraw draws what the run's files allow)
     if not all((folder.path / name).is_file() for name in ("diagnostics.png", "radial_density.png")):
-        from toystar.run.folder import redraw_run_figures
+        from toystar.simulation.folder import redraw_run_figures
         redraw_run_figures(folder.path)
 
     top = f"toystar-{folder.scene.title}".replace(" ", "_").replace("/", "_")

@@ -11,7 +11,7 @@ runs. Two kinds of run answer two questions:
 - ``[[energy]]``: how well does the integrator follow the dynamics? Table 1's
   star without damping (nu = 0), scored by |E(t_end) - E(0)| / |E(0)|.
 
-Every run is an ordinary toystar run (:func:`toystar.run.driver.run_scene`), made in a
+Every run is an ordinary toystar run (:func:`toystar.simulation.driver.run_scene`), made in a
 process pool; a run the watchdog stops, or whose energy error reaches
 ``[undamped] unstable_error``, is recorded as unstable. The findings (fitted orders,
 cheapest runs, the Pareto front) are computed in :mod:`toystar.analysis.study_findings` and
@@ -37,8 +37,8 @@ from toystar.errors import ConfigError, NumericalError, ToystarError
 from toystar.integrators import INTEGRATORS
 from toystar.io.particles import atomic_write
 from toystar.physics import KERNELS
-from toystar.run.scene import dump_toml, parse_scene, read_toml, table_1
 from toystar.schema import Param, non_negative, one_of, positive, read_table
+from toystar.simulation.scene import dump_toml, parse_scene, read_toml, table_1
 
 log = logging.getLogger("toystar")
 
@@ -346,7 +346,7 @@ def _init_worker(threads):
 
 def _warm_up():
     """Load (or compile) the numba kernels before anything is timed."""
-    from toystar.run.driver import run_scene
+    from toystar.simulation.driver import run_scene
     spec = RunSpec("density", {**TABLE_1, "N": 64, "t_end": 0.02, "eta": 1.0}, [])
     with tempfile.TemporaryDirectory() as tmp:
         run_scene(spec.scene(1), outdir=tmp)
@@ -367,7 +367,7 @@ def execute(spec, outroot, seed, clock, repeats, repeat_below, settled_kinetic, 
     time differs). Returns its row of the results table."""
     import numba
 
-    from toystar.run.driver import run_scene
+    from toystar.simulation.driver import run_scene
     outdir = Path(outroot) / "runs" / spec.name
     v = spec.values
     row = {**{k: v[k] for k in AXES}, "eta": v["eta"], "kind": spec.kind, "name": spec.name,
@@ -456,8 +456,8 @@ def run_study(study, outdir=None, quick=False, jobs=None):
     each with cores/jobs numba threads), then write the tables, findings and figures."""
     from toystar.analysis.study_findings import compute_findings, findings_markdown
     from toystar.figures.study_plots import convergence_plot, energy_plot, pareto_plot
-    from toystar.run.driver import Interrupted
-    from toystar.run.folder import prepare_outdir
+    from toystar.simulation.driver import Interrupted
+    from toystar.simulation.folder import prepare_outdir
 
     specs = sorted(expand(study, quick), key=RunSpec.cost_estimate, reverse=True)
     check_scenes(study, specs)

@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-from toystar import __version__
 from toystar.analysis.diagnostics import density_error, energies, moments
 from toystar.effects import build_effects
 from toystar.effects.system import System
@@ -29,11 +28,12 @@ from toystar.io.diagnostics_file import DiagnosticsFile, read_columns
 from toystar.io.particles import atomic_write, write_particles
 from toystar.io.snapshots import SnapshotWriter, load_snapshot
 from toystar.io.source import source_digest
-from toystar.run.folder import SCENE_COPY, check_outdir, prepare_outdir
-from toystar.run.initial import make_initial_state
-from toystar.run.scene import dump_toml, load_scene, parse_scene, resolve_scene
-from toystar.run.timestep import choose_dt, first_non_finite, warn_if_unstable
+from toystar.simulation.folder import SCENE_COPY, check_outdir, prepare_outdir
+from toystar.simulation.initial import make_initial_state
+from toystar.simulation.scene import dump_toml, load_scene, parse_scene, resolve_scene
+from toystar.simulation.timestep import choose_dt, first_non_finite, warn_if_unstable
 from toystar.state import State
+from toystar.version import __version__
 
 log = logging.getLogger("toystar")
 

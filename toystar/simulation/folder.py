@@ -14,7 +14,7 @@ from toystar.errors import ConfigError, InputError
 from toystar.figures.plots import diagnostics_plot, snapshot_radial_plot
 from toystar.io.diagnostics_file import read_columns
 from toystar.io.snapshots import load_snapshot
-from toystar.run.scene import parse_scene
+from toystar.simulation.scene import parse_scene
 
 
 def check_outdir(outdir):

@@ -1,0 +1,64 @@
+"""The Python API, for notebooks and scripts: ``toystar.run`` and ``toystar.load``.
+
+    import toystar
+    result = toystar.run("params.toml")        # a scene file, a built-in scene's name,
+                                               # a dict of the TOML tables, or a Scene
+    result.summary["density_rms_error"]        # what summary.json holds
+    result.state.x, result.state.fields["density"]
+    snap = toystar.load(result.paths["final"]) # a snapshot, centred on the star
+
+Nothing is printed unless asked (``progress=True`` draws the progress bar on stderr);
+bad input raises the same one-line ``toystar.errors.ToystarError`` the command line
+prints.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from toystar.io.snapshots import load_snapshot
+from toystar.simulation.driver import RunResult, run_scene
+from toystar.simulation.progress import ProgressBar
+from toystar.simulation.scene import Scene
+
+
+@dataclass
+class Result:
+    """A finished run: its final ``state`` (x, v, m, h, fields), its ``summary``
+    (summary.json as a dict), its output folder and the files it wrote (``paths``)."""
+
+    state: object
+    summary: dict
+    outdir: Path
+    paths: dict
+
+    @classmethod
+    def of(cls, result: RunResult):
+        out = Path(result.outdir)
+        named = {"final": "final.hdf5", "final_dat": "final.dat", "summary": "summary.json",
+                 "diagnostics": "diagnostics.csv", "scene": "scene.toml",
+                 "radial_density_plot": "radial_density.png", "diagnostics_plot": "diagnostics.png"}
+        paths = {key: out / name for key, name in named.items() if (out / name).is_file()}
+        paths["snapshots"] = sorted(out.glob("snapshot_*.hdf5"))
+        return cls(result.state, result.summary, out, paths)
+
+
+def run(scene="params.toml", outdir=None, progress=False, plot=None):
+    """Run a scene from its initial conditions and return a :class:`Result`.
+
+    scene: a scene file (``"params.toml"``), a built-in scene's name (``"harmonic"``),
+    a dict of its TOML tables, or a :class:`toystar.simulation.scene.Scene`. outdir: the output
+    folder (default: the scene's ``[output] dir``). progress: draw the progress bar on
+    stderr. plot: draw the figures (default: the scene's ``[output] plot``)."""
+    if isinstance(scene, Scene):
+        scene = scene.raw
+    bar = ProgressBar() if progress else None
+    return Result.of(run_scene(scene, outdir=outdir, progress=bar, plot=plot))
+
+
+def load(path, centred=True):
+    """A snapshot (``snapshot_NNNN.hdf5``, ``final.hdf5``) in numpy: ``snap["Density"]``,
+    ``snap.time``, ``snap.star``, ``snap.lam``; with ``centred`` (the default) its
+    positions are relative to the particles' centre of mass (``snap.centre`` says where
+    that lies in the file), and ``snap.r`` is each particle's radius."""
+    snap = load_snapshot(path)
+    return snap.centred() if centred else snap
