@@ -75,12 +75,14 @@ def in_process(before, repeats=5, snapshot_interval=1.0):
     import importlib
     runners = {}
     for label, package in (("before", "toystar_before"), ("now", "toystar")):
-        for module in (f"{package}.run.driver", f"{package}.driver"):
+        for module in (f"{package}.simulation.driver", f"{package}.driver"):
             try:
                 runners[label] = importlib.import_module(module).run_scene
                 break
             except ImportError:
                 continue
+    if len(runners) != 2:
+        raise SystemExit(f"could not import the driver of both checkouts (found {sorted(runners)})")
 
     def scene():
         return {"title": "toystar", "star": {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0},

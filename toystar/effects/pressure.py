@@ -89,7 +89,9 @@ class Pressure(Effect):
         t1 = perf_counter()
         loops.density_pass(P, nl, None)
         t2 = perf_counter()
-        loops.pressure_force_pass(P, nl, self._a_sorted)
+        # one H for all (fixed h): the term that need not read H_j (the same terms)
+        force = loops.pressure_force_equal_h_pass if nl.equal_h else loops.pressure_force_pass
+        force(P, nl, self._a_sorted)
         loops.scatter_sorted(nl.perm, P, self._a_sorted, self.rho, self.p, self.c, a)
         t3 = perf_counter()
         self.seconds["neighbour lists"] += t1 - t0

@@ -391,6 +391,7 @@ class VerletList:
         self.totals = None  # entries per build chunk, the room the next build gives them
         self.entries = 0  # entries of the list (each pair twice, once in each particle's row)
         self.X = self.Y = self.Z = self.m = self.inv_h = None
+        self.equal_h = False
         self.builds = 0
 
     def build(self, x_ref, h_ref, step=0):
@@ -408,6 +409,8 @@ class VerletList:
          self.Z) = build_verlet_list(self.x_ref, radius, self.totals, self.index)
         self.inv_h = np.full(self.h_ref.shape[0], 1.0 / h_max) if h_min == h_max else 1.0 / self.h_ref[self.perm]
         self.h_max = h_max
+        # every particle has the same H, and keeps it while the list lives
+        self.equal_h = h_min == h_max and self.fixed_h
         self.entries = int(self.totals.sum())
         self.built_at = step
         self.m = None

@@ -51,3 +51,14 @@ def pressure_term(i, j, dx, dy, dz, r, P):
     inv_h = 0.5 * (P.inv_h[i] + P.inv_h[j])
     f = -P.m[j] * (P.pressure_factor[i] + P.pressure_factor[j]) * kernel_gradient(r, inv_h, P.kernel) / max(r, R_TINY)
     return f * dx, f * dy, f * dz
+
+
+@njit(fastmath=SIMD_FASTMATH, cache=True, inline="always")
+def pressure_term_equal_h(i, j, dx, dy, dz, r, P):
+    """Eq. (2) when every particle has the same support H (fixed h): pressure_term with
+    H_ij = H_i, which is what the pair's mean gives then, bit for bit
+    (0.5 (a + a) = a), without reading H_j (the loop's sums may still differ from
+    pressure_term's at round-off: the two loops vectorise differently)."""
+    f = -P.m[j] * (P.pressure_factor[i] + P.pressure_factor[j]) * kernel_gradient(r, P.inv_h[i], P.kernel) \
+        / max(r, R_TINY)
+    return f * dx, f * dy, f * dz
