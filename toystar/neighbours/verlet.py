@@ -399,18 +399,22 @@ class VerletList:
         radii h_ref; X, Y, Z and inv_h are then theirs in cell order, and the masses are
         sorted at the next update."""
         self.x_ref = np.array(x_ref, dtype=np.float64)
-        self.h_ref = np.array(h_ref, dtype=np.float64)
-        h_min, h_max = (float(self.h_ref.min()), float(self.h_ref.max())) if self.h_ref.size else (1.0, 1.0)
+        kept = self.fixed_h and self.h_ref is not None and self.h_ref.shape[0] == self.x_ref.shape[0]
+        if not kept:  # with fixed_h the radii of the first build serve every later one
+            self.h_ref = np.array(h_ref, dtype=np.float64)
+            self._h_min, self.h_max = ((float(self.h_ref.min()), float(self.h_ref.max()))
+                                       if self.h_ref.size else (1.0, 1.0))
+        equal = self._h_min == self.h_max
         if self.skin is None:
-            self.skin = self.skin_fraction * h_max
+            self.skin = self.skin_fraction * self.h_max
         # one radius for all when every H is equal (fixed h): the build reads no radii
-        radius = h_max + self.skin if h_min == h_max else self.h_ref + self.skin
+        radius = self.h_max + self.skin if equal else self.h_ref + self.skin
         (self.perm, self.start, self.end, self.index, self.totals, self.X, self.Y,
          self.Z) = build_verlet_list(self.x_ref, radius, self.totals, self.index)
-        self.inv_h = np.full(self.h_ref.shape[0], 1.0 / h_max) if h_min == h_max else 1.0 / self.h_ref[self.perm]
-        self.h_max = h_max
+        if not (kept and equal):  # equal radii: 1/H in cell order is 1/H in any order
+            self.inv_h = np.full(self.h_ref.shape[0], 1.0 / self.h_max) if equal else 1.0 / self.h_ref[self.perm]
         # every particle has the same H, and keeps it while the list lives
-        self.equal_h = h_min == h_max and self.fixed_h
+        self.equal_h = equal and self.fixed_h
         self.entries = int(self.totals.sum())
         self.built_at = step
         self.m = None
