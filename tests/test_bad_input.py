@@ -112,6 +112,31 @@ def test_unknown_section_and_effect(project, capsys):
     fails_cleanly(project, capsys, ["run", "s.toml"], "unknown effect 'presure' (did you mean 'pressure'?)")
 
 
+@pytest.mark.parametrize("line, expected", [
+    ('title = "a\\u0000b"', "title must not contain control characters"),
+    ('description = "bell \\u0007"', "description must not contain control characters"),
+])
+def test_control_characters_in_the_title(project, capsys, line, expected):
+    """A NUL reaches a string through a TOML escape; it would end in an HDF5 traceback."""
+    (project / "s.toml").write_text(line + "\n" + scene_text())
+    fails_cleanly(project, capsys, ["run", "s.toml"], "s.toml: ", expected)
+
+
+def test_control_characters_in_a_path(project, capsys):
+    (project / "s.toml").write_text(scene_text(output='dir = "out\\u0000x"'))
+    fails_cleanly(project, capsys, ["run", "s.toml"], "[output] dir must be a string without control characters")
+
+
+def test_animate_with_a_negative_frame_rate_is_refused(project, capsys):
+    """--fps -5 was an OverflowError traceback inside the GIF writer; argparse refuses it."""
+    assert main(["run", "s.toml", "-q"]) == 0
+    with pytest.raises(SystemExit) as exit_:
+        main(["animate", "out", "--fps", "-5"])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and "argument --fps: must be at least 1, got -5" in err
+    assert "Traceback" not in err and not (project / "out" / "animation.gif").exists()
+
+
 def test_invalid_toml(project, capsys):
     (project / "s.toml").write_text("[time\nt_end = 1\n")
     fails_cleanly(project, capsys, ["run", "s.toml"], "s.toml: invalid TOML", "line 1")

@@ -157,7 +157,7 @@ def build_parser():
     p.add_argument("outdir", metavar="OUTDIR", help="the run's output folder")
     p.add_argument("-o", "--output", help="movie file to write, .gif or .mp4 (default: "
                    "OUTDIR/animation.gif, and OUTDIR/animation.mp4 with ffmpeg)")
-    p.add_argument("--fps", type=int, help="frames (snapshots) per second (default: about 8 s of movie)")
+    p.add_argument("--fps", type=_positive_int, help="frames (snapshots) per second (default: about 8 s of movie)")
     p = add("bundle", "zip a run for the email submission: source, parameters, results, plots, summary",
             cmd_bundle)
     p.add_argument("outdir", metavar="OUTDIR", help="the run's output folder")

@@ -38,6 +38,13 @@ def courant_range(v):
     return None if 0 < v <= 0.5 else f"must be in (0, 0.5], got {v}"
 
 
+def has_control_characters(text, allowed="\t\n"):
+    """Whether text holds a control character (a NUL from a TOML "\\u0000" escape, ESC,
+    ...) other than those allowed: no file name, HDF5 attribute or terminal line
+    should carry one."""
+    return any((ord(ch) < 32 or ord(ch) == 127) and ch not in allowed for ch in text)
+
+
 def did_you_mean(word, valid):
     """' (did you mean 'x'?)' for the closest valid name, or '' when none is close."""
     close = difflib.get_close_matches(word, list(valid), n=1, cutoff=0.5)
@@ -63,6 +70,8 @@ def _convert(kind, value):
         if k == "int" and isinstance(value, int) and not isinstance(value, bool):
             return value
         if k in ("str", "path") and isinstance(value, str):
+            if has_control_characters(value):
+                raise TypeError("a string without control characters (NUL, ESC, ...)")
             return value
         if k == "bool" and isinstance(value, bool):
             return value

@@ -16,6 +16,7 @@ from toystar.schema import (
     Param,
     courant_range,
     did_you_mean,
+    has_control_characters,
     non_negative,
     one_of,
     positive,
@@ -149,6 +150,9 @@ def parse_scene(raw, source="<scene>"):
     for key in ("title", "description"):
         if key in raw and not isinstance(raw[key], str):
             raise ConfigError(f"{source}: {key} must be a string")
+        if key in raw and has_control_characters(raw[key]):
+            raise ConfigError(f"{source}: {key} must not contain control characters (NUL, ESC, ...), "
+                              f"got {raw[key]!r}")
     star = read_table(raw.get("star", {}), STAR, "[star]", source)
     initial_raw = dict(raw.get("initial", {}))
     if not isinstance(initial_raw, dict):
