@@ -137,6 +137,28 @@ def test_animate_with_a_negative_frame_rate_is_refused(project, capsys):
     assert "Traceback" not in err and not (project / "out" / "animation.gif").exists()
 
 
+@pytest.mark.parametrize("changes, expected", [
+    ({"star": "R = 1e-300"}, 'lambda = "auto": the polytrope formula gives inf for [star]'),
+    ({"star": "n = 1e300"}, 'lambda = "auto": the polytrope formula gives inf for [star]'),
+    ({"time": "dt = 1e-300"}, "[time] dt = 1e-300 with t_end = 0.05 means 5e+298 steps; more than 1e+09"),
+    ({"output": 'dir = "out"\nsnapshot_interval = 1e-9'}, "means 5e+07 snapshots; more than 1e+05"),
+    ({"output": 'dir = "out"\nsnapshot_interval = 0.001'}, "snapshot_interval = 0.001 is shorter than [time] dt = 0.01"),
+])
+def test_values_in_range_that_would_overflow_or_never_end(project, capsys, changes, expected):
+    """Each passes its own range check, then overflowed (a ZeroDivisionError or
+    OverflowError traceback), or asked for more steps or files than any run can use
+    (a tiny snapshot interval silently shrank dt)."""
+    (project / "s.toml").write_text(scene_text(**changes))
+    fails_cleanly(project, capsys, ["run", "s.toml"], "s.toml: ", expected)
+
+
+def test_more_particles_than_memory(in_tmp, capsys):
+    """N = 1e14 was a numpy MemoryError traceback while drawing the ball."""
+    (in_tmp / "s.toml").write_text('[initial]\nN = 100000000000000\n[output]\ndir = "out"\n[effects.pressure]\n')
+    fails_cleanly(in_tmp, capsys, ["run", "s.toml"], "s.toml: [initial] N = 100000000000000 needs about",
+                  "more than this machine's")
+
+
 def test_invalid_toml(project, capsys):
     (project / "s.toml").write_text("[time\nt_end = 1\n")
     fails_cleanly(project, capsys, ["run", "s.toml"], "s.toml: invalid TOML", "line 1")

@@ -21,7 +21,7 @@ import numpy as np
 from toystar.analysis.diagnostics import density_error, energies, moments
 from toystar.effects import build_effects
 from toystar.effects.system import System
-from toystar.errors import InputError, NumericalError, ToystarError
+from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
 from toystar.integrators import integrator
 from toystar.io.diagnostics_file import NAME as DIAGNOSTICS
 from toystar.io.diagnostics_file import DiagnosticsFile, read_columns
@@ -29,7 +29,7 @@ from toystar.io.particles import atomic_write, write_particles
 from toystar.io.snapshots import SnapshotWriter, load_snapshot
 from toystar.io.source import source_digest
 from toystar.simulation.folder import SCENE_COPY, check_outdir, prepare_outdir
-from toystar.simulation.initial import make_initial_state
+from toystar.simulation.initial import check_counts, make_initial_state
 from toystar.simulation.scene import dump_toml, load_scene, parse_scene, resolve_scene
 from toystar.simulation.timestep import choose_dt, first_non_finite, warn_if_unstable
 from toystar.state import State
@@ -69,7 +69,10 @@ class Run:
         self.scene = scene
         self.scene_text = scene_text
         self.outdir = Path(outdir)
-        self.effects = build_effects(scene.effects, scene.star)
+        try:
+            self.effects = build_effects(scene.effects, scene.star)
+        except ConfigError as exc:  # a parameter the effect itself found out of range
+            raise ConfigError(f"{scene.source}: {exc}") from None
         self.system = System(self.effects)
         self.integrator = integrator(scene.time["integrator"])
         self.progress = progress
@@ -222,6 +225,7 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None):
         text = resolve_scene(scene_ref).read_text()
     outdir = Path(outdir or scene.output["dir"])
     check_outdir(outdir)
+    check_counts(scene)
     state = make_initial_state(scene)
     run = Run(scene, text, outdir, progress)
     # everything that can fail on the input comes before the first byte of output

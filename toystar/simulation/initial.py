@@ -3,15 +3,57 @@ mk_ini logic if it does not exist) or generated bodies."""
 
 import logging
 import math
+import os
 from pathlib import Path
 
 import numpy as np
 
+from toystar.errors import ConfigError
 from toystar.io.particles import read_particles, write_particles
 from toystar.physics.polytrope import sample_ball
 from toystar.state import State
 
 log = logging.getLogger("toystar")
+
+
+# what a particle costs at most, in memory (the bench measures 0.7-0.8 KiB at N = 1e6)
+BYTES_PER_PARTICLE = 1024
+# the most steps and snapshots a scene may ask for: beyond these a run would not end
+# in any useful time, or would fill the disk (20,000 snapshots of N = 1000: 1.4 GB)
+MOST_STEPS = 10 ** 9
+MOST_SNAPSHOTS = 10 ** 5
+
+
+def physical_memory():
+    """Bytes of memory this machine has (None where the system does not say)."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_counts(scene):
+    """Refuse, before anything is allocated or written, a scene whose particles would not
+    fit in memory or whose fixed time step or snapshot interval implies more steps or
+    snapshots than any run can use (MOST_STEPS, MOST_SNAPSHOTS); a snapshot interval
+    shorter than a fixed dt (the run would shrink dt to land on it) is refused too."""
+    source = scene.source
+    n = scene.initial["N"] if scene.initial["file"] is not None else sum(b.N for b in scene.bodies)
+    memory = physical_memory()
+    if memory is not None and n * BYTES_PER_PARTICLE > memory:
+        where = "[[initial.bodies]] N (summed)" if "bodies" in scene.raw.get("initial", {}) else "[initial] N"
+        raise ConfigError(f"{source}: {where} = {n} needs about {n * BYTES_PER_PARTICLE / 2 ** 30:.3g} GiB, "
+                          f"more than this machine's {memory / 2 ** 30:.3g} GiB")
+    t_end, dt, interval = scene.time["t_end"], scene.time["dt"], scene.output["snapshot_interval"]
+    if dt != "auto" and t_end / dt > MOST_STEPS:
+        raise ConfigError(f"{source}: [time] dt = {dt:g} with t_end = {t_end:g} means {t_end / dt:.3g} steps; "
+                          f"more than {MOST_STEPS:.0e} are refused")
+    if interval > 0 and t_end / interval > MOST_SNAPSHOTS:
+        raise ConfigError(f"{source}: [output] snapshot_interval = {interval:g} with t_end = {t_end:g} means "
+                          f"{t_end / interval:.3g} snapshots; more than {MOST_SNAPSHOTS:.0e} are refused")
+    if interval > 0 and dt != "auto" and interval < dt:
+        raise ConfigError(f"{source}: [output] snapshot_interval = {interval:g} is shorter than [time] dt = {dt:g} "
+                          f"(a snapshot every step: snapshot_interval = dt)")
 
 
 def make_initial_state(scene):
