@@ -142,7 +142,8 @@ def test_animate_with_a_negative_frame_rate_is_refused(project, capsys):
     ({"star": "n = 1e300"}, 'lambda = "auto": the polytrope formula gives inf for [star]'),
     ({"time": "dt = 1e-300"}, "[time] dt = 1e-300 with t_end = 0.05 means 5e+298 steps; more than 1e+09"),
     ({"output": 'dir = "out"\nsnapshot_interval = 1e-9'}, "means 5e+07 snapshots; more than 1e+05"),
-    ({"output": 'dir = "out"\nsnapshot_interval = 0.001'}, "snapshot_interval = 0.001 is shorter than [time] dt = 0.01"),
+    ({"output": 'dir = "out"\nsnapshot_interval = 0.001'},
+     "snapshot_interval = 0.001 is shorter than [time] dt = 0.01"),
 ])
 def test_values_in_range_that_would_overflow_or_never_end(project, capsys, changes, expected):
     """Each passes its own range check, then overflowed (a ZeroDivisionError or
