@@ -160,6 +160,17 @@ def test_more_particles_than_memory(in_tmp, capsys):
                   "more than this machine's")
 
 
+@pytest.mark.parametrize("command", [["plot", "out"], ["animate", "out"],
+                                     ["bundle", "out", "--allow-changed-source"]])
+def test_a_run_folder_whose_scene_copy_is_not_text(project, capsys, command):
+    """A byte that is not UTF-8 in out/scene.toml was a UnicodeDecodeError traceback in
+    the tools that read a run folder back."""
+    assert main(["run", "s.toml", "-q"]) == 0
+    with open(project / "out" / "scene.toml", "ab") as f:
+        f.write(b"\xff\xfe")
+    fails_cleanly(project, capsys, command, "out/scene.toml: cannot read the scene copy")
+
+
 def test_invalid_toml(project, capsys):
     (project / "s.toml").write_text("[time\nt_end = 1\n")
     fails_cleanly(project, capsys, ["run", "s.toml"], "s.toml: invalid TOML", "line 1")

@@ -52,10 +52,14 @@ class RunFolder:
         self.scene_path = self.path / SCENE_COPY
         if not self.scene_path.is_file():
             raise InputError(f"{self.path}: no {SCENE_COPY} here; not a toystar output folder")
+        _ = self.scene  # a scene copy that cannot be read or parsed fails here, before any tool writes
 
     @cached_property
     def scene_text(self):
-        return self.scene_path.read_text()
+        try:
+            return self.scene_path.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError(f"{self.scene_path}: cannot read the scene copy ({exc})") from None
 
     @cached_property
     def scene(self):
