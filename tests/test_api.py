@@ -10,7 +10,7 @@ from scenes import ROOT_PARAMS, scene
 
 import toystar
 from toystar.errors import ConfigError
-from toystar.simulation.scene import load_scene
+from toystar.simulation.scene import dump_toml, load_scene
 
 README = ROOT_PARAMS.parent / "README.md"
 
@@ -42,7 +42,7 @@ def test_run_takes_a_dict_a_scene_object_and_a_built_in_name(in_tmp):
     """One physics, three ways to name it: the same final state."""
     raw = scene(initial={"N": 200}, time={"t_end": 0.3}, output={"snapshot_interval": 0.0})
     by_dict = toystar.run(raw, outdir="a")
-    (in_tmp / "s.toml").write_text(__import__("toystar.simulation.scene", fromlist=["dump_toml"]).dump_toml(raw))
+    (in_tmp / "s.toml").write_text(dump_toml(raw))
     by_scene = toystar.run(load_scene(in_tmp / "s.toml"), outdir="b")
     assert np.array_equal(by_dict.state.x, by_scene.state.x)
     harmonic = toystar.run("harmonic", outdir="c")

@@ -2,6 +2,7 @@
 final state bit for bit, and bit-identical outputs run after run (issue 6)."""
 
 import json
+import os
 import shutil
 import signal
 import subprocess
@@ -123,7 +124,7 @@ def test_a_run_that_compiles_equals_a_run_from_the_cache(tmp_path):
     N = 1000: the SPH sums run in parallel there, serially below."""
     (tmp_path / "s.toml").write_text(SCENE.format(dt=0.01).replace("t_end = 5.0", "t_end = 0.5")
                                      .replace("N = 300", "N = 1000"))
-    env = dict(__import__("os").environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     for out in ("cold", "warm"):
         subprocess.run([sys.executable, "-m", "toystar", "run", "-q", "s.toml", "-o", out], cwd=tmp_path,
                        env=env, check=True)

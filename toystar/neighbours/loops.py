@@ -41,7 +41,7 @@ from numba import njit, prange
 from toystar.parallel import PARALLEL_MIN_PARTICLES, PARALLEL_SUMS_MIN_PARTICLES
 from toystar.physics import SIMD_FASTMATH
 from toystar.physics.particles import Particles
-from toystar.physics.sph import density_term, equation_of_state, pressure_term, pressure_term_equal_h
+from toystar.physics.sph import density_term, pressure_from_density, pressure_term, pressure_term_equal_h
 
 _CHUNK = 512  # particles a parallel task sums
 
@@ -262,7 +262,7 @@ def scatter_sorted(perm, P, a_s, rho, p, c, a):
 # -- the registered loops: a new pair term is its function in toystar/physics and a
 # line here (or one more term of an existing loop) -----------------------------------
 
-density_pass = PairLoop("density", density_term, finish=equation_of_state)  # eq. (1) and the EOS
+density_pass = PairLoop("density", density_term, finish=pressure_from_density)  # eq. (1) and the EOS
 pressure_force_pass = PairLoop("pressure_force", pressure_term)  # eq. (2)
 # eq. (2) for lists whose particles share one support radius (VerletList.equal_h)
 pressure_force_equal_h_pass = PairLoop("pressure_force_equal_h", pressure_term_equal_h)

@@ -30,7 +30,7 @@ def density_term(i, j, dx, dy, dz, r, P):
 
 
 @njit(fastmath=SIMD_FASTMATH, cache=True, inline="always")
-def equation_of_state(i, rho, P):
+def pressure_from_density(i, rho, P):
     """After eq. (1): p_i = K rho_i^gamma, c_i = sqrt(gamma p_i / rho_i), and the
     factor p_i / rho_i^2 of eq. (2)."""
     p, c = polytrope(rho, P.K, P.gamma)

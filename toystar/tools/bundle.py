@@ -92,8 +92,9 @@ def summary_text(folder, summary, files, initial_note, source_note, has_pyprojec
     for name, values in scene.effects.items():
         body = ", ".join(f"{k} = {_fmt(v)}" for k, v in values.items())
         lines.append(f"  effect {name}: {body or 'no parameters'}")
-    if lambda_line(summary) is not None:
-        lines.append(f"  {lambda_line(summary)}")
+    lam = lambda_line(summary)
+    if lam is not None:
+        lines.append(f"  {lam}")
     lines += ["", f"Result at t = {summary['t']:g} after {summary['steps']} steps",
               (f"  wall time: {summary['compute_seconds']:.3f} s for the time loop "
                f"({summary.get('steps_this_run', summary['steps'])} steps, N = {summary['N']})")]
