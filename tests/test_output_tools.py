@@ -20,6 +20,7 @@ from toystar.io.diagnostics_file import read_columns as read_diagnostics
 from toystar.io.snapshots import load_snapshot, load_with_yt
 from toystar.io.source import package_files
 from toystar.physics.kernels import CUBIC_SPLINE, kernel_w
+from toystar.physics.polytrope import ToyStarProfile
 from toystar.simulation.driver import run_scene
 from toystar.simulation.folder import redraw_run_figures
 from toystar.tools.bundle import make_bundle
@@ -127,7 +128,7 @@ def test_plot_from_the_final_snapshot_redraws_the_runs_figure_exactly(run, tmp_p
     snapshot_radial_plot(out / "snapshot_0001.hdf5", tmp_path / "early.png")
     assert (tmp_path / "early.png").read_bytes() != (out / "radial_density.png").read_bytes()
     final = load_snapshot(out / "final.hdf5")
-    rms, _ = density_error(final["Coordinates"], final["Density"], final.star, final.lam,
+    rms, _ = density_error(final["Coordinates"], final["Masses"], final["Density"], final.profile,
                            0.8 * final.star["R"])
     assert rms == pytest.approx(result.summary["density_rms_error"], rel=1e-12)
 
@@ -188,7 +189,7 @@ def test_gif_shows_the_snapshots_in_time_order(run):
     assert durations == [250] * (len(snaps) - 1) + [250 * 5]  # ... at 4 fps, the last held 1 s
     frames = [frames[0], frames[-1]]
     folder = RunFolder(out)
-    movie = Movie(snaps, folder.scene.star, folder.lam, folder.scene.title, dpi=80)
+    movie = Movie(snaps, folder.scene.star, folder.profile, folder.scene.title, dpi=80)
     first, last = _render(movie, 0), _render(movie, len(snaps) - 1)
     assert first.shape == frames[0].shape
     assert np.abs(frames[0] - first).mean() < 0.3 * np.abs(frames[0] - last).mean()
@@ -241,8 +242,9 @@ def test_bundle_holds_the_source_that_ran_and_states_its_results(run, tmp_path):
         assert _zip_text(zf, "/ics.dat") == (root / "ics.dat").read_bytes()
         final = h5py.File(io.BytesIO(_zip_text(zf, "/final.hdf5")), "r")
         x, rho = final["PartType0/Coordinates"][()], final["PartType0/Density"][()]
+        m = final["PartType0/Masses"][()]
         star = {k: float(final["Parameters"].attrs[f"resolved/star/{k}"]) for k in "RMKn"}
-        rms, _ = density_error(x, rho, star, summary["lambda"], 0.8 * star["R"])
+        rms, _ = density_error(x, m, rho, ToyStarProfile(star, summary["lambda"]), 0.8 * star["R"])
         assert rms == pytest.approx(summary["density_rms_error"], rel=1e-12)
         for name in ("scene.toml", "final.dat", "radial_density.png", "diagnostics.png",
                      "diagnostics.csv", "summary.json"):

@@ -10,11 +10,11 @@ from scenes import ROOT_PARAMS
 
 from toystar.analysis.diagnostics import density_error
 from toystar.io.snapshots import load_snapshot
-from toystar.physics.polytrope import linear_gravity_constant
+from toystar.physics.polytrope import ToyStarProfile, linear_gravity_constant
 from toystar.simulation.driver import run_scene
 from toystar.simulation.scene import builtin_scenes, dump_toml, load_scene
 
-SCENES = ["collision", "damped-harmonic", "free-expansion", "harmonic", "polytrope-n1.5",
+SCENES = ["collision", "damped-harmonic", "free-expansion", "harmonic", "lane-emden", "polytrope-n1.5",
           "toystar", "undamped"]
 LAM = linear_gravity_constant(2.0, 0.75, 0.1, 1.0)
 
@@ -35,7 +35,7 @@ def test_scenes_are_listed_with_a_line_each():
 
 @pytest.mark.parametrize("bad, message", [
     ("[effects.presure]\nh = 0.2\n",
-     "unknown effect 'presure' (did you mean 'pressure'?) (valid: pressure, linear_gravity, damping)"),
+     "unknown effect 'presure' (did you mean 'pressure'?) (valid: pressure, linear_gravity, self_gravity, damping)"),
     ("[effects.damping]\nmu = 0.1\n", "[effects.damping] unknown key 'mu'"),
     ("[effects.pressure]\nkernel = \"gauss\"\n", "[effects.pressure] kernel must be one of"),
 ])
@@ -174,9 +174,8 @@ def test_collision_conserves_mass_and_momentum_and_merges_onto_the_analytic_star
     state = result.state
     assert state.m.sum() == pytest.approx(2.0, rel=1e-15)
     assert np.all(np.abs([d["p_x"], d["p_y"], d["p_z"]]) < 1e-12)
-    scene = load_scene("collision")
     mid = load_snapshot(in_tmp / "out" / "snapshot_0008.hdf5")
-    err_mid, _ = density_error(mid["Coordinates"], mid["Density"], scene.star, LAM, 0.6)
+    err_mid, _ = density_error(mid["Coordinates"], mid["Masses"], mid["Density"], mid.profile, 0.6)
     assert result.summary["density_rms_error"] < 0.04 < err_mid
     assert result.summary["outer_radius"] < 0.8
 
@@ -192,8 +191,8 @@ def test_polytrope_n15_relaxes_onto_its_own_profile(in_tmp):
     assert result.summary["density_rms_error"] < 0.065
     # the error against the n = 1 profile is far larger: it really is its own profile
     scene = load_scene("polytrope-n1.5")
-    wrong, _ = density_error(result.state.x, result.state.fields["density"],
-                             dict(scene.star, n=1.0), LAM, 0.6)
+    wrong, _ = density_error(result.state.x, result.state.m, result.state.fields["density"],
+                             ToyStarProfile(dict(scene.star, n=1.0), LAM), 0.6)
     assert wrong > 2 * result.summary["density_rms_error"]
 
 

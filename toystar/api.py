@@ -57,8 +57,8 @@ def run(scene="params.toml", outdir=None, progress=False, plot=None):
 
 def load(path, centred=True):
     """A snapshot (``snapshot_NNNN.hdf5``, ``final.hdf5``) in numpy: ``snap["Density"]``,
-    ``snap.time``, ``snap.star``, ``snap.lam``; with ``centred`` (the default) its
-    positions are relative to the particles' centre of mass (``snap.centre`` says where
-    that lies in the file), and ``snap.r`` is each particle's radius."""
+    ``snap.time``, ``snap.star``, ``snap.lam``, ``snap.profile`` (the analytic equilibrium);
+    with ``centred`` (the default) its positions are relative to the particles' centre of
+    mass (``snap.centre`` says where that lies in the file), and ``snap.r`` is each particle's radius."""
     snap = load_snapshot(path)
     return snap.centred() if centred else snap

@@ -1,11 +1,10 @@
 """Diagnostics of a state: energies (DESIGN.md section 1), centre of mass, momentum,
-radii, and the density error against the analytic polytrope."""
+radii, and the density error against an analytic equilibrium."""
 
 import numpy as np
 from numba import njit, prange
 
 from toystar.parallel import PARALLEL_MIN_PARTICLES
-from toystar.physics.polytrope import analytic_density
 
 # in parallel (from PARALLEL_MIN_PARTICLES on) the sums run over fixed chunks of
 # particles whose partial sums are added in chunk order: the same figures on any
@@ -103,18 +102,19 @@ def moments(state, with_kinetic=False):
     return com, momentum, float(outer)
 
 
-def density_residuals(x, rho, star, lam, r_max):
-    """(rho_i - rho_analytic(r_i)) / rho_analytic(0) of the particles with r_i < r_max
-    (r from the origin, the centre of the linear gravity)."""
-    r = np.sqrt(np.sum(x ** 2, axis=1))
+def density_residuals(x, m, rho, profile, r_max):
+    """(rho_i - rho_analytic(r_i)) / rho_analytic(0) of the particles with r_i < r_max,
+    against an equilibrium `profile` (physics.polytrope: the toy star's, the Lane-Emden
+    star's), r from the profile's centre (the origin of a linear gravity, the centre of
+    mass of a self-gravitating star)."""
+    r = np.sqrt(np.sum((x - profile.centre(x, m)) ** 2, axis=1))
     inside = r < r_max
-    args = (star["M"], star["R"], star["K"], star["n"], lam)
-    return (rho[inside] - analytic_density(r[inside], *args)) / float(analytic_density(0.0, *args))
+    return (rho[inside] - profile.density(r[inside])) / profile.central_density
 
 
-def density_error(x, rho, star, lam, r_max):
+def density_error(x, m, rho, profile, r_max):
     """rms and max of |density_residuals| (NaN where no particle is inside r_max)."""
-    err = density_residuals(x, rho, star, lam, r_max)
+    err = density_residuals(x, m, rho, profile, r_max)
     if err.size == 0:
         return float("nan"), float("nan")
     return float(np.sqrt(np.mean(err ** 2))), float(np.max(np.abs(err)))

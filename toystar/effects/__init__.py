@@ -10,8 +10,9 @@ the integrators and the driver never name effects.
 from toystar.effects.damping import Damping
 from toystar.effects.linear_gravity import LinearGravity
 from toystar.effects.pressure import Pressure
+from toystar.effects.self_gravity import SelfGravity
 
-REGISTRY = {cls.name: cls for cls in (Pressure, LinearGravity, Damping)}
+REGISTRY = {cls.name: cls for cls in (Pressure, LinearGravity, SelfGravity, Damping)}
 
 
 def build_effects(effects_config, star):

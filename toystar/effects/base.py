@@ -14,6 +14,25 @@ An effect module imports its compiled parts only when the effect is built, so re
 and checking a scene never imports numba.
 """
 
+from toystar.errors import ConfigError
+
+
+def constant_for_star(where, key, formula, star, hint=""):
+    """The constant formula(M, R, K, n) of [star] that a parameter = "auto" stands for
+    (lambda of the linear gravity, G of self-gravity), or a ConfigError naming `where`
+    and `key` when it overflows, divides by zero or is not a positive number."""
+    import math
+
+    try:
+        value = formula(star["M"], star["R"], star["K"], star["n"])
+    except (ArithmeticError, ValueError):
+        value = math.inf
+    if not 0.0 < value < math.inf:
+        raise ConfigError(f'[effects.{where}] {key} = "auto": the polytrope formula gives {value:g} for [star] '
+                          f"M = {star['M']:g}, R = {star['R']:g}, K = {star['K']:g}, n = {star['n']:g}"
+                          f"{hint}; choose [star] values in range or give {key}")
+    return value
+
 
 class Effect:
     """Base: no acceleration, no drag, no energy, no time scale, nothing in the outputs."""
@@ -29,6 +48,12 @@ class Effect:
 
     def __init__(self, values, star):
         self.values = values
+
+    @staticmethod
+    def requires(values):
+        """{effect name: why} of the other effects these checked values need in the scene
+        (self-gravity's softening = "auto" takes the pressure effect's h)."""
+        return {}
 
     def prepare(self, state):
         """Set up what the effect keeps in the state before the first step (the

@@ -1,12 +1,10 @@
 """Linear gravity a = -lambda x toward the origin."""
 
-import math
 from math import sqrt
 
 import numpy as np
 
-from toystar.effects.base import Effect
-from toystar.errors import ConfigError
+from toystar.effects.base import Effect, constant_for_star
 from toystar.physics.polytrope import linear_gravity_constant
 from toystar.schema import Param, positive
 
@@ -28,16 +26,7 @@ class LinearGravity(Effect):
     def __init__(self, values, star):
         super().__init__(values, star)
         lam = values["lambda"]
-        if lam == "auto":
-            try:
-                lam = linear_gravity_constant(star["M"], star["R"], star["K"], star["n"])
-            except (ArithmeticError, ValueError):
-                lam = math.inf
-            if not 0.0 < lam < math.inf:
-                raise ConfigError(f"[effects.linear_gravity] lambda = \"auto\": the polytrope formula gives "
-                                  f"{lam:g} for [star] M = {star['M']:g}, R = {star['R']:g}, K = {star['K']:g}, "
-                                  f"n = {star['n']:g}; choose [star] values in range or give lambda")
-        self.lam = lam
+        self.lam = constant_for_star(self.name, "lambda", linear_gravity_constant, star) if lam == "auto" else lam
         from toystar.physics.external import add_linear_force  # compiled: only when a scene has gravity
 
         self._add_linear_force = add_linear_force

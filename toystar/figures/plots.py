@@ -11,7 +11,6 @@ from matplotlib.ticker import LogFormatter
 from toystar.analysis.diagnostics import density_error
 from toystar.errors import InputError
 from toystar.io.particles import atomic_write
-from toystar.physics.polytrope import analytic_density
 
 # labels in plain Unicode, not mathtext: building matplotlib's mathtext parser costs
 # more than drawing the figure
@@ -29,27 +28,28 @@ def radial_profile(r, rho, r_max, bins=30):
     return np.array(centres), np.array(means)
 
 
-def radial_density_plot(path, x, rho, star, lam, time, title="toy star", error=None):
+def radial_density_plot(path, x, m, rho, star, profile, time, title="toy star", error=None):
     """Each particle's density against its radius on [0, 2R], the binned mean
-    profile, and the analytic equilibrium rho(r) = [lambda/(2K(1+n)) (R^2 - r^2)]^n."""
-    R = star["R"]
-    r = np.sqrt(np.sum(x ** 2, axis=1))
+    profile, and the analytic equilibrium `profile` (physics.polytrope: the toy star's
+    rho(r) = [lambda/(2K(1+n)) (R^2 - r^2)]^n, or the Lane-Emden star's), r measured
+    from the profile's centre."""
+    R = star["R"] if profile is None else profile.radius
+    r = np.sqrt(np.sum((x - (0.0 if profile is None else profile.centre(x, m))) ** 2, axis=1))
     fig = Figure(figsize=(6.4, 4.4), dpi=110)
     ax = fig.subplots()
     ax.scatter(r, rho, s=4, alpha=0.35, color="tab:blue", lw=0, label=f"particles (N = {len(r)})")
     centres, means = radial_profile(r, rho, 2 * R)
     ax.plot(centres, means, "o-", ms=3.5, color="tab:orange", lw=1.2, label="binned mean")
-    if lam is not None:
+    if profile is not None:
         grid = np.linspace(0.0, 2 * R, 400)
-        ax.plot(grid, analytic_density(grid, star["M"], R, star["K"], star["n"], lam), "k--", lw=1.5,
-                label="analytic [λ(R² − r²)/(2K(1+n))]ⁿ")
+        ax.plot(grid, profile.density(grid), "k--", lw=1.5, label=profile.label)
     ax.set_xlim(0.0, 2 * R)
     ax.set_ylim(bottom=0.0)
     ax.set_xlabel("r")
     ax.set_ylabel("ρ")
     note = f"t = {time:.4g}, n = {star['n']:g}, K = {star['K']:g}"
-    if lam is not None:
-        note += f", λ = {lam:.6g}"
+    if profile is not None:
+        note += f", {profile.note}"
     if error is not None:
         note += f"\nrms error (r < 0.8R) = {100 * error:.2f} % of ρ(0)"
     ax.set_title(f"{title}: radial density", fontsize=11)
@@ -70,13 +70,13 @@ def snapshot_radial_plot(snapshot_path, path):
         raise InputError(f"{snapshot_path}: no toystar parameters in the snapshot (Parameters group)")
     if "Density" not in snap:
         raise InputError(f"{snapshot_path}: no Density in PartType0: the run had no pressure effect")
-    error = None
-    if snap.lam is not None:
-        error, _ = density_error(snap["Coordinates"], snap["Density"], snap.star, snap.lam,
-                                 0.8 * snap.star["R"])
+    error, profile = None, snap.profile
+    if profile is not None:
+        error, _ = density_error(snap["Coordinates"], snap["Masses"], snap["Density"], profile,
+                                 0.8 * profile.radius)
     title = str(snap.params.get("title", "toy star"))
-    radial_density_plot(path, snap["Coordinates"], snap["Density"], snap.star, snap.lam, snap.time,
-                        title, error)
+    radial_density_plot(path, snap["Coordinates"], snap["Masses"], snap["Density"], snap.star, profile,
+                        snap.time, title, error)
     return path
 
 
@@ -89,7 +89,7 @@ def energy_budget(t, e_total, e_kinetic, drag_rate):
     return e_total[0] - np.concatenate(([0.0], np.cumsum(steps)))
 
 
-def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
+def diagnostics_plot(path, diag, star, profile, drag_rate, title="toy star"):
     """Four panels over time: the energies with the damping's energy budget; the
     largest particle density against the analytic central density; the outer radius
     against R; the drift of the centre of mass and the total momentum (log scale)."""
@@ -120,8 +120,8 @@ def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
                 ha="center", va="center", fontsize=9, color="0.4")
     else:
         ax.plot(t, diag["rho_max"], color="tab:blue", lw=1.1, label="max ρᵢ")
-        if lam is not None:
-            rho_c = float(analytic_density(0.0, star["M"], star["R"], star["K"], star["n"], lam))
+        if profile is not None:
+            rho_c = profile.central_density
             ax.axhline(rho_c, color="k", ls="--", lw=1.0, label=f"analytic ρ(0) = {rho_c:.4g}")
         ax.legend(fontsize=8, frameon=False)
     ax.set_ylabel("ρ")
@@ -129,7 +129,8 @@ def diagnostics_plot(path, diag, star, lam, drag_rate, title="toy star"):
 
     ax = axes[1, 0]
     ax.plot(t, diag["r_outer"], color="tab:green", lw=1.1, label="max |xᵢ − x_com|")
-    ax.axhline(star["R"], color="k", ls="--", lw=1.0, label=f"R = {star['R']:g}")
+    R = star["R"] if profile is None else profile.radius
+    ax.axhline(R, color="k", ls="--", lw=1.0, label=f"R = {R:.4g}")
     ax.set_ylabel("r")
     ax.set_xlabel("t")
     ax.legend(fontsize=8, frameon=False)

@@ -106,14 +106,17 @@ def _write_header_of_state(header, state):
     _attribute(header, "BoxSize", np.float64(_box_size(state)))
 
 
-def _write_parameters(params, scene, scene_text, lam):
+def _write_parameters(params, scene, scene_text, attributes):
     flat = _flatten("", {k: v for k, v in scene.raw.items()}, {})
     flat.update(_flatten("resolved", {"star": scene.star, "time": scene.time,
                                       "output": scene.output, "initial": scene.initial,
                                       "effects": scene.effects}, {}))
     for key, value in flat.items():
         params.attrs[key] = value
+    lam = attributes.get("lambda")
     params.attrs["lambda"] = lam if lam is not None else np.nan
+    if "G" in attributes:  # a self-gravitating run
+        params.attrs["G"] = attributes["G"]
     params.attrs["gamma"] = scene.gamma
     params.attrs["scene_toml"] = scene_text
     params.attrs["scene_source"] = scene.source
@@ -154,14 +157,14 @@ class SnapshotWriter:
     data) is written afresh each time. Each file is assembled in memory (h5py's core
     driver) and written out in one go when it closes, then renamed into place."""
 
-    def __init__(self, scene, scene_text, lam):
-        """lam: lambda of the linear gravity (None where the scene has none)."""
+    def __init__(self, scene, scene_text, attributes):
+        """attributes: what the effects say of the run ({"lambda": .., "G": .., "h": ..})."""
         self._template = h5py.File(io.BytesIO(), "w")
         _write_header_constants(self._template.create_group("Header"))
         units = self._template.create_group("Units")
         for name in UNIT_NAMES:
             units.attrs[name] = 1.0
-        _write_parameters(self._template.create_group("Parameters"), scene, scene_text, lam)
+        _write_parameters(self._template.create_group("Parameters"), scene, scene_text, attributes)
 
     def write(self, path, state, fields, restart):
         """Write `state` to `path` atomically, with `fields` {PartType0 dataset name: (N,)
@@ -234,6 +237,20 @@ class Snapshot:
         """lambda of the linear gravity, or None when the run had none."""
         lam = float(self.params.get("lambda", np.nan))
         return None if np.isnan(lam) else lam
+
+    @property
+    def profile(self):
+        """The run's analytic equilibrium (physics.polytrope), or None: the toy star's for a
+        linear gravity, the Lane-Emden star's for self-gravity."""
+        from toystar.physics.polytrope import equilibrium_profile
+
+        star = self.star
+        if star is None:
+            return None
+        attributes = {"lambda": self.lam}
+        if "G" in self.params:
+            attributes["G"] = float(self.params["G"])
+        return equilibrium_profile(star, {k: v for k, v in attributes.items() if v is not None})
 
 
 def load_snapshot(path):

@@ -28,6 +28,7 @@ from toystar.io.diagnostics_file import DiagnosticsFile, read_columns
 from toystar.io.particles import atomic_write, write_particles
 from toystar.io.snapshots import SnapshotWriter, load_snapshot
 from toystar.io.source import source_digest
+from toystar.physics.polytrope import equilibrium_profile
 from toystar.simulation.folder import SCENE_COPY, check_outdir, prepare_outdir
 from toystar.simulation.initial import check_counts, make_initial_state
 from toystar.simulation.scene import dump_toml, load_scene, parse_scene, resolve_scene
@@ -79,12 +80,13 @@ class Run:
         self.diagnostics = DiagnosticsFile(self.outdir / DIAGNOSTICS)
         self.diagnostics_every = None  # steps between diagnostics rows, fixed for the whole run
         self.stop_signal = None
-        # what the effects say of the run: h (the kernel's support), lambda (the
-        # linear gravity an equilibrium profile needs), or neither
+        # what the effects say of the run: h (the kernel's support), lambda (a linear
+        # gravity), G (self-gravity), and from them the equilibrium to compare with
         self.attributes = self.system.attributes()
         self.h = self.attributes.get("h")
         self.lam = self.attributes.get("lambda")
-        self.writer = SnapshotWriter(scene, scene_text, self.lam)
+        self.profile = equilibrium_profile(scene.star, self.attributes)
+        self.writer = SnapshotWriter(scene, scene_text, self.attributes)
         self.output_seconds = 0.0  # wall time in snapshots and diagnostics (_output_timed)
 
     # -- outputs -----------------------------------------------------------------
@@ -327,9 +329,9 @@ def summarize(run, state, compute, steps, split=None):
     if split:  # where the time loop went: the effects' passes, the outputs, and the rest
         split["integrator passes and Python"] = max(0.0, compute - sum(split.values()))
         summary["time_split"] = split
-    if "density" in state.fields and run.lam is not None:  # an equilibrium to compare with
-        r_max = 0.8 * scene.star["R"]
-        rms, mx = density_error(state.x, state.fields["density"], scene.star, run.lam, r_max)
+    if "density" in state.fields and run.profile is not None:  # an equilibrium to compare with
+        r_max = 0.8 * run.profile.radius
+        rms, mx = density_error(state.x, state.m, state.fields["density"], run.profile, r_max)
         summary.update(density_rms_error=rms, density_max_error=mx, density_error_radius=r_max)
     return summary
 
@@ -340,14 +342,14 @@ def write_final(run, state, summary, plot):
     write_particles(out / "final.dat", state.x, state.v, state.m,
                     state.fields.get("density"), state.fields.get("pressure"))
     run.write_diagnostics()
-    if plot and "density" in state.fields and run.lam is not None:
+    if plot and "density" in state.fields and run.profile is not None:
         from toystar.figures.plots import radial_density_plot
-        radial_density_plot(out / "radial_density.png", state.x, state.fields["density"],
-                            run.scene.star, run.lam, state.t, run.scene.title,
+        radial_density_plot(out / "radial_density.png", state.x, state.m, state.fields["density"],
+                            run.scene.star, run.profile, state.t, run.scene.title,
                             summary.get("density_rms_error"))
     if plot:
         from toystar.figures.plots import diagnostics_plot
         diagnostics_plot(out / "diagnostics.png", read_columns(out / DIAGNOSTICS),
-                         run.scene.star, run.lam, run.system.drag_rate, run.scene.title)
+                         run.scene.star, run.profile, run.system.drag_rate, run.scene.title)
     with atomic_write(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2) + "\n")

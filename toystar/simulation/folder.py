@@ -74,12 +74,14 @@ class RunFolder:
         return build_effects(self.scene.effects, self.scene.star)
 
     @property
-    def lam(self):
-        """lambda of the run's linear gravity (as its effects report it), or None."""
+    def profile(self):
+        """The run's analytic equilibrium (as its effects determine it), or None."""
+        from toystar.physics.polytrope import equilibrium_profile
+
         attributes = {}
         for effect in self.effects:
             attributes.update(effect.attributes())
-        return attributes.get("lambda")
+        return equilibrium_profile(self.scene.star, attributes)
 
     @property
     def drag_rate(self):
@@ -135,6 +137,6 @@ def redraw_run_figures(outdir):
     diag = folder.path / "diagnostics.csv"
     if diag.is_file():
         diagnostics_plot(folder.path / "diagnostics.png", read_columns(diag), folder.scene.star,
-                         folder.lam, folder.drag_rate, folder.scene.title)
+                         folder.profile, folder.drag_rate, folder.scene.title)
         written.append(folder.path / "diagnostics.png")
     return written

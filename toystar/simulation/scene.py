@@ -181,6 +181,10 @@ def parse_scene(raw, source="<scene>"):
     for name, cls in REGISTRY.items():  # the registry's order, whatever the file's
         if name in effects_raw:
             effects[name] = read_table(effects_raw[name], cls.params, f"[effects.{name}]", source)
+    for name, values in effects.items():  # what an effect's values need of the other effects
+        for needed, why in REGISTRY[name].requires(values).items():
+            if needed not in effects:
+                raise ConfigError(f"{source}: [effects.{name}] {why} needs [effects.{needed}]")
     return Scene(source=source, title=raw.get("title", Path(source).stem),
                  description=raw.get("description", ""), star=star, initial=initial,
                  bodies=bodies, time=time, output=output, effects=effects, raw=raw)

@@ -20,7 +20,6 @@ from matplotlib import animation  # noqa: E402
 
 from toystar.errors import InputError  # noqa: E402
 from toystar.figures.plots import radial_profile  # noqa: E402
-from toystar.physics.polytrope import analytic_density  # noqa: E402
 from toystar.simulation.folder import RunFolder  # noqa: E402
 
 log = logging.getLogger("toystar")
@@ -40,11 +39,11 @@ def default_fps(frames):
 class Movie:
     """The figure and its artists; ``draw(k)`` shows snapshot k."""
 
-    def __init__(self, snaps, star, lam, title, dpi):
+    def __init__(self, snaps, star, profile, title, dpi):
         self.snaps = snaps
-        self.star, self.lam = star, lam
+        self.star, self.profile_model = star, profile
         self.density = all("Density" in s for s in snaps)
-        R = star["R"]
+        R = self.R = star["R"] if profile is None else profile.radius
         extent = max(float(np.max(np.abs(s["Coordinates"][:, :2]))) for s in snaps)
         self.extent = max(1.05 * extent, 1.2 * R)
         panels = 2 if self.density else 1
@@ -63,7 +62,7 @@ class Movie:
         self.points = self.proj.scatter(x0[:, 0], x0[:, 1], s=5, lw=0, **colour)
         self.title = self.fig.suptitle(title, fontsize=11)
         if self.density:
-            rho_c = float(analytic_density(0.0, star["M"], R, star["K"], star["n"], lam)) if lam else 0.0
+            rho_c = profile.central_density if profile is not None else 0.0
             self.rho_top = max(max(float(np.percentile(s["Density"], 99.5)) for s in snaps), rho_c)
             self.points.set_clim(0.0, self.rho_top)
             self.fig.colorbar(self.points, ax=self.proj, label=r"$\rho$", shrink=0.85)
@@ -73,10 +72,9 @@ class Movie:
             ax.set_xlabel("r")
             ax.set_ylabel(r"$\rho$")
             ax.set_title("radial density", fontsize=10)
-            if lam is not None:
+            if profile is not None:
                 grid = np.linspace(0.0, 2 * R, 300)
-                ax.plot(grid, analytic_density(grid, star["M"], R, star["K"], star["n"], lam), "k--",
-                        lw=1.3, label="analytic equilibrium")
+                ax.plot(grid, profile.density(grid), "k--", lw=1.3, label="analytic equilibrium")
             self.dots = ax.scatter([], [], s=3, alpha=0.35, lw=0, color="tab:blue", label="particles")
             (self.mean,) = ax.plot([], [], "o-", ms=3, lw=1.1, color="tab:orange", label="binned mean")
             ax.legend(loc="upper right", fontsize=8, frameon=False)
@@ -91,9 +89,10 @@ class Movie:
         if self.density:
             rho = snap["Density"]
             self.points.set_array(rho[order])
-            r = np.sqrt(np.sum(x ** 2, axis=1))
+            centre = 0.0 if self.profile_model is None else self.profile_model.centre(x, snap["Masses"])
+            r = np.sqrt(np.sum((x - centre) ** 2, axis=1))
             self.dots.set_offsets(np.column_stack((r, rho)))
-            centres, means = radial_profile(r, rho, 2 * self.star["R"])
+            centres, means = radial_profile(r, rho, 2 * self.R)
             self.mean.set_data(centres, means)
         self.title.set_text(f"{self.base_title}:  t = {snap.time:.2f}  (step {snap.step}, N = {len(x)})")
         return []
@@ -130,7 +129,7 @@ def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0):
         raise InputError(f"{folder.path}: {len(snaps)} snapshot(s); a movie needs at least two "
                          "(set [output] snapshot_interval > 0)")
     scene = folder.scene
-    movie = Movie(snaps, scene.star, folder.lam, scene.title, dpi)
+    movie = Movie(snaps, scene.star, folder.profile, scene.title, dpi)
     fps = fps or default_fps(len(snaps))
     frames = list(range(len(snaps))) + [len(snaps) - 1] * round(hold * fps)
     anim = animation.FuncAnimation(movie.fig, movie.draw, frames=frames, blit=False)

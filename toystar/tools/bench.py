@@ -258,6 +258,64 @@ def scene_cost(workdir, n=100_000, steps=20, repeats=3):
             "ratio": per_step["full"]["best"] / per_step["gravity_damping"]["best"]}
 
 
+def gravity_cost(sizes, steps=5, direct_max=20_000):
+    """What self-gravity costs (issue 14), at each N of a mk_ini ball with h scaled:
+    one force evaluation of linear gravity, of the Barnes-Hut tree (theta = 0.5) and of
+    the O(N^2) direct sum (measured up to direct_max, beyond that scaled as N^2), the
+    tree's rms force error against the direct sum, and the time per step of the whole
+    toy star (pressure + linear gravity + damping) against the self-gravitating one
+    (pressure + self-gravity + damping)."""
+    import numpy as np
+
+    from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
+    from toystar.physics.external import add_linear_force
+    from toystar.physics.gravity import acceleration_direct
+    from toystar.physics.gravity_tree import tree_gravity
+    from toystar.physics.polytrope import sample_ball
+    from toystar.simulation.driver import run_scene
+
+    def best(repeats, f, *args):
+        f(*args)
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            f(*args)
+            times.append(time.perf_counter() - t0)
+        return min(times)
+
+    out = []
+    for n in sizes:
+        x, _, m = sample_ball(n, 0.75, 2.0, 42)
+        h = np.full(n, scaled_h(n))
+        a = np.zeros((n, 3))
+        parallel = n >= PARALLEL_SUMS_MIN_PARTICLES
+        row = {"N": n, "linear_s": best(20, add_linear_force, a, x, 2.0),
+               "tree_s": best(3, tree_gravity, x, m, h, 1.0, 0.5, parallel)}
+        if n <= direct_max:
+            exact = np.zeros((n, 3))
+            row["direct_s"] = best(1, acceleration_direct, x, m, h, 1.0, exact)
+            exact.fill(0.0)
+            acceleration_direct(x, m, h, 1.0, exact)
+            row["direct_measured"] = True
+            tree = tree_gravity(x, m, h, 1.0, 0.5, parallel)[0]
+            row["tree_rms_error"] = float(np.sqrt(np.mean(np.sum((tree - exact) ** 2, axis=1))
+                                                / np.mean(np.sum(exact ** 2, axis=1))))
+        else:
+            last = max((r for r in out if r["direct_measured"]), key=lambda r: r["N"])
+            row["direct_s"] = last["direct_s"] * (n / last["N"]) ** 2
+            row["direct_measured"] = False
+        for label, gravity in (("linear", {"linear_gravity": {}}), ("self", {"self_gravity": {"G": "auto"}})):
+            raw = {"title": f"gravity-cost-{label}", "initial": {"bodies": [{"N": n, "R": 0.75, "M": 2.0, "seed": 42}]},
+                   "time": {"t_end": steps * 0.01, "dt": 0.01},
+                   "output": {"snapshot_interval": 0.0, "plot": False, "diagnostics_every": 5},
+                   "effects": {"pressure": {"h": scaled_h(n)}, **gravity, "damping": {"nu": 0.1}}}
+            with tempfile.TemporaryDirectory(prefix="toystar-bench-") as work:
+                result = run_scene(raw, outdir=Path(work) / "out")
+            row[f"step_{label}_s"] = result.summary["compute_seconds"] / result.summary["steps"]
+        out.append(row)
+    return out
+
+
 def speed_check(repeats=300):
     """The machine's speed just now: one serial density pass over a fixed list (the
     mk_ini ball, N = 1000, h = 0.2), best of `repeats`, in microseconds. A VM's speed
@@ -362,6 +420,20 @@ def report(results):
         add(f"  pressure + gravity + damping  {_fmt_s(full)} per step")
         add(f"  gravity + damping             {_fmt_s(light)} per step")
         add(f"  ratio                         {sc['ratio']:.0f}x   (target >= {TARGETS['scene_cost_ratio']:g}x)")
+    if results.get("gravity_cost"):
+        add("")
+        add("what self-gravity costs: one force evaluation (mk_ini ball, softening = h scaled), and a "
+            "whole step of the star (pressure + gravity + damping):")
+        add(f"  {'N':>7} {'a = -lambda x':>13} {'tree':>10} {'direct sum':>12} {'tree error':>10} "
+            f"{'step, linear':>13} {'step, self':>11} {'self/linear':>11}")
+        for g in results["gravity_cost"]:
+            direct = _fmt_s(g["direct_s"]) + ("" if g["direct_measured"] else "*")
+            error = f"{100 * g['tree_rms_error']:.2f} %" if "tree_rms_error" in g else "-"
+            add(f"  {g['N']:>7} {g['linear_s'] * 1e6:>10.0f} us {_fmt_s(g['tree_s']):>10} {direct:>12} {error:>10} "
+                f"{_fmt_s(g['step_linear_s']):>13} {_fmt_s(g['step_self_s']):>11} "
+                f"{g['step_self_s'] / g['step_linear_s']:>10.1f}x")
+        add("  (tree: theta = 0.5; error: rms |a_tree - a_direct| / rms |a|; * scaled as N^2 from the "
+            "largest N measured)")
     if "process" in results:
         q = results["process"]
         add("")
@@ -441,6 +513,9 @@ def run_bench(args):
         n_cost = 10_000 if args.quick else 100_000
         say(f"cost of a scene without pressure, N = {n_cost} ...")
         results["scene_cost"] = scene_cost(work, n_cost, 5 if args.quick else 20, 1 if args.quick else 3)
+        say("self-gravity against linear gravity ...")
+        results["gravity_cost"] = gravity_cost([1000, 10_000] if args.quick else [1000, 10_000, 100_000],
+                                               2 if args.quick else 5)
         if not args.no_process:
             say("whole process, cold and warm ...")
             results["process"] = whole_process(work, 1 if args.quick else 3, cold=not args.quick)

@@ -48,7 +48,7 @@ TABLE_1_STAR = _T1["star"]
 TABLE_1 = {"N": _T1["initial"]["N"], "h": _T1["effects"]["pressure"]["h"],
            "kernel": _T1["effects"]["pressure"]["kernel"], "integrator": _T1["time"]["integrator"],
            "dt": _T1["time"]["dt"], "courant": _T1["time"]["courant"], "nu": _T1["effects"]["damping"]["nu"],
-           "t_end": _T1["time"]["t_end"]}
+           "t_end": _T1["time"]["t_end"], "gravity": "linear"}
 
 STUDY = {
     "seed": Param("int", 42, "random seed of the initial ball", non_negative),
@@ -90,13 +90,15 @@ AXES = {
     "courant": Param("float", None, 'Courant factor of dt = "auto"', positive),
     "nu": Param("float", None, "damping coefficient", non_negative),
     "t_end": Param("float", None, "duration of the run", positive),
+    "gravity": Param("str", None, '"linear" (a = -lambda x, the sheet\'s) or "self" (self-gravity '
+                     'by the tree, G = "auto": the same star in equilibrium)', one_of("linear", "self")),
 }
 SERIES_KEYS = {"name", "fit", "fit_range", "quick", "reference"}
 KINDS = ("density", "energy")
 TOP = {"title", "study", "output", "relax", "undamped", "findings", *KINDS}
 
 ROW_FIELDS = ["kind", "name", "series", "status", "N", "h", "eta", "kernel", "integrator", "dt",
-              "courant", "nu", "t_end", "steps", "mean_dt", "force_passes", "time_s", "wall_s", "cpu_s",
+              "courant", "nu", "t_end", "gravity", "steps", "mean_dt", "force_passes", "time_s", "wall_s", "cpu_s",
               "pairs",
               "neighbours", "threads", "density_rms", "density_max", "density_bias", "kinetic_fraction",
               "energy_error", "energy_error_max", "reference", "note"]
@@ -140,13 +142,16 @@ class RunSpec:
         v = self.values
         dt = f"C{v['courant']:g}" if v["dt"] == "auto" else f"dt{v['dt']:g}"
         return (f"{self.kind}-N{v['N']}-h{v['h']:.4g}-{v['kernel']}-{v['integrator']}-{dt}"
-                f"-nu{v['nu']:g}-t{v['t_end']:g}")
+                f"-nu{v['nu']:g}-t{v['t_end']:g}" + ("-selfgravity" if v["gravity"] == "self" else ""))
 
     def scene(self, seed):
         """The scene dict of this run: Table 1 with this run's values."""
         v = self.values
-        effects = {"pressure": {"h": v["h"], "kernel": v["kernel"]},
-                   "linear_gravity": {"lambda": "auto"}}
+        effects = {"pressure": {"h": v["h"], "kernel": v["kernel"]}}
+        if v["gravity"] == "self":
+            effects["self_gravity"] = {"G": "auto"}
+        else:
+            effects["linear_gravity"] = {"lambda": "auto"}
         if v["nu"] > 0:
             effects["damping"] = {"nu": v["nu"]}
         return {"title": self.name, "star": dict(TABLE_1_STAR),
@@ -416,7 +421,9 @@ def _density_bias(state, summary):
     import numpy as np
 
     from toystar.analysis.diagnostics import density_residuals
-    err = density_residuals(state.x, state.fields["density"], TABLE_1_STAR, summary["lambda"],
+    from toystar.physics.polytrope import equilibrium_profile
+    attributes = {k: summary[key] for k, key in (("lambda", "lambda"), ("G", "G")) if summary.get(key) is not None}
+    err = density_residuals(state.x, state.m, state.fields["density"], equilibrium_profile(TABLE_1_STAR, attributes),
                             summary["density_error_radius"])
     return float(np.mean(err))
 
@@ -536,8 +543,8 @@ def results_markdown(rows):
     lines = []
     for kind, title, cols in (
             ("density", "Density error of the relaxed star (r < 0.8 R)",
-             ("| N | h | eta | kernel | integrator | dt | nu | t_end | steps | time s | wall s | pairs | "
-              "rms % | max % | bias % | status | series |")),
+             ("| N | h | eta | kernel | gravity | integrator | dt | nu | t_end | steps | time s | wall s | "
+              "pairs | rms % | max % | bias % | status | series |")),
             ("energy", "Energy error of the undamped scene",
              ("| N | h | kernel | integrator | dt | t_end | steps | time s | wall s | pairs | |dE/E| | "
               "max |dE/E| | status | series |"))):
@@ -551,7 +558,8 @@ def results_markdown(rows):
             cost = [_fmt(r.get("steps"), "d"), _fmt(r.get("time_s"), ".3g"), _fmt(r.get("wall_s"), ".3g"),
                     _fmt(r.get("pairs"), ".3g")]
             if kind == "density":
-                cells = common + [f"{r['eta']:.3g}", r["kernel"], r["integrator"], dt, f"{r['nu']:g}",
+                cells = common + [f"{r['eta']:.3g}", r["kernel"], r.get("gravity") or "linear", r["integrator"],
+                                  dt, f"{r['nu']:g}",
                                   f"{r['t_end']:g}"] + cost + [
                     _fmt(r.get("density_rms") and 100 * r["density_rms"], ".3g"),
                     _fmt(r.get("density_max") and 100 * r["density_max"], ".3g"),
