@@ -154,13 +154,17 @@ def test_killed_run_leaves_only_complete_files_and_resumes_bit_identically(refer
     assert_same_outputs(out, uninterrupted)
 
 
-@pytest.mark.parametrize("dt", ["0.01", '"auto"'])
-def test_resume_from_a_mid_run_snapshot_is_bit_identical(tmp_path, dt):
+@pytest.mark.parametrize("dt, gravity", [("0.01", "linear"), ('"auto"', "linear"), ('"auto"', "self")])
+def test_resume_from_a_mid_run_snapshot_is_bit_identical(tmp_path, dt, gravity):
     """A run stopped right after snapshot 17 (everything later removed), resumed: the
     same final state and files bit for bit, with a fixed and with an adaptive step (the
-    Verlet list and the diagnostics cadence are restored from the snapshot)."""
+    Verlet list and the diagnostics cadence are restored from the snapshot), and with
+    self-gravity (its tree is rebuilt from the positions alone)."""
     path = tmp_path / "s.toml"
-    path.write_text(SCENE.format(dt=dt).replace("t_end = 5.0", "t_end = 2.5"))
+    text = SCENE.format(dt=dt).replace("t_end = 5.0", "t_end = 2.5")
+    if gravity == "self":
+        text = text.replace("[effects.linear_gravity]", '[effects.self_gravity]\nG = "auto"')
+    path.write_text(text)
     whole = tmp_path / "whole"
     run_scene(str(path), outdir=whole)
     cut = tmp_path / "cut"
