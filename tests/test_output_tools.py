@@ -4,6 +4,7 @@ bundle. One small run (N = 400 to t = 2, from a particle file) serves them all."
 import hashlib
 import io
 import json
+import shutil
 import zipfile
 
 import h5py
@@ -17,7 +18,7 @@ from toystar.cli import EXAMPLES, main
 from toystar.errors import InputError
 from toystar.figures.plots import energy_budget, snapshot_radial_plot
 from toystar.io.diagnostics_file import read_columns as read_diagnostics
-from toystar.io.snapshots import load_snapshot, load_with_yt
+from toystar.io.snapshots import load_snapshot
 from toystar.io.source import package_files
 from toystar.physics.kernels import CUBIC_SPLINE, kernel_w
 from toystar.physics.polytrope import ToyStarProfile
@@ -41,73 +42,101 @@ def run(tmp_path_factory):
     return root, result
 
 
-def test_header_has_the_standard_gadget_attributes_and_a_box_that_holds_the_kernels(run):
+GAMMA = 1.825742  # SWIFT's kernel gamma of the cubic spline: h_SWIFT = H / gamma
+
+
+def test_snapshot_is_in_swift_layout_with_the_star_centred_in_its_box(run):
+    """What swiftsimio, yt and pynbody need (../shared/reference/snapshot-readers.md):
+    SWIFT's Header and unit groups as 1-element arrays, unit exponents on every dataset,
+    SWIFT's dataset names, and the star in the middle of [0, BoxSize)^3 with two support
+    radii of margin."""
     root, _ = run
     with h5py.File(root / "out" / "final.hdf5") as f:
         header = dict(f["Header"].attrs)
-        h = f["PartType0/SmoothingLength"][0]
-        x = f["PartType0/Coordinates"][()]
-        assert all(f["Units"].attrs[k] == 1.0 for k in f["Units"].attrs)
-    for name in ("NumPart_ThisFile", "NumPart_Total", "NumPart_Total_HighWord", "MassTable", "Time",
-                 "Redshift", "BoxSize", "NumFilesPerSnapshot", "Omega0", "OmegaLambda", "HubbleParam",
-                 "Flag_Sfr", "Flag_Cooling", "Flag_StellarAge", "Flag_Metals", "Flag_Feedback",
-                 "Flag_Entropy_ICs", "Flag_DoublePrecision", "Dimension"):
-        assert name in header, name
+        assert header["Code"] == b"SWIFT" and list(header["Dimension"]) == [3]
+        for group in ("Units", "InternalCodeUnits"):
+            units = dict(f[group].attrs)
+            assert sorted(units) == sorted(["Unit mass in cgs (U_M)", "Unit length in cgs (U_L)",
+                                            "Unit time in cgs (U_t)", "Unit current in cgs (U_I)",
+                                            "Unit temperature in cgs (U_T)"])
+            assert all(v.shape == (1,) and v[0] == 1.0 for v in units.values())
+        assert list(f["Cosmology"].attrs["Cosmological run"]) == [0]
+        assert f["Policy"].attrs["cosmological integration"] == 0
+        assert f["HydroScheme"].attrs["Kernel gamma"][0] == GAMMA
+        assert f["Parameters"].attrs["InitialConditions:periodic"] == b"0"
+        part = f["PartType0"]
+        for name in part:
+            assert part[name].attrs["U_L exponent"].shape == (1,), name
+        assert part["Velocities"].attrs["U_t exponent"][0] == -1.0
+        assert part["Densities"].attrs["U_L exponent"][0] == -3.0  # a link to Density
+        H = part["SmoothingLength"][()]
+        assert np.allclose(part["SmoothingLengths"][()], H / GAMMA, rtol=1e-15)
+        x = part["Coordinates"][()]
+        exact = f["Toystar/Coordinates"][()]
+    box = header["BoxSize"]
+    assert box.shape == (3,) and len(set(box)) == 1 and header["Time"][0] == pytest.approx(T_END)
     assert list(header["NumPart_Total"]) == [N, 0, 0, 0, 0, 0]
-    assert list(header["NumPart_ThisFile"]) == [N, 0, 0, 0, 0, 0]
     assert not header["NumPart_Total_HighWord"].any() and not header["MassTable"].any()
-    assert header["Time"] == pytest.approx(T_END) and header["OmegaLambda"] == 0.0
-    # every particle's kernel (support radius h) lies inside the centred box
-    assert np.max(np.abs(x)) + h <= header["BoxSize"] / 2 * (1 + 1e-12)
+    assert np.allclose(x - box[0] / 2, exact, rtol=0, atol=1e-14)
+    assert np.all(x - 2 * H[:, None] >= 0) and np.all(x + 2 * H[:, None] < box[0])
 
 
-def test_every_snapshot_header_describes_its_own_state(run):
-    """Header attributes that depend on the state are written with each snapshot, never
-    carried over from the first: Time, and a BoxSize that holds every particle and its
-    kernel at that time (the ball expands, so the box grows)."""
-    root, _ = run
+def test_every_snapshot_describes_its_own_time_in_the_runs_fixed_box(run):
+    """Time is written with each snapshot; the box is the run's, the same in every
+    snapshot (the star does not jump), and toystar reads its own frame back exactly."""
+    root, result = run
     boxes = []
     for path in sorted((root / "out").glob("snapshot_*.hdf5")):
         with h5py.File(path) as f:
             header = dict(f["Header"].attrs)
-            x, h = f["PartType0/Coordinates"][()], f["PartType0/SmoothingLength"][()]
-            assert header["Time"] == f["Toystar"].attrs["time"]
-        assert header["BoxSize"] == pytest.approx(2 * (np.max(np.abs(x)) + h.max()), rel=1e-15)
-        boxes.append(header["BoxSize"])
-    assert len(set(boxes)) == len(boxes) > 2
+            assert header["Time"][0] == f["Toystar"].attrs["time"]
+        boxes.append(header["BoxSize"][0])
+        assert load_snapshot(path).box_size == boxes[-1]
+    assert len(boxes) > 2 and len(set(boxes)) == 1
+    final = load_snapshot(root / "out" / "final.hdf5")
+    assert np.array_equal(final["Coordinates"], result.state.x)
 
 
-def test_yt_projection_holds_the_stars_mass_at_its_centre_of_mass(run):
-    """yt's gadget_hdf5 frontend reads the snapshot; its SPH projection of the density
-    (with the kernel support h toystar used) integrates to the total mass M = 2, and
-    the column density's centroid is the particles' centre of mass."""
+def _centre_of_mass(snap):
+    return np.sum(snap["Masses"][:, None] * snap["Coordinates"], axis=0) / snap["Masses"].sum()
+
+
+def test_yt_opens_the_snapshot_as_it_is(run):
+    """Plain ``yt.load`` picks its SWIFT frontend: the domain is the run's box, the
+    densities are toystar's, and the SPH projection of the density integrates to the
+    total mass M = 2 with its centroid at the star's centre of mass. yt's smoothing
+    length is toystar's H (it reads SmoothingLength, which SWIFT's older files used, as
+    its cubic spline's support): at the peak pixel its column density is toystar's W
+    integrated along the line of sight."""
     import yt
 
     root, _ = run
     path = root / "out" / "final.hdf5"
     snap = load_snapshot(path)
-    ds = load_with_yt(path)
-    assert type(ds).__name__ == "GadgetHDF5Dataset"
+    ds = yt.load(str(path))
+    assert type(ds).__name__ == "SwiftDataset"
+    L = snap.box_size
+    assert list(ds.domain_left_edge.d) == [0.0] * 3 and list(ds.domain_right_edge.d) == [L] * 3
     assert float(ds.current_time) == pytest.approx(snap.time)
     ad = ds.all_data()
     order = np.argsort(ad["PartType0", "ParticleIDs"].d)
-    assert np.allclose(ad["gas", "density"].d[order], snap["Density"][np.argsort(snap["ParticleIDs"])])
+    assert np.allclose(ad["gas", "density"].d[order], snap["Density"][np.argsort(snap["ParticleIDs"])],
+                       rtol=1e-15)
 
     width, pixels = 2.4, 128
-    plot = yt.ProjectionPlot(ds, "z", ("gas", "density"), width=(width, "cm"))
+    plot = yt.ProjectionPlot(ds, "z", ("gas", "density"), width=(width, "cm"), center=[L / 2] * 3)
     plot.set_buff_size(pixels)
     column = plot.frb["gas", "density"].to_value("g/cm**2")  # rows: y, columns: x
     area = (width / pixels) ** 2
     assert column.sum() * area == pytest.approx(snap["Masses"].sum(), rel=1e-3)  # measured: 1e-5
     centres = (np.arange(pixels) + 0.5) * width / pixels - width / 2
-    com = np.sum(snap["Masses"][:, None] * snap["Coordinates"], axis=0) / snap["Masses"].sum()
+    com = _centre_of_mass(snap)
     assert np.sum(column * centres[None, :]) / column.sum() == pytest.approx(com[0], abs=1e-4)
     assert np.sum(column * centres[:, None]) / column.sum() == pytest.approx(com[1], abs=1e-4)
     iy, ix = np.unravel_index(np.argmax(column), column.shape)
+    assert np.array_equal(ad["gas", "smoothing_length"].d[order], snap["SmoothingLength"][np.argsort(
+        snap["ParticleIDs"])])
     h = snap["SmoothingLength"][0]
-    assert np.hypot(centres[ix], centres[iy]) < h  # the column density peaks at the centre
-    # yt's kernel is toystar's: at the peak pixel, yt's column density is toystar's W
-    # integrated along the line of sight, sum_j m_j int W(|x - x_j|, h) dz
     x, m = snap["Coordinates"], snap["Masses"]
     s2 = (x[:, 0] - centres[ix]) ** 2 + (x[:, 1] - centres[iy]) ** 2
     z = np.linspace(-h, h, 801)
@@ -115,6 +144,71 @@ def test_yt_projection_holds_the_stars_mass_at_its_centre_of_mass(run):
     expected = sum(m[j] * np.trapezoid(w(np.sqrt(s2[j] + z ** 2), h, CUBIC_SPLINE), z)
                    for j in np.flatnonzero(s2 < h * h))
     assert column[iy, ix] == pytest.approx(expected, rel=1e-3)  # measured: 1e-5
+
+
+def test_swiftsimio_opens_the_snapshot_as_it_is(run):
+    """``swiftsimio.load`` with no arguments: mass 2, the densities and SWIFT's
+    smoothing lengths H/gamma read from the file, the star at the box centre, and
+    ``project_gas`` conserves the mass and centres the image on the star."""
+    import swiftsimio
+    from swiftsimio.visualisation.projection import project_gas
+
+    root, _ = run
+    path = root / "out" / "final.hdf5"
+    snap = load_snapshot(path)
+    data = swiftsimio.load(str(path))
+    gas = data.gas
+    L = float(data.metadata.boxsize[0])
+    assert L == snap.box_size and data.metadata.n_gas == N
+    m, x = gas.masses.to_value("g"), gas.coordinates.to_value("cm")
+    assert m.sum() == pytest.approx(2.0, rel=1e-14)
+    assert np.sum(m[:, None] * x, axis=0) / m.sum() == pytest.approx(_centre_of_mass(snap) + L / 2, abs=1e-12)
+    assert np.array_equal(gas.densities.to_value("g/cm**3"), snap["Density"])
+    assert np.allclose(gas.smoothing_lengths.to_value("cm"), snap["SmoothingLength"] / GAMMA, rtol=1e-15)
+    pixels = 256
+    image = np.asarray(project_gas(data, resolution=pixels, project="masses", parallel=True))
+    assert image.sum() * (L / pixels) ** 2 == pytest.approx(2.0, rel=1e-3)
+    centres = (np.arange(pixels) + 0.5) * L / pixels
+    assert np.sum(image * centres[:, None]) / image.sum() == pytest.approx(L / 2, abs=0.01)
+
+
+def test_pynbody_opens_the_snapshot_as_it_is(run):
+    """``pynbody.load``: its SWIFT reader, mass 2, densities as rho and SWIFT's h as
+    smooth, positions in the run's box."""
+    import pynbody
+
+    root, _ = run
+    path = root / "out" / "final.hdf5"
+    snap = load_snapshot(path)
+    sim = pynbody.load(str(path))
+    assert type(sim).__name__ == "SwiftSnap" and len(sim.gas) == N
+    order = np.argsort(np.asarray(sim.gas["iord"]))
+    mine = np.argsort(snap["ParticleIDs"])
+    assert float(sim.gas["mass"].sum()) == pytest.approx(2.0, rel=1e-14)
+    assert np.array_equal(np.asarray(sim.gas["rho"])[order], snap["Density"][mine])
+    assert np.allclose(np.asarray(sim.gas["smooth"])[order], snap["SmoothingLength"][mine] / GAMMA, rtol=1e-15)
+    assert np.allclose(np.asarray(sim.gas["pos"])[order] - snap.box_size / 2, snap["Coordinates"][mine],
+                       rtol=0, atol=1e-14)
+
+
+def test_a_snapshot_in_the_old_centred_layout_still_opens(run, tmp_path):
+    """Files written before the SWIFT layout (centred coordinates, scalar Time and
+    BoxSize, no Code) are read as they are: toystar's frame, and `plot` redraws them."""
+    root, _ = run
+    old = tmp_path / "old.hdf5"
+    shutil.copy(root / "out" / "final.hdf5", old)
+    new = load_snapshot(root / "out" / "final.hdf5")
+    with h5py.File(old, "r+") as f:
+        for key in ("Code", "Time", "BoxSize"):
+            del f["Header"].attrs[key]
+        f["Header"].attrs["Time"] = new.time
+        f["Header"].attrs["BoxSize"] = 3.0
+        del f["PartType0/Coordinates"], f["Toystar/Coordinates"]
+        f["PartType0/Coordinates"] = new["Coordinates"]
+    snap = load_snapshot(old)
+    assert snap.box_size is None and snap.time == new.time
+    assert np.array_equal(snap["Coordinates"], new["Coordinates"])
+    assert snapshot_radial_plot(old, tmp_path / "old.png").is_file()
 
 
 def test_plot_from_the_final_snapshot_redraws_the_runs_figure_exactly(run, tmp_path):
@@ -241,7 +335,7 @@ def test_bundle_holds_the_source_that_ran_and_states_its_results(run, tmp_path):
         # the results: the initial particle file, and a final state with the run's density error
         assert _zip_text(zf, "/ics.dat") == (root / "ics.dat").read_bytes()
         final = h5py.File(io.BytesIO(_zip_text(zf, "/final.hdf5")), "r")
-        x, rho = final["PartType0/Coordinates"][()], final["PartType0/Density"][()]
+        x, rho = final["Toystar/Coordinates"][()], final["PartType0/Density"][()]  # toystar's frame
         m = final["PartType0/Masses"][()]
         star = {k: float(final["Parameters"].attrs[f"resolved/star/{k}"]) for k in "RMKn"}
         rms, _ = density_error(x, m, rho, ToyStarProfile(star, summary["lambda"]), 0.8 * star["R"])

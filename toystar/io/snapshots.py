@@ -1,46 +1,49 @@
-"""HDF5 snapshots in the GADGET/SWIFT layout, readable by yt and plain h5py.
+"""HDF5 snapshots in SWIFT's layout: swiftsimio, yt and pynbody open them as they are.
 
-Layout of every ``snapshot_NNNN.hdf5`` and ``final.hdf5``:
+Layout of every ``snapshot_NNNN.hdf5`` and ``final.hdf5`` (what each reader needs:
+``../shared/reference/snapshot-readers.md``):
 
-  /Header      the standard GADGET attributes: NumPart_ThisFile, NumPart_Total,
-               NumPart_Total_HighWord (all particles are gas, type 0), MassTable (zeros:
-               masses are per particle), Time, Redshift = 0, BoxSize, NumFilesPerSnapshot = 1,
-               Omega0 = OmegaLambda = 0, HubbleParam = 1 (no cosmology), Flag_Sfr,
-               Flag_Cooling, Flag_StellarAge, Flag_Metals, Flag_Feedback, Flag_Entropy_ICs
-               (all 0: InternalEnergy holds u, not an entropy), Flag_DoublePrecision = 1,
-               Dimension = 3
-  /Units       SWIFT-style "Unit length in cgs (U_L)" ... all 1: toystar is dimensionless
-  /PartType0   Coordinates, Velocities, Acceleration (N, 3); Masses, ParticleIDs;
-               Density, Pressure, SoundSpeed, InternalEnergy, SmoothingLength when the
-               scene has pressure (float64)
-  /Parameters  attributes: every scene parameter as "section/key" (effects as
-               "effects/name/key"; "resolved/..." with the defaults filled in), lambda,
-               gamma, the scene TOML text, the code version and its source digest
-  /Toystar     attributes step, time; what a resumed run needs (RestartData: arrays as
-               datasets, single numbers as its attributes)
+  /Header      Code = "SWIFT"; NumPart_ThisFile, NumPart_Total, NumPart_Total_HighWord (all
+               particles are gas, type 0); BoxSize (3,); Time, Redshift = 0, Scale-factor = 1,
+               Dimension = 3, NumFilesPerSnapshot = 1 as 1-element arrays; MassTable (zeros),
+               Omega0 = OmegaLambda = 0, HubbleParam = 1, the GADGET Flag_* (0: InternalEnergy
+               holds u), Flag_DoublePrecision = 1
+  /Units, /InternalCodeUnits   the five "Unit ... in cgs (U_x)", all [1.0]: toystar is
+               dimensionless, and the readers show its numbers as cm, g, s
+  /Cosmology ("Cosmological run" = [0]), /Policy, /HydroScheme (the kernel, its SWIFT
+               gamma = H/h, the smoothing-length convention), /SubgridScheme
+  /PartType0   Coordinates (in the box: see below), Velocities, Acceleration (N, 3);
+               Masses, ParticleIDs; with pressure Density, Pressure, SoundSpeed,
+               InternalEnergy, SmoothingLength (toystar's H) and SmoothingLengths (SWIFT's
+               h = H/gamma); soft links with SWIFT's names (Densities, Pressures,
+               SoundSpeeds, InternalEnergies, Accelerations). Every dataset carries its
+               "U_M exponent", ..., "U_T exponent".
+  /Parameters  every scene parameter as "section/key" (effects as "effects/name/key";
+               "resolved/..." with the defaults filled in), lambda (G for self-gravity),
+               gamma, InitialConditions:periodic = "0", the scene TOML text, the code
+               version and its source digest
+  /Toystar     attributes step, time; Coordinates in toystar's own frame, bit for bit;
+               what a resumed run needs (RestartData: arrays as datasets, single numbers
+               as its attributes)
 
 Conventions a reader must know:
 
-* Coordinates are centred on the origin, the centre of the linear gravity, not on
-  [0, BoxSize] as in a periodic GADGET box. BoxSize is the edge of the cube
-  [-BoxSize/2, BoxSize/2]^3 centred on the origin that holds every particle and its
-  kernel (2 (max |x_i| + h)); it changes from snapshot to snapshot.
-* SmoothingLength is the kernel's support radius h (W = 0 beyond r = h): the
-  convention of yt's SPH kernels, so yt's projections use the kernel toystar used.
+* Coordinates lie in [0, BoxSize)^3 with toystar's origin (the centre of the linear
+  gravity) at BoxSize/2. The box is the run's: fixed at the first snapshot (4 times
+  what the particles and two support radii need, rounded up to a power of two), the
+  same in every snapshot of the run and of its resumed parts. A particle that later
+  leaves it is written where it is (the run is not periodic).
+* toystar's H (SmoothingLength) is the kernel's support radius (W = 0 beyond H).
+  SmoothingLengths is SWIFT's h = H/gamma (gamma = 1.825742 for the cubic spline), which
+  swiftsimio's images and pynbody's smooth read. yt's SWIFT frontend takes its
+  smoothing_length field from SmoothingLength, i.e. H, as its cubic spline's support:
+  yt's projections use toystar's kernel exactly. pynbody's cubic spline has support
+  2 smooth: for toystar's kernel set its smooth to H/2.
 
-Numpy: ``snap = load_snapshot("output/final.hdf5")``, then ``snap["Coordinates"]``,
-``snap["Density"]``, ``snap.time``, ``snap.params["lambda"]``, ``snap.star``.
-
-yt (gadget_hdf5 frontend): pass the centred box, and units in which yt's numbers are
-toystar's (yt shows them as cm, g, s)::
-
-    L = h5py.File(path)["Header"].attrs["BoxSize"]
-    ds = yt.load(path, bounding_box=[[-L / 2, L / 2]] * 3,
-                 unit_base={"length": (1.0, "cm"), "mass": (1.0, "g"),
-                            "velocity": (1.0, "cm/s")})
-
-or ``ds = toystar.io.snapshots.load_with_yt(path)``, which does exactly that. Then e.g.
-``yt.ProjectionPlot(ds, "z", ("gas", "density")).save()``.
+Numpy: ``snap = load_snapshot("output/final.hdf5")``, then ``snap["Coordinates"]`` (in
+toystar's frame), ``snap["Density"]``, ``snap.time``, ``snap.params["lambda"]``,
+``snap.star``, ``snap.box_size``. Files in the older centred layout (no Header Code)
+read as they are.
 """
 
 import io
@@ -55,8 +58,19 @@ from toystar.io.particles import atomic_write
 from toystar.io.source import source_digest
 from toystar.version import __version__
 
-UNIT_NAMES = ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)",
+UNIT_NAMES = ("Unit mass in cgs (U_M)", "Unit length in cgs (U_L)", "Unit time in cgs (U_t)",
               "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)")
+# the exponents of (M, L, t, I, T) of each PartType0 dataset, which swiftsimio reads
+# as the field's units (without them it returns the field as None)
+EXPONENTS = {"Coordinates": (0, 1, 0), "Velocities": (0, 1, -1), "Acceleration": (0, 1, -2),
+             "Masses": (1, 0, 0), "ParticleIDs": (0, 0, 0), "Density": (1, -3, 0),
+             "Pressure": (1, -1, -2), "SoundSpeed": (0, 1, -1), "InternalEnergy": (0, 2, -2),
+             "SmoothingLength": (0, 1, 0), "SmoothingLengths": (0, 1, 0)}
+# SWIFT's names for toystar's datasets (soft links: pynbody maps only these)
+SWIFT_NAMES = {"Densities": "Density", "Pressures": "Pressure", "SoundSpeeds": "SoundSpeed",
+               "InternalEnergies": "InternalEnergy", "Accelerations": "Acceleration"}
+# SWIFT's kernel gamma = H / h (support radius over SWIFT's smoothing length)
+KERNEL_GAMMA = {"cubic_spline": 1.825742, "wendland_c2": 1.936492, "wendland_c4": 2.018932}
 
 
 def _flatten(prefix, table, out):
@@ -76,34 +90,62 @@ def _flatten(prefix, table, out):
     return out
 
 
-def _box_size(state):
+def box_size_for(state):
+    """The edge L of the run's box [0, L)^3, centred on toystar's origin: twice what the
+    first state needs for every particle and two support radii around it (room for the
+    star to expand, and for swiftsimio's periodic projections not to wrap), rounded up
+    to a power of two. Fixed for the whole run, so the star does not jump between
+    snapshots."""
     extent = float(np.max(np.abs(state.x))) if state.n else 0.0
-    box = 2.0 * (extent + (float(np.max(state.h)) if state.h is not None and state.n else 0.0))
-    return box if box > 0 else 1.0
+    reach = extent + (2.0 * float(np.max(state.h)) if state.h is not None and state.n else 0.0)
+    need = 4.0 * reach
+    return float(2.0 ** np.ceil(np.log2(need))) if need > 0 and np.isfinite(need) else 1.0
 
 
 def _write_header_constants(header):
     """The Header attributes that are the same in every snapshot (see the module docstring)."""
+    header.attrs["Code"] = np.bytes_("SWIFT")  # yt and pynbody pick their SWIFT readers (a str crashes yt)
     header.attrs["MassTable"] = np.zeros(6)
-    header.attrs["Redshift"] = 0.0
-    header.attrs["NumFilesPerSnapshot"] = 1
+    header.attrs["Redshift"] = np.array([0.0])  # SWIFT: 1-element arrays (swiftsimio indexes them)
+    header.attrs["Scale-factor"] = np.array([1.0])
+    header.attrs["NumFilesPerSnapshot"] = np.array([1], dtype=np.int32)
     header.attrs["Omega0"] = 0.0
     header.attrs["OmegaLambda"] = 0.0
     header.attrs["HubbleParam"] = 1.0
     for flag in ("Sfr", "Cooling", "StellarAge", "Metals", "Feedback", "Entropy_ICs"):
         header.attrs[f"Flag_{flag}"] = 0
     header.attrs["Flag_DoublePrecision"] = 1
-    header.attrs["Dimension"] = 3
+    header.attrs["Dimension"] = np.array([3], dtype=np.int32)
 
 
-def _write_header_of_state(header, state):
+def _write_swift_groups(f, scene):
+    """The groups SWIFT's readers look for: units (all 1: toystar is dimensionless, so
+    readers show its numbers as cm, g, s), no cosmology, and the kernel convention."""
+    for name in ("Units", "InternalCodeUnits"):
+        units = f.create_group(name)
+        for unit in UNIT_NAMES:  # exactly these five, each a 1-element array (swiftsimio)
+            units.attrs[unit] = np.array([1.0])
+    f.create_group("Cosmology").attrs["Cosmological run"] = np.array([0], dtype=np.int32)
+    f.create_group("Policy").attrs["cosmological integration"] = np.int32(0)
+    hydro = f.create_group("HydroScheme")
+    kernel = scene.effects.get("pressure", {}).get("kernel")
+    if kernel is not None:
+        hydro.attrs["Kernel function"] = np.bytes_(kernel)
+        hydro.attrs["Kernel gamma"] = np.array([KERNEL_GAMMA[kernel]])
+        hydro.attrs["Smoothing length convention"] = np.bytes_(
+            "SmoothingLengths = H / (Kernel gamma), SWIFT's h; SmoothingLength = H, toystar's kernel "
+            "support radius (W = 0 beyond H)")
+    f.create_group("SubgridScheme")
+
+
+def _write_header_of_state(header, state, box):
     """The Header attributes that describe this state: particle counts, time, box."""
     counts = np.array([state.n, 0, 0, 0, 0, 0], dtype=np.uint64)
     _attribute(header, "NumPart_ThisFile", counts.astype(np.int32))
     _attribute(header, "NumPart_Total", (counts & 0xFFFFFFFF).astype(np.uint32))
     _attribute(header, "NumPart_Total_HighWord", (counts >> 32).astype(np.uint32))
-    _attribute(header, "Time", np.float64(state.t))
-    _attribute(header, "BoxSize", np.float64(_box_size(state)))
+    _attribute(header, "Time", np.array([state.t]))
+    _attribute(header, "BoxSize", np.full(3, box))
 
 
 def _write_parameters(params, scene, scene_text, attributes):
@@ -118,28 +160,33 @@ def _write_parameters(params, scene, scene_text, attributes):
     if "G" in attributes:  # a self-gravitating run
         params.attrs["G"] = attributes["G"]
     params.attrs["gamma"] = scene.gamma
+    params.attrs["InitialConditions:periodic"] = np.bytes_("0")
     params.attrs["scene_toml"] = scene_text
     params.attrs["scene_source"] = scene.source
     params.attrs["code_version"] = f"toystar {__version__}"
     params.attrs["code_source_sha256"] = source_digest()
 
 
-def _dataset(group, name, values):
+def _dataset(group, name, values, exponents=None):
     """group[name] = values, through h5py's low-level calls: the same contiguous dataset
     h5py's ``group[name] = values`` makes, with a fraction of its Python overhead (a
     snapshot holds 15 of them)."""
     values = np.asarray(values)
     values = values if values.flags.c_contiguous else values.copy()  # (ascontiguousarray makes 0-d 1-d)
     space = h5py.h5s.create_simple(values.shape) if values.ndim else h5py.h5s.create(h5py.h5s.SCALAR)
-    h5py.h5d.create(group.id, name.encode(), h5py.h5t.py_create(values.dtype), space, dcpl=_NO_TIMES).write(
-        h5py.h5s.ALL, h5py.h5s.ALL, values)
+    dataset = h5py.h5d.create(group.id, name.encode(), h5py.h5t.py_create(values.dtype), space, dcpl=_NO_TIMES)
+    dataset.write(h5py.h5s.ALL, h5py.h5s.ALL, values)
+    if exponents is not None:
+        for unit, power in zip(("U_M", "U_L", "U_t", "U_I", "U_T"), (*exponents, 0, 0)):
+            _attribute(dataset, f"{unit} exponent", np.array([float(power)]))
 
 
 def _attribute(obj, name, value):
     """obj.attrs[name] = value through h5py's low-level calls (as _dataset)."""
     value = np.asarray(value)
     space = h5py.h5s.create_simple(value.shape) if value.ndim else h5py.h5s.create(h5py.h5s.SCALAR)
-    h5py.h5a.create(obj.id, name.encode(), h5py.h5t.py_create(value.dtype), space).write(
+    loc = obj if isinstance(obj, h5py.h5d.DatasetID) else obj.id
+    h5py.h5a.create(loc, name.encode(), h5py.h5t.py_create(value.dtype), space).write(
         value if value.flags.c_contiguous else value.copy())
 
 
@@ -161,24 +208,39 @@ class SnapshotWriter:
         """attributes: what the effects say of the run ({"lambda": .., "G": .., "h": ..})."""
         self._template = h5py.File(io.BytesIO(), "w")
         _write_header_constants(self._template.create_group("Header"))
-        units = self._template.create_group("Units")
-        for name in UNIT_NAMES:
-            units.attrs[name] = 1.0
+        _write_swift_groups(self._template, scene)
         _write_parameters(self._template.create_group("Parameters"), scene, scene_text, attributes)
+        kernel = scene.effects.get("pressure", {}).get("kernel")
+        self._gamma = KERNEL_GAMMA[kernel] if kernel is not None else None
+        self.box_size = None  # set from the first state written (a resumed run brings its own)
 
     def write(self, path, state, fields, restart):
         """Write `state` to `path` atomically, with `fields` {PartType0 dataset name: (N,)
         array} (the effects' snapshot_fields) and `restart` {name: array} (what a resumed
         run needs)."""
+        if self.box_size is None:
+            self.box_size = box_size_for(state)
+        box = self.box_size
         with atomic_write(path) as tmp, h5py.File(tmp, "w", driver="core", backing_store=True) as f:
-            for group in ("Header", "Units", "Parameters"):
+            for group in self._template:
                 self._template.copy(self._template[group], f, group)
-            _write_header_of_state(f["Header"], state)
+            _write_header_of_state(f["Header"], state, box)
             particles = f.create_group("PartType0")
-            for name, values in {"Coordinates": state.x, "Velocities": state.v, "Acceleration": state.a,
-                                 "Masses": state.m, "ParticleIDs": state.ids, **fields}.items():
-                _dataset(particles, name, values)
+            # the star at the centre of the box [0, L)^3, as SWIFT's readers expect
+            for name, values in {"Coordinates": state.x + 0.5 * box, "Velocities": state.v,
+                                 "Acceleration": state.a, "Masses": state.m, "ParticleIDs": state.ids,
+                                 **fields}.items():
+                _dataset(particles, name, values, EXPONENTS.get(name))
+            if "SmoothingLength" in fields and self._gamma is not None:
+                _dataset(particles, "SmoothingLengths", fields["SmoothingLength"] / self._gamma,
+                         EXPONENTS["SmoothingLengths"])
+            for alias, name in SWIFT_NAMES.items():
+                if name in particles:
+                    particles[alias] = h5py.SoftLink(f"/PartType0/{name}")
             toy = f.create_group("Toystar")
+            # the positions in toystar's own frame, bit for bit (x + L/2 - L/2 is not x):
+            # what toystar's readers and a resumed run use
+            _dataset(toy, "Coordinates", state.x)
             _attribute(toy, "step", np.int64(state.step))
             _attribute(toy, "time", np.float64(state.t))
             data = toy.create_group("RestartData")
@@ -201,8 +263,10 @@ class Snapshot:
     data: dict
     params: dict
     restart: dict = field(default_factory=dict)
-    # where the origin of data["Coordinates"] lies in the file's coordinates (centred())
+    # where the origin of data["Coordinates"] lies relative to toystar's origin (centred())
     centre: tuple = (0.0, 0.0, 0.0)
+    # the edge of the run's box [0, L)^3 (None for a file in the old, centred layout)
+    box_size: float | None = None
 
     def __getitem__(self, name):
         return self.data[name]
@@ -214,7 +278,7 @@ class Snapshot:
         com = (m[:, None] * x).sum(axis=0) / m.sum() if m.size else np.zeros(3)
         data = {**self.data, "Coordinates": x - com}
         return Snapshot(self.path, self.time, self.step, data, self.params, self.restart,
-                        tuple(float(c) for c in np.asarray(self.centre) + com))
+                        tuple(float(c) for c in np.asarray(self.centre) + com), self.box_size)
 
     @property
     def r(self):
@@ -254,36 +318,32 @@ class Snapshot:
 
 
 def load_snapshot(path):
-    """Read a toystar snapshot (or any GADGET-layout file with PartType0) into numpy."""
+    """Read a toystar snapshot (SWIFT layout, or the older centred one; or any SWIFT/GADGET
+    file with PartType0) into numpy, positions in toystar's frame."""
     path = Path(path)
     try:
         with h5py.File(path, "r") as f:
-            data = {k: f["PartType0"][k][()] for k in f["PartType0"]}
+            particles = f["PartType0"]
+            # the SWIFT-named soft links repeat toystar's datasets: read each array once
+            data = {k: particles[k][()] for k in particles
+                    if not isinstance(particles.get(k, getlink=True), h5py.SoftLink)}
             header = dict(f["Header"].attrs)
             params = dict(f["Parameters"].attrs) if "Parameters" in f else {}
             toy = f.get("Toystar")
             step = int(toy.attrs["step"]) if toy is not None else 0
             saved = toy["RestartData"] if toy is not None and "RestartData" in toy else None
             restart = {} if saved is None else {**{k: v[()] for k, v in saved.items()}, **dict(saved.attrs)}
-            time = float(header["Time"])
+            time = float(np.ravel(header["Time"])[0])
+            swift = np.ravel(header.get("Code", b""))[0] in (b"SWIFT", "SWIFT")
+            box = float(np.ravel(header["BoxSize"])[0]) if swift else None
+            if toy is not None and "Coordinates" in toy:  # toystar's own frame, bit for bit
+                data["Coordinates"] = toy["Coordinates"][()]
+            elif swift:  # a SWIFT-layout file toystar did not write: the box centre as origin
+                data["Coordinates"] = data["Coordinates"] - 0.5 * box
     except FileNotFoundError:
         raise InputError(f"{path}: snapshot not found") from None
     except IsADirectoryError:
         raise InputError(f"{path}: is a folder, not a snapshot") from None
     except (OSError, KeyError) as exc:
-        raise InputError(f"{path}: not a readable toystar/GADGET snapshot ({exc})") from None
-    return Snapshot(str(path), time, step, data, params, restart)
-
-
-def load_with_yt(path, **kwargs):
-    """Open a toystar snapshot with yt (``pip install yt``): the gadget_hdf5 frontend,
-    the centred bounding box and units in which yt's numbers are toystar's (see the
-    module docstring). Extra keyword arguments go to ``yt.load``."""
-    import yt
-
-    with h5py.File(path, "r") as f:
-        half = 0.5 * float(f["Header"].attrs["BoxSize"])
-    kwargs.setdefault("bounding_box", [[-half, half]] * 3)
-    kwargs.setdefault("unit_base", {"length": (1.0, "cm"), "mass": (1.0, "g"),
-                                    "velocity": (1.0, "cm/s")})
-    return yt.load(str(path), **kwargs)
+        raise InputError(f"{path}: not a readable toystar/SWIFT snapshot ({exc})") from None
+    return Snapshot(str(path), time, step, data, params, restart, box_size=box)

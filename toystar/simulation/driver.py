@@ -275,6 +275,7 @@ def resume_run(outdir, progress=None, plot=None):
     state = State(x=snap["Coordinates"], v=snap["Velocities"], m=snap["Masses"],
                   ids=snap["ParticleIDs"], t=snap.time, step=snap.step, h=snap.data.get("SmoothingLength"))
     run = Run(scene, text, outdir, progress)
+    run.writer.box_size = snap.box_size  # the same box as the snapshots before (None: a new one)
     run.system.prepare(state)
     for effect in run.effects:
         effect.restore(snap.restart, state)

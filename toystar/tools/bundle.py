@@ -35,7 +35,7 @@ RESULTS = {
     "scene.toml": "the parameters of the run (the scene file; toystar run scene.toml repeats it)",
     "summary.json": "the run's summary: steps, wall time, lambda, density error, energies",
     "final.dat": "final state: x y z vx vy vz m rho p, one particle per line",
-    "final.hdf5": "final state, GADGET/SWIFT HDF5 layout (yt, h5py)",
+    "final.hdf5": "final state, SWIFT HDF5 layout (swiftsimio, yt, pynbody, h5py)",
     "diagnostics.csv": "energies, centre of mass, momentum, max density, outer radius over time",
     "radial_density.png": "radial density of the final state against the analytic profile",
     "diagnostics.png": "the diagnostics over time",
