@@ -18,7 +18,7 @@ def quick_study(tmp_path_factory):
                           capture_output=True, text=True, timeout=300, check=False)
     assert done.returncode == 0, done.stderr
     return SimpleNamespace(findings=json.loads((out / "findings.json").read_text()),
-                           rows=json.loads((out / "results.json").read_text()))
+                           rows=json.loads((out / "results.json").read_text()), out=out)
 
 
 def _energy_order(result, integrator):
@@ -71,3 +71,79 @@ def test_bad_study_file_is_a_one_line_error(tmp_path):
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "kernal" in done.stderr and str(study) in done.stderr
     assert not (tmp_path / "out").exists()
+
+
+# -- the study on a Dask cluster (issue 15) -----------------------------------------
+
+TIMINGS = {"time_s", "wall_s", "cpu_s"}
+
+
+def _csv_without_timings(path):
+    import csv
+
+    with open(path) as f:
+        return [{k: v for k, v in row.items() if k not in TIMINGS} for row in csv.DictReader(f)]
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as local:
+        yield local
+
+
+@pytest.mark.slow
+def test_quick_study_on_a_local_cluster_equals_the_local_one(quick_study, cluster, tmp_path):
+    """`toystar study --quick --scheduler ADDRESS` through a LocalCluster of two
+    workers: the same results.csv as the local processes, timings aside."""
+    out = tmp_path / "on-cluster"
+    done = subprocess.run([sys.executable, "-m", "toystar", "study", "--quick", "-o", str(out),
+                           "--scheduler", cluster.scheduler_address], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "runs on the Dask cluster" in done.stderr
+    assert _csv_without_timings(out / "results.csv") == _csv_without_timings(quick_study.out / "results.csv")
+
+
+def test_an_address_with_no_scheduler_is_a_one_line_error(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "toystar", "study", "--quick", "-o", str(tmp_path / "s"),
+                           "--scheduler", "tcp://127.0.0.1:9"], capture_output=True, text=True, timeout=120)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert lines[0].startswith("toystar: error: --scheduler tcp://127.0.0.1:9: cannot reach a Dask scheduler")
+    assert not list((tmp_path / "s").glob("results*"))
+
+
+@pytest.mark.slow
+def test_a_scheduler_that_goes_away_keeps_the_finished_runs(tmp_path):
+    """The cluster is closed while the study runs: one line, exit 2, the runs finished
+    so far kept; the study run again (locally) reuses them and does only the rest."""
+    import threading
+    import time
+
+    distributed = pytest.importorskip("distributed")
+    out = tmp_path / "study"
+    local = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None)
+
+    def close_after_three_runs():
+        t0 = time.monotonic()
+        while len(list(out.glob("runs/*/row.json"))) < 3 and time.monotonic() - t0 < 200:
+            time.sleep(0.05)
+        local.close()
+
+    closer = threading.Thread(target=close_after_three_runs)
+    closer.start()
+    done = subprocess.run([sys.executable, "-m", "toystar", "study", "--quick", "-o", str(out),
+                           "--scheduler", local.scheduler_address], capture_output=True, text=True, timeout=300)
+    closer.join()
+    lines = [line for line in done.stderr.strip().splitlines() if line.startswith("toystar: error:")]
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert "the cluster went away after" in lines[0] and "the finished runs are kept" in lines[0]
+    assert "Traceback" not in done.stderr
+    kept = len(list(out.glob("runs/*/row.json")))
+    assert kept >= 3 and not (out / "results.csv").exists()
+    again = subprocess.run([sys.executable, "-m", "toystar", "study", "--quick", "-o", str(out), "-j", "2"],
+                           capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert f"{kept} of " in again.stderr and "runs reused" in again.stderr
+    assert (out / "results.csv").exists()

@@ -103,7 +103,8 @@ def cmd_bundle(args):
 
 def cmd_study(args):
     from toystar.tools.study import load_study, run_study
-    result = run_study(load_study(args.study), outdir=args.output, quick=args.quick, jobs=args.jobs)
+    result = run_study(load_study(args.study), outdir=args.output, quick=args.quick, jobs=args.jobs,
+                       scheduler=args.scheduler, fresh=args.fresh)
     if not args.quiet:
         print(result.text, end="")
         print(f"tables, findings and figures in {result.outdir}/")
@@ -172,6 +173,11 @@ def build_parser():
     p.add_argument("-o", "--output", help="output folder (default: the study's [output] dir)")
     p.add_argument("-j", "--jobs", type=_positive_int, default=None,
                    help="runs at a time, each in its own process (default: one per CPU core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="send the runs to the Dask distributed scheduler at ADDRESS (tcp://host:8786); "
+                        "needs dask.distributed: pip install 'toystar[cluster]'")
+    p.add_argument("--fresh", action="store_true",
+                   help="run every run again, even those finished earlier into the same folder")
     from toystar.tools.bench import add_arguments as add_bench_arguments
     add_bench_arguments(add("bench", "measure speed: production run, O(N^2) reference, scaling to "
                                      "N = 1e6, whole-process time, memory", cmd_bench))

@@ -349,6 +349,24 @@ def _init_worker(threads):
     _warm_up()
 
 
+_WORKER_READY = False
+
+
+def execute_on_worker(spec, threads, *args):
+    """execute() in a Dask worker: numba's thread count is per thread, so it is set in
+    the task's own thread; the kernels are loaded once per worker process before the
+    first timed run."""
+    global _WORKER_READY
+    import numba
+
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    if not _WORKER_READY:
+        logging.getLogger("toystar").setLevel(logging.ERROR)
+        _warm_up()
+        _WORKER_READY = True
+    return execute(spec, None, *args)
+
+
 def _warm_up():
     """Load (or compile) the numba kernels before anything is timed."""
     from toystar.simulation.driver import run_scene
@@ -366,10 +384,14 @@ def _energy_errors(outdir, final_total):
 
 
 def execute(spec, outroot, seed, clock, repeats, repeat_below, settled_kinetic, unstable_error):
-    """Run spec into outroot/runs/NAME and score it. Its time (time_s) is the time loop's
-    CPU or wall-clock time (`clock`); a run shorter than repeat_below seconds is repeated
-    up to `repeats` times and its best time kept (the runs are deterministic: only the
-    time differs). Returns its row of the results table."""
+    """Run spec into outroot/runs/NAME (a temporary folder where outroot is None: a run on
+    a cluster's worker) and score it. Its time (time_s) is the time loop's CPU or
+    wall-clock time (`clock`); a run shorter than repeat_below seconds is repeated up to
+    `repeats` times and its best time kept (the runs are deterministic: only the time
+    differs). Returns its row of the results table."""
+    if outroot is None:
+        with tempfile.TemporaryDirectory(prefix="toystar-study-") as tmp:
+            return execute(spec, tmp, seed, clock, repeats, repeat_below, settled_kinetic, unstable_error)
     import numba
 
     from toystar.simulation.driver import run_scene
@@ -458,44 +480,46 @@ class StudyResult:
     text: str
 
 
-def run_study(study, outdir=None, quick=False, jobs=None):
-    """Run every run of the study in a pool of `jobs` processes (default: one per core,
-    each with cores/jobs numba threads), then write the tables, findings and figures."""
+def run_study(study, outdir=None, quick=False, jobs=None, scheduler=None, fresh=False):
+    """Run every run of the study, then write the tables, findings and figures. Runs go
+    to a pool of `jobs` local processes (default: one per core, each with cores/jobs
+    numba threads), or with `scheduler` (an address) to a Dask distributed cluster, one
+    numba thread a run. A run finished earlier into the same folder with the same
+    values, settings and code is reused (its row is kept in runs/NAME/row.json), so a
+    study cut short by Ctrl-C or a lost scheduler goes on where it stopped; `fresh`
+    runs everything again."""
     from toystar.analysis.study_findings import compute_findings, findings_markdown
     from toystar.figures.study_plots import convergence_plot, energy_plot, pareto_plot
-    from toystar.simulation.driver import Interrupted
     from toystar.simulation.folder import prepare_outdir
 
     specs = sorted(expand(study, quick), key=RunSpec.cost_estimate, reverse=True)
     check_scenes(study, specs)
     outdir = prepare_outdir(outdir or study.output["dir"])
-    cpus = available_cpus()
-    jobs = max(1, min(jobs or cpus, len(specs)))
-    threads = max(1, cpus // jobs)
-    log.info("%s%s: %d runs in %d processes x %d numba threads, into %s/", study.title,
-             " (quick)" if quick else "", len(specs), jobs, threads, outdir)
-    if study.study["clock"] == "cpu" and threads > 1:
-        log.warning("clock = \"cpu\" with %d numba threads per run: a run's time is the CPU time of "
-                    "all its threads, more than its wall time", threads)
-    shutil.rmtree(outdir / "runs", ignore_errors=True)
-    args = (outdir, study.study["seed"], study.study["clock"], study.study["repeats"],
-            study.study["repeat_below"],
+    args = (study.study["seed"], study.study["clock"], study.study["repeats"], study.study["repeat_below"],
             study.relax["settled_kinetic"], study.undamped["unstable_error"])
-    rows = []
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
-                               initializer=_init_worker, initargs=(threads,))
-    try:
-        futures = {pool.submit(execute, spec, *args): spec for spec in specs}
-        for k, future in enumerate(as_completed(futures), 1):
-            row = future.result()
-            rows.append(row)
-            log.info("[%d/%d] %s: %s", k, len(specs), row["name"], _describe(row))
-    except (KeyboardInterrupt, Interrupted):  # Ctrl-C reaches the workers' runs too
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise StudyInterrupted(f"study interrupted after {len(rows)} of {len(specs)} runs; no "
-                               f"tables or figures written (the finished runs are in {outdir}/runs)") from None
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    runs = outdir / "runs"
+    if fresh:
+        shutil.rmtree(runs, ignore_errors=True)
+    rows, todo = [], []
+    for spec in specs:
+        row = _saved_row(runs / spec.name, _run_key(spec, args))
+        if row is None:
+            todo.append(spec)
+        else:  # the series a run belongs to are this study's
+            rows.append({**row, "series": " | ".join(spec.series), "reference": spec.reference})
+    if rows:
+        log.info("%d of %d runs reused from %s (finished earlier with the same values and code; "
+                 "--fresh runs them again)", len(rows), len(specs), runs)
+
+    def finished(spec, row):
+        _save_row(runs / spec.name, _run_key(spec, args), row)
+        rows.append(row)
+        log.info("[%d/%d] %s: %s", len(rows), len(specs), row["name"], _describe(row))
+
+    if todo and scheduler is not None:
+        _run_on_cluster(todo, scheduler, args, finished, len(specs) - len(todo), len(specs), runs)
+    elif todo:
+        _run_locally(todo, jobs, study, outdir, args, finished, len(specs), runs)
     order = {spec.name: k for k, spec in enumerate(sorted(specs, key=lambda s: (s.kind, s.name)))}
     rows.sort(key=lambda r: order[r["name"]])
     findings = compute_findings(rows, study, quick)
@@ -510,6 +534,110 @@ def run_study(study, outdir=None, quick=False, jobs=None):
     energy_plot(outdir / "energy.png", rows, findings)
     convergence_plot(outdir / "convergence.png", rows, findings)
     return StudyResult(rows, findings, outdir, text)
+
+
+def _run_key(spec, args):
+    """What a run's row depends on: its values, the study's run settings, the code."""
+    import hashlib
+
+    from toystar.io.source import source_digest
+    text = json.dumps({"values": spec.values, "kind": spec.kind, "settings": args, "code": source_digest()},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _saved_row(folder, key):
+    try:
+        saved = json.loads((folder / "row.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return saved.get("row") if isinstance(saved, dict) and saved.get("key") == key else None
+
+
+def _save_row(folder, key, row):
+    folder.mkdir(parents=True, exist_ok=True)
+    _write_text(folder / "row.json", json.dumps({"key": key, "row": row}, indent=1) + "\n")
+
+
+def _run_locally(specs, jobs, study, outdir, args, finished, total, runs):
+    from toystar.simulation.driver import Interrupted
+
+    cpus = available_cpus()
+    jobs = max(1, min(jobs or cpus, len(specs)))
+    threads = max(1, cpus // jobs)
+    log.info("%s: %d runs in %d processes x %d numba threads, into %s/", study.title, len(specs), jobs,
+             threads, outdir)
+    if study.study["clock"] == "cpu" and threads > 1:
+        log.warning("clock = \"cpu\" with %d numba threads per run: a run's time is the CPU time of "
+                    "all its threads, more than its wall time", threads)
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
+                               initializer=_init_worker, initargs=(threads,))
+    done = total - len(specs)
+    try:
+        futures = {pool.submit(execute, spec, outdir, *args): spec for spec in specs}
+        for future in as_completed(futures):
+            finished(futures[future], future.result())
+            done += 1
+    except (KeyboardInterrupt, Interrupted):  # Ctrl-C reaches the workers' runs too
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise StudyInterrupted(f"study interrupted after {done} of {total} runs; no tables or figures "
+                               f"written (the finished runs are kept in {runs}: run the study again "
+                               f"to do the rest)") from None
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+class _TaskFailed(Exception):
+    def __init__(self, error, trace):
+        self.error, self.trace = error, trace
+
+
+class SchedulerError(ToystarError):
+    """The Dask scheduler could not be reached, or went away during the study."""
+
+
+def _run_on_cluster(specs, address, args, finished, done, total, runs):
+    """The runs on the Dask cluster at `address`, each a task of one numba thread (give
+    the workers one thread each for CPU-time clocks); rows come back to this process,
+    which keeps them as they arrive."""
+    try:
+        from distributed import Client
+        from distributed import as_completed as completed
+    except ImportError:
+        raise ConfigError(f"--scheduler {address}: the cluster needs dask.distributed "
+                          "(pip install 'toystar[cluster]')") from None
+    try:
+        client = Client(address, timeout="10s", set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        why = str(exc).splitlines()[0] if str(exc) else "no answer"
+        raise SchedulerError(f"--scheduler {address}: cannot reach a Dask scheduler there "
+                             f"({type(exc).__name__}: {why})") from None
+    log.info("%d runs on the Dask cluster at %s (%d workers)", len(specs), address,
+             len(client.scheduler_info().get("workers", {})))
+    try:
+        futures = {client.submit(execute_on_worker, spec, 1, *args, key=f"toystar-study-{spec.name}",
+                                 pure=False): spec for spec in specs}
+        for future in completed(list(futures), loop=client.loop):
+            if future.status == "error":  # the run itself failed: its own error, not the cluster's
+                raise _TaskFailed(future.exception(), future.traceback())
+            finished(futures[future], future.result())
+            done += 1
+    except _TaskFailed as failed:
+        raise failed.error.with_traceback(failed.trace) from None
+    except KeyboardInterrupt:
+        raise StudyInterrupted(f"study interrupted after {done} of {total} runs; the finished runs are kept "
+                               f"in {runs}: run the study again to do the rest") from None
+    except ToystarError:
+        raise
+    except Exception as exc:  # the scheduler or the connection went away: the tasks are lost
+        raise SchedulerError(f"--scheduler {address}: the cluster went away after {done} of {total} runs "
+                             f"({type(exc).__name__}); the finished runs are kept in {runs}: run the study "
+                             f"again to do the rest") from None
+    finally:
+        try:
+            client.close(timeout=5)
+        except Exception:  # noqa: BLE001 - closing a client whose scheduler is gone
+            pass
 
 
 def _describe(row):
