@@ -193,3 +193,31 @@ def test_same_inputs_give_bit_identical_outputs_on_any_thread_count(reference, t
     finally:
         numba.set_num_threads(threads)
     assert_same_outputs(tmp_path / "again", uninterrupted, local=TIMES)
+
+
+def test_a_second_writer_is_refused_while_a_run_owns_its_folder(tmp_path):
+    """While a run writes into its folder, a second run into it and a --resume of it are
+    refused with one line naming the holder's PID (exit 2), and the first run goes on;
+    once it has ended (here: SIGKILL, which drops the lock with the process), the folder
+    is free again."""
+    from toystar.simulation.folder import FolderLock
+
+    scene_path = tmp_path / "long.toml"
+    scene_path.write_text(SCENE.format(dt=0.01).replace("t_end = 5.0", "t_end = 1000.0"))
+    out = tmp_path / "out"
+    first = start_run(scene_path, out)
+    try:
+        wait_for(out / "snapshot_0003.hdf5", first)
+        for argv in (["run", str(scene_path), "-o", str(out)], ["run", "--resume", str(out)]):
+            done = subprocess.run([sys.executable, "-m", "toystar", *argv], capture_output=True, text=True)
+            lines = done.stderr.strip().splitlines()
+            assert done.returncode == 2 and len(lines) == 1, done.stderr
+            assert lines[0] == (f"toystar: error: {out}: output folder in use by another toystar run "
+                                f"(PID {first.pid}); wait for it to end, or choose another folder (-o)")
+        assert first.poll() is None  # the first run goes on
+        assert not (out / "summary.json").exists()
+    finally:
+        first.kill()
+        first.wait()
+    with FolderLock(out):  # the kernel dropped the killed run's lock
+        pass

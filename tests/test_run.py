@@ -116,3 +116,15 @@ def test_diagnostics_every_sets_the_rows_and_they_match_the_state(in_tmp):
     x, m = result.state.x, result.state.m
     assert float(last["E_potential"]) == pytest.approx(0.5 * 4.0 * np.sum(m * np.sum(x ** 2, axis=1)),
                                                        rel=1e-11)
+
+
+def test_summary_reports_the_time_step_actually_used(in_tmp):
+    """dt = "auto" picks its own steps, and a fixed dt's last step before a snapshot time
+    is shortened to land on it: summary.json always says the mean step used, t / steps."""
+    auto = run_scene(scene(time={"t_end": 0.5, "dt": "auto"}, output={"dir": "auto", "snapshot_interval": 0.0}))
+    assert auto.summary["dt"] == "auto"
+    assert auto.summary["dt_used"] == pytest.approx(0.5 / auto.summary["steps"], rel=1e-12)
+    assert 0.0 < auto.summary["dt_used"] < 0.5
+    fixed = run_scene(scene(time={"t_end": 0.25, "dt": 0.02}, output={"dir": "fixed", "snapshot_interval": 0.1}))
+    assert fixed.summary["dt"] == 0.02 and fixed.summary["steps"] == 13  # 5 + 5 + 3, the last one 0.01
+    assert fixed.summary["dt_used"] == pytest.approx(0.25 / 13, rel=1e-12)

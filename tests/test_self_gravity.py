@@ -76,8 +76,9 @@ def _errors(x, m, h, thetas):
 
 def test_tree_error_falls_as_theta_squared():
     """The tree against the direct sum in a uniform ball of 4000 particles softened by
-    H = 0.126: rms force error (of the rms |a|) measured 0.14 %, 0.51 %, 1.9 % at theta
-    = 0.3, 0.5, 1; the fitted order is about 2 (a monopole's error ~ (s/d)^2)."""
+    H = 0.126: rms force error (of the rms |a|) measured 0.054 %, 0.45 %, 1.53 % at theta
+    = 0.25, 0.5, 1 (0.87 % at 0.7); the fitted order is about 2 (a monopole's error
+    ~ (s/d)^2, flattening towards theta = 1)."""
     x, _, m = sample_ball(4000, 0.75, 2.0, 1)
     thetas = (0.25, 0.5, 1.0)
     errors = _errors(x, m, np.full(4000, 0.126), thetas)

@@ -445,3 +445,58 @@ def test_watchdog_names_the_particle_that_went_bad(in_tmp, monkeypatch):
     assert (in_tmp / "out" / "snapshot_0002.hdf5").exists() and not (in_tmp / "out" / "snapshot_0003.hdf5").exists()
     rows = diagnostics(in_tmp / "out")
     assert rows["step"][-1] == 25  # the record ends with the bad step
+
+
+def test_watchdog_stops_an_energy_that_overflows_while_positions_stay_finite(in_tmp, capsys):
+    """Explicit Euler at dt = 1 on a = -x grows every orbit by sqrt(2) a step: from
+    v = 1e150 the kinetic energy m v^2/2 (v^2 doubling a step) overflows at step 28 while
+    x, v and a are still finite (they would overflow only at step ~1050). The watchdog
+    stops the run there,
+    exit code 3, naming the energy, with the state one step before kept; without it the
+    run 'finished' with E = inf in its summary."""
+    s = from_particles(in_tmp, [[0.0, 0, 0]], np.array([[1e150, 0, 0]]), [1.0],
+                       effects={"linear_gravity": {"lambda": 1.0}},
+                       time={"t_end": 200.0, "dt": 1.0, "integrator": "euler"},
+                       output={"diagnostics_every": 1})
+    (in_tmp / "s.toml").write_text(dump_toml(s))
+    capsys.readouterr()
+    assert main(["run", "s.toml"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "Traceback" not in "\n".join(err)
+    assert err[-1].startswith("toystar: error: non-finite value (NaN/Inf) at step ")
+    assert "E_kinetic = inf (every position, velocity and acceleration finite)" in err[-1]
+    step = int(err[-1].split("at step ")[1].split(",")[0])
+    assert step == 28
+    good = load_snapshot(in_tmp / "out" / "last_good.hdf5")
+    assert good.step == step - 1 and 0.5 * np.sum(good["Velocities"] ** 2) < np.inf
+    assert not (in_tmp / "out" / "final.hdf5").exists()
+
+
+def test_watchdog_stops_a_collapsing_time_step(in_tmp, capsys):
+    """dt = "auto" with one particle at |v| = 1e100 among a star at rest: the sound
+    crossing h/(c+|v|) gives dt ~ 1e-101, which could never reach t_end: exit code 3
+    naming dt and the time scale that set it, the state kept (it is still finite)."""
+    x, v, m = sample_ball(50, 0.75, 2.0, 3)
+    v[7, 0] = 1e100
+    s = from_particles(in_tmp, x, v, m, effects={"pressure": {"h": 0.3}},
+                       time={"t_end": 1.0, "dt": "auto"})
+    (in_tmp / "s.toml").write_text(dump_toml(s))
+    capsys.readouterr()
+    assert main(["run", "s.toml"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "Traceback" not in "\n".join(err)
+    assert err[-1].startswith("toystar: error: time step dt = ")
+    assert "steps from t_end, more than 1e+09 (set by sound crossing h/(c+|v|))" in err[-1]
+    good = load_snapshot(in_tmp / "out" / "last_good.hdf5")
+    assert good.step == 0 and np.all(np.isfinite(good["Velocities"]))
+
+
+def test_an_initial_energy_that_overflows_is_refused_before_any_output(in_tmp, capsys):
+    s = from_particles(in_tmp, [[0.0, 0, 0], [1.0, 0, 0]], np.array([[1e160, 0, 0], [0, 0, 0]]), [1.0, 1.0],
+                       effects={"damping": {"nu": 0.1}}, time={"t_end": 1.0})
+    (in_tmp / "s.toml").write_text(dump_toml(s))
+    capsys.readouterr()
+    assert main(["run", "s.toml"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the initial state's kinetic energy is inf" in err[0]
+    assert not (in_tmp / "out").exists()

@@ -33,9 +33,20 @@ EXAMPLES = {
 }
 
 
+class _OneLineFormatter(logging.Formatter):
+    """A log record as its first line, without the traceback or stack it may carry."""
+
+    def format(self, record):
+        record = logging.makeLogRecord({**record.__dict__, "exc_info": None, "exc_text": None,
+                                        "stack_info": None})
+        return super().format(record).splitlines()[0]
+
+
 def _print_summary(summary, outdir):
     lines = [f"scene {summary['scene']}: N = {summary['N']}, {summary['steps']} steps to "
-             f"t = {summary['t']:g} with {summary['integrator']} (dt = {summary['dt']})",
+             f"t = {summary['t']:g} with {summary['integrator']} (dt = {summary['dt']}"
+             + (f", mean step used {summary['dt_used']:.4g}" if summary.get("dt_used") is not None
+                and summary["dt_used"] != summary["dt"] else "") + ")",
              f"  effects: {', '.join(summary['effects']) or 'none'}",
              f"  wall time (time loop): {summary['compute_seconds']:.3f} s"]
     if summary.get("time_split"):
@@ -191,8 +202,16 @@ def main(argv=None):
         parser.print_help()
         return 2
     level = logging.DEBUG if args.verbose else logging.WARNING if args.quiet else logging.INFO
-    # toystar's own messages at the chosen level; other libraries' (matplotlib, yt) only warnings
-    logging.basicConfig(level=logging.WARNING, format="toystar: %(message)s", stream=sys.stderr)
+    # toystar's own messages at the chosen level; other libraries' (matplotlib, yt, dask) only
+    # warnings, each one line: a library's traceback (dask logs a lost connection with one)
+    # is not the user's to read, and toystar's own error line says what happened
+    root = logging.getLogger()
+    if not root.handlers:  # as logging.basicConfig: a host that set up logging keeps its own
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(_OneLineFormatter("toystar: %(message)s"))
+        handler.addFilter(lambda record: bool(str(record.getMessage()).strip()))
+        root.addHandler(handler)
+        root.setLevel(logging.WARNING)
     log.setLevel(level)
     try:
         return args.func(args)

@@ -29,10 +29,10 @@ from toystar.io.particles import atomic_write, write_particles
 from toystar.io.snapshots import SnapshotWriter, load_snapshot
 from toystar.io.source import source_digest
 from toystar.physics.polytrope import equilibrium_profile
-from toystar.simulation.folder import SCENE_COPY, check_outdir, prepare_outdir
-from toystar.simulation.initial import check_counts, make_initial_state
+from toystar.simulation.folder import SCENE_COPY, FolderLock, check_outdir, prepare_outdir
+from toystar.simulation.initial import MOST_STEPS, check_counts, make_initial_state
 from toystar.simulation.scene import dump_toml, load_scene, parse_scene, resolve_scene
-from toystar.simulation.timestep import choose_dt, first_non_finite, warn_if_unstable
+from toystar.simulation.timestep import choose_dt, first_non_finite, time_scales, warn_if_unstable
 from toystar.state import State
 from toystar.version import __version__
 
@@ -121,7 +121,8 @@ class Run:
             self.diagnostics_every = self.scene.output["diagnostics_every"]
         else:
             t_end = self.scene.time["t_end"]
-            self.diagnostics_every = max(1, round(t_end / (self._dt_guess(state) * 400)))
+            # (a collapsing dt is the watchdog's to stop: the cadence stays a sane integer)
+            self.diagnostics_every = max(1, min(MOST_STEPS, round(t_end / (self._dt_guess(state) * 400))))
 
     @_output_timed
     def write_diagnostics(self):
@@ -147,6 +148,8 @@ class Run:
                 snap_t = self._snapshot_time(index, interval, t_end)
                 target = min(snap_t, t_end)
                 dt = choose_dt(self.scene, self.effects, state)
+                if not (0.0 < dt < math.inf) or (t_end - state.t) / dt > MOST_STEPS:
+                    self._time_step_failure(state, dt)
                 # land exactly on the target when within round-off of one step (t accumulates
                 # round-off over many steps, which must not cost a sliver of an extra step)
                 landing = target - state.t <= dt * (1.0 + 1e-6)
@@ -162,6 +165,7 @@ class Run:
                     self._numerical_failure(state, backup, bad)
                 if state.step % self.diagnostics_every == 0:
                     self.record(state)
+                    self.check_energies(state, backup)
                 if self.progress is not None:
                     self.progress.update(state)
                 if landing and index is not None and target == snap_t:
@@ -203,17 +207,50 @@ class Run:
             pass
         return handlers
 
-    def _numerical_failure(self, state, backup, bad):
+    def _numerical_failure(self, state, backup, bad, what=None, recorded=False):
+        """Stop on a blow-up in the step just taken: particle `bad`'s x, v or a, or `what`
+        (a non-finite energy); the state before the step is the last good one."""
         # the effects' fields belong to the failed step: recompute them for the good state
         self.system.accelerate(backup)
         backup.fields = dict(backup.fields)
         self.snapshot(backup, "last_good.hdf5")
-        self.record(state)  # the blow-up itself, for the record
+        if not recorded:
+            self.record(state)  # the blow-up itself, for the record
         self.write_diagnostics()
+        where = (f"particle id {state.ids[bad]} (position {state.x[bad].tolist()})" if what is None
+                 else f"{what} (every position, velocity and acceleration finite)")
         raise NumericalError(
-            f"non-finite value (NaN/Inf) at step {state.step}, t = {state.t:.6g}, particle id "
-            f"{state.ids[bad]} (position {state.x[bad].tolist()}); last good state "
+            f"non-finite value (NaN/Inf) at step {state.step}, t = {state.t:.6g}, {where}; last good state "
             f"(t = {backup.t:.6g}, step {backup.step}) saved to {self.outdir / 'last_good.hdf5'}")
+
+    def check_energies(self, state, backup):
+        """The watchdog on the energies of the row just recorded: a term that overflowed
+        (finite positions and velocities whose squares or sums do not fit in a float)
+        stops the run like a NaN in x; `backup` is the state before the last step (None
+        after the time loop: the run's last snapshot is then the last good state)."""
+        row = self.diagnostics.rows[-1]
+        bad = [k for k, v in row.items() if k.startswith("E_") and not math.isfinite(v)]
+        if not bad:
+            return
+        if backup is not None:
+            self._numerical_failure(state, backup, -1, f"{bad[0]} = {row[bad[0]]}", recorded=True)
+        self.write_diagnostics()
+        raise NumericalError(f"non-finite value (NaN/Inf) at step {state.step}, t = {state.t:.6g}, "
+                             f"{bad[0]} = {row[bad[0]]}; the last snapshot holds the last good state")
+
+    def _time_step_failure(self, state, dt):
+        """Stop when the time step is not a positive finite number, or so small that t_end
+        is out of reach (a collapsing Courant step is a blow-up too): the current state is
+        the last good one."""
+        scales = time_scales(self.effects, state)
+        term = min(scales, key=scales.get) if scales else "the scene's dt"
+        self.snapshot(state, "last_good.hdf5")
+        self.write_diagnostics()
+        why = ("not a positive finite number" if not (0.0 < dt < math.inf) else
+               f"{(self.scene.time['t_end'] - state.t) / dt:.3g} steps from t_end, more than {MOST_STEPS:.0e}")
+        raise NumericalError(
+            f"time step dt = {dt:g} at step {state.step}, t = {state.t:.6g}: {why} (set by {term}); "
+            f"last good state saved to {self.outdir / 'last_good.hdf5'}")
 
 
 def run_scene(scene_ref, outdir=None, progress=None, plot=None):
@@ -238,14 +275,22 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None):
         raise NumericalError(f"the initial state already has a non-finite position, velocity or "
                              f"acceleration (particle id {state.ids[bad]}): check [star], the "
                              f"effects' parameters and the particle file")
+    with np.errstate(over="ignore", invalid="ignore"):
+        e = energies(state, run.effects)
+    bad_energy = [k for k, v in e.items() if not math.isfinite(v)]
+    if bad_energy:
+        raise NumericalError(f"the initial state's {bad_energy[0]} energy is {e[bad_energy[0]]} (every position, "
+                             f"velocity and acceleration finite, but too large to square or sum): check "
+                             f"[star], the effects' parameters and the particle file")
     warn_if_unstable(scene, run.effects, state)
     prepare_outdir(run.outdir)
-    with atomic_write(run.outdir / SCENE_COPY) as tmp:
-        tmp.write_text(text)
-    run.set_diagnostics_every(state)
-    run.record(state)
-    run.snapshot(state, "snapshot_0000.hdf5")
-    return _finish(run, state, plot)
+    with FolderLock(run.outdir):  # one writer at a time, from the scene copy to the summary
+        with atomic_write(run.outdir / SCENE_COPY) as tmp:
+            tmp.write_text(text)
+        run.set_diagnostics_every(state)
+        run.record(state)
+        run.snapshot(state, "snapshot_0000.hdf5")
+        return _finish(run, state, plot)
 
 
 def resume_run(outdir, progress=None, plot=None):
@@ -254,6 +299,12 @@ def resume_run(outdir, progress=None, plot=None):
     scene_path = outdir / SCENE_COPY
     if not scene_path.exists():
         raise InputError(f"{outdir}: no {SCENE_COPY} here; not a toystar output folder")
+    # before anything is read or cleaned: a run still writing here owns its files
+    with FolderLock(outdir):
+        return _resume(outdir, scene_path, progress, plot)
+
+
+def _resume(outdir, scene_path, progress, plot):
     try:
         text = scene_path.read_text()
         raw = tomllib.loads(text)
@@ -300,6 +351,7 @@ def _finish(run, state, plot):
     compute, compute_cpu = wallclock.perf_counter() - t0, wallclock.process_time() - cpu0
     if not run.diagnostics.rows or run.diagnostics.rows[-1]["step"] != state.step:
         run.record(state)
+        run.check_energies(state, None)
     split = {what: seconds - split0[what] for what, seconds in run.system.time_split().items()}
     split["snapshots and diagnostics"] = run.output_seconds - output0
     summary = summarize(run, state, compute, state.step - steps0, split)
@@ -320,6 +372,9 @@ def summarize(run, state, compute, steps, split=None):
         "scene": scene.title, "N": state.n, "t": state.t, "steps": state.step,
         "steps_this_run": steps, "compute_seconds": compute,
         "integrator": scene.time["integrator"], "dt": scene.time["dt"],
+        # the step actually taken, on average over the whole run ("auto", and the steps
+        # that land on snapshot times, make it differ from the scene's dt)
+        "dt_used": state.t / state.step if state.step else None,
         "effects": list(scene.effects), "lambda": run.lam, "h": run.h,
         "energy": e, "centre_of_mass": com.tolist(), "momentum": momentum.tolist(),
         "outer_radius": outer, "force_passes": run.system.force_passes,

@@ -3,6 +3,7 @@ derived constants (lambda, the damping rate) that the figures, the animation and
 bundle need."""
 
 import json
+import os
 import tomllib
 from functools import cached_property
 from pathlib import Path
@@ -40,6 +41,46 @@ def prepare_outdir(outdir):
 
 
 SCENE_COPY = "scene.toml"  # the scene that ran, copied into its output folder
+LOCK = ".toystar.lock"  # held by the one run or resume that writes into the folder
+
+
+class FolderLock:
+    """Ownership of an output folder while a run or a resume writes into it: an
+    exclusive flock on outdir/.toystar.lock, which holds the owner's PID. The kernel
+    drops the lock when its process ends however it ends (SIGKILL included), so a lock
+    left by a killed run never blocks its resume. A second writer gets a one-line
+    refusal naming the holder."""
+
+    def __init__(self, outdir):
+        self.path = Path(outdir) / LOCK
+        self._file = None
+
+    def __enter__(self):
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: no lock (the folder is the user's to share)
+            return self
+        self._file = open(self.path, "a+")  # noqa: SIM115 - held until __exit__
+        try:
+            fcntl.flock(self._file, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._file.seek(0)
+            holder = self._file.read().strip() or "unknown"
+            self._file.close()
+            self._file = None
+            raise ConfigError(f"{self.path.parent}: output folder in use by another toystar run "
+                              f"(PID {holder}); wait for it to end, or choose another folder (-o)") from None
+        self._file.seek(0)
+        self._file.truncate()
+        self._file.write(f"{os.getpid()}\n")
+        self._file.flush()
+        return self
+
+    def __exit__(self, *exc):
+        if self._file is not None:
+            self._file.close()  # closing drops the flock
+            self._file = None
+        return False
 
 
 class RunFolder:

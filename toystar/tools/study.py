@@ -606,6 +606,9 @@ def _run_on_cluster(specs, address, args, finished, done, total, runs):
     except ImportError:
         raise ConfigError(f"--scheduler {address}: the cluster needs dask.distributed "
                           "(pip install 'toystar[cluster]')") from None
+    # dask logs a lost connection with a traceback of its own: the one line below says it
+    for name in ("distributed", "tornado"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
     try:
         client = Client(address, timeout="10s", set_as_default=False)
     except (OSError, TimeoutError, ValueError, TypeError) as exc:
