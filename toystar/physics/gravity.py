@@ -39,6 +39,15 @@ def softened_potential(r, h):
     return (-3.2 + 1.0 / (15.0 * q) + q * q * (32.0 / 3.0 + q * (-16.0 + q * (9.6 - 32.0 / 15.0 * q)))) / h
 
 
+@njit(cache=True)
+def _separation(x, i, j):
+    """x_i - x_j and its length."""
+    dx = x[i, 0] - x[j, 0]
+    dy = x[i, 1] - x[j, 1]
+    dz = x[i, 2] - x[j, 2]
+    return dx, dy, dz, (dx * dx + dy * dy + dz * dz) ** 0.5
+
+
 @njit(parallel=True, cache=True)
 def acceleration_direct(x, m, h, G, a):
     """a[i] += the softened gravity of all other particles, summed over j in order (each
@@ -47,13 +56,8 @@ def acceleration_direct(x, m, h, G, a):
     for i in prange(n):
         ax = ay = az = 0.0
         for j in range(n):
-            if j == i:
-                continue
-            dx = x[i, 0] - x[j, 0]
-            dy = x[i, 1] - x[j, 1]
-            dz = x[i, 2] - x[j, 2]
-            r = (dx * dx + dy * dy + dz * dz) ** 0.5
-            if r == 0.0:
+            dx, dy, dz, r = _separation(x, i, j)
+            if r == 0.0:  # the particle itself (or one on top of it): no force, no potential
                 continue
             g = m[j] * softened_force_factor(r, max(h[i], h[j]))
             ax -= g * dx
@@ -72,13 +76,8 @@ def potential_direct(x, m, h, G):
     for i in prange(n):
         total = 0.0
         for j in range(n):
-            if j == i:
-                continue
-            dx = x[i, 0] - x[j, 0]
-            dy = x[i, 1] - x[j, 1]
-            dz = x[i, 2] - x[j, 2]
-            r = (dx * dx + dy * dy + dz * dz) ** 0.5
-            if r == 0.0:
+            dx, dy, dz, r = _separation(x, i, j)
+            if r == 0.0:  # the particle itself (or one on top of it): no force, no potential
                 continue
             total += m[j] * softened_potential(r, max(h[i], h[j]))
         phi[i] = G * total
