@@ -97,6 +97,41 @@ def test_every_snapshot_describes_its_own_time_in_the_runs_fixed_box(run):
     assert np.array_equal(final["Coordinates"], result.state.x)
 
 
+def test_snapshots_written_from_the_layouts_image_equal_what_hdf5_writes(run, tmp_path, monkeypatch):
+    """The writer patches each state's values into the image of its layout (the file's
+    bytes): every snapshot must be, byte for byte, the file HDF5 itself writes for that
+    state, and read back the state's own values."""
+    from toystar.io.snapshots import SnapshotWriter
+    from toystar.simulation.driver import Run
+    from toystar.simulation.scene import load_scene
+
+    root, result = run
+    copy = root / "out" / "scene.toml"
+    rerun = Run(load_scene(copy), copy.read_text(), tmp_path)
+    state = result.state
+    rerun.system.prepare(state)
+    written = []
+    for k, shift in enumerate((0.0, 1e-3, -2.5e-2)):  # three states of one layout
+        state.x[:, 0] += shift
+        state.t, state.step = 1.0 + k, 100 + k
+        rerun.system.accelerate(state)
+        fields = {name: np.array(v) for e in rerun.effects for name, v in e.snapshot_fields(state).items()}
+        restart = {name: np.array(v) for e in rerun.effects for name, v in e.restart_data().items()}
+        rerun.writer.write(tmp_path / f"patched_{k}.hdf5", state, fields, restart)
+        written.append((state.x.copy(), state.v.copy(), state.a.copy(), state.t, state.step, fields, restart))
+    assert sum(image is not None for image in rerun.writer._images.values()) == 1  # the image was used
+    monkeypatch.setattr(SnapshotWriter, "_image", lambda self, *args: None)  # HDF5 writes every file
+    hdf5 = SnapshotWriter(rerun.scene, copy.read_text(), rerun.system.attributes())
+    for k, (x, v, a, t, step, fields, restart) in enumerate(written):
+        state.x[:], state.v[:], state.a[:], state.t, state.step = x, v, a, t, step
+        hdf5.write(tmp_path / f"hdf5_{k}.hdf5", state, fields, restart)
+        snap = load_snapshot(tmp_path / f"patched_{k}.hdf5")
+        assert np.array_equal(snap["Coordinates"], x) and (snap.time, snap.step) == (t, step)
+        assert np.array_equal(snap["Density"], fields["Density"])
+        patched, plain = (tmp_path / f"patched_{k}.hdf5").read_bytes(), (tmp_path / f"hdf5_{k}.hdf5").read_bytes()
+        assert patched == plain, f"state {k}: the patched file differs from HDF5's"
+
+
 def _centre_of_mass(snap):
     return np.sum(snap["Masses"][:, None] * snap["Coordinates"], axis=0) / snap["Masses"].sum()
 

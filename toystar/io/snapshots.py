@@ -138,13 +138,13 @@ def _write_swift_groups(f, scene):
     f.create_group("SubgridScheme")
 
 
-def _write_header_of_state(header, state, box):
-    """The Header attributes that describe this state: particle counts, time, box."""
-    counts = np.array([state.n, 0, 0, 0, 0, 0], dtype=np.uint64)
+def _write_header_of_run(header, n, box):
+    """The Header attributes that are the same in every snapshot of one run: the
+    particle counts and the box."""
+    counts = np.array([n, 0, 0, 0, 0, 0], dtype=np.uint64)
     _attribute(header, "NumPart_ThisFile", counts.astype(np.int32))
     _attribute(header, "NumPart_Total", (counts & 0xFFFFFFFF).astype(np.uint32))
     _attribute(header, "NumPart_Total_HighWord", (counts >> 32).astype(np.uint32))
-    _attribute(header, "Time", np.array([state.t]))
     _attribute(header, "BoxSize", np.full(3, box))
 
 
@@ -200,9 +200,19 @@ class SnapshotWriter:
     """Writes the snapshots of one run with h5py. What is the same in every snapshot of
     the run (the Header's constants, Units, Parameters: some 70 attributes) is built
     once in an in-memory HDF5 file and copied into each snapshot; everything that
-    depends on the state (the Header's counts, time and box, the particles, the restart
-    data) is written afresh each time. Each file is assembled in memory (h5py's core
-    driver) and written out in one go when it closes, then renamed into place."""
+    depends on the state (the Header's time, the particles, the restart data) is
+    written afresh each time. Each file is assembled in memory (h5py's core driver)
+    and written out in one go, then renamed into place.
+
+    Every snapshot of a run has the same layout (the same datasets and attributes, of
+    the same shapes), and so the same bytes but for the values that depend on the
+    state. The first snapshot of a layout is also built once more in memory with a
+    distinct random value in each of those places, which gives where in the file each
+    value lies; every later snapshot of that layout is the file's image with the new
+    values written in place, without HDF5 (tests/test_output_tools.py checks that the
+    files are identical, byte for byte, to files HDF5 writes). That is possible because
+    h5py writes HDF5's oldest format, whose headers carry no checksums; a layout where
+    some place is not found exactly once is written by HDF5 every time."""
 
     def __init__(self, scene, scene_text, attributes):
         """attributes: what the effects say of the run ({"lambda": .., "G": .., "h": ..})."""
@@ -213,6 +223,71 @@ class SnapshotWriter:
         kernel = scene.effects.get("pressure", {}).get("kernel")
         self._gamma = KERNEL_GAMMA[kernel] if kernel is not None else None
         self.box_size = None  # set from the first state written (a resumed run brings its own)
+        self._images = {}  # layout -> (image bytes, {place: byte offset}) or None
+
+    def _contents(self, state, fields, restart):
+        """({HDF5 path: array} of the datasets, {HDF5 path: array} of the attributes) that
+        depend on the state, in the order they are written."""
+        box = self.box_size
+        # the star at the centre of the box [0, L)^3, as SWIFT's readers expect
+        datasets = {f"PartType0/{name}": np.asarray(values) for name, values in {
+            "Coordinates": state.x + 0.5 * box, "Velocities": state.v, "Acceleration": state.a,
+            "Masses": state.m, "ParticleIDs": state.ids, **fields}.items()}
+        if "SmoothingLength" in fields and self._gamma is not None:
+            datasets["PartType0/SmoothingLengths"] = np.asarray(fields["SmoothingLength"]) / self._gamma
+        # the positions in toystar's own frame, bit for bit (x + L/2 - L/2 is not x):
+        # what toystar's readers and a resumed run use
+        datasets["Toystar/Coordinates"] = state.x
+        attributes = {"Header/Time": np.array([state.t]), "Toystar/step": np.int64(state.step),
+                      "Toystar/time": np.float64(state.t)}
+        for key, value in restart.items():
+            value = np.asarray(value)
+            if value.size == 1:  # a single number: an attribute is cheaper than a dataset
+                attributes[f"Toystar/RestartData/{key}"] = value.reshape(())
+            else:
+                datasets[f"Toystar/RestartData/{key}"] = value
+        return datasets, attributes
+
+    def _assemble(self, f, n, datasets, attributes):
+        """The whole snapshot into the open file f."""
+        for group in self._template:
+            self._template.copy(self._template[group], f, group)
+        _write_header_of_run(f["Header"], n, self.box_size)
+        for group in ("PartType0", "Toystar", "Toystar/RestartData"):
+            f.create_group(group)
+        for place, values in datasets.items():
+            group, name = place.rsplit("/", 1)
+            _dataset(f[group], name, values, EXPONENTS.get(name) if group == "PartType0" else None)
+        particles = f["PartType0"]
+        for alias, name in SWIFT_NAMES.items():
+            if name in particles:
+                particles[alias] = h5py.SoftLink(f"/PartType0/{name}")
+        for place, value in attributes.items():
+            group, name = place.rsplit("/", 1)
+            _attribute(f[group], name, value)
+
+    def _image(self, n, datasets, attributes):
+        """(the image of a snapshot of this layout, {place: byte offset of its values}),
+        or None when some place is not found exactly once."""
+        rng = np.random.default_rng(20261216)
+        marks = {place: np.frombuffer(rng.bytes(value.nbytes), value.dtype).reshape(value.shape)
+                 for place, value in attributes.items()}
+        f = h5py.File(f"toystar-image-{id(self)}.hdf5", "w", driver="core", backing_store=False)  # never on disk
+        try:
+            self._assemble(f, n, datasets, marks)
+            offsets = {place: f[place].id.get_offset() for place in datasets}
+            f.flush()
+            image = bytes(f.id.get_file_image())
+        finally:
+            f.close()
+        for place, mark in marks.items():
+            at = image.find(mark.tobytes())
+            if mark.nbytes < 8 or at < 0 or image.find(mark.tobytes(), at + 1) >= 0:
+                return None
+            offsets[place] = at
+        if any(at is None for at in offsets.values()):  # storage not allocated (an empty dataset)
+            return None
+        return image, offsets
 
     def write(self, path, state, fields, restart):
         """Write `state` to `path` atomically, with `fields` {PartType0 dataset name: (N,)
@@ -220,36 +295,23 @@ class SnapshotWriter:
         run needs)."""
         if self.box_size is None:
             self.box_size = box_size_for(state)
-        box = self.box_size
-        with atomic_write(path) as tmp, h5py.File(tmp, "w", driver="core", backing_store=True) as f:
-            for group in self._template:
-                self._template.copy(self._template[group], f, group)
-            _write_header_of_state(f["Header"], state, box)
-            particles = f.create_group("PartType0")
-            # the star at the centre of the box [0, L)^3, as SWIFT's readers expect
-            for name, values in {"Coordinates": state.x + 0.5 * box, "Velocities": state.v,
-                                 "Acceleration": state.a, "Masses": state.m, "ParticleIDs": state.ids,
-                                 **fields}.items():
-                _dataset(particles, name, values, EXPONENTS.get(name))
-            if "SmoothingLength" in fields and self._gamma is not None:
-                _dataset(particles, "SmoothingLengths", fields["SmoothingLength"] / self._gamma,
-                         EXPONENTS["SmoothingLengths"])
-            for alias, name in SWIFT_NAMES.items():
-                if name in particles:
-                    particles[alias] = h5py.SoftLink(f"/PartType0/{name}")
-            toy = f.create_group("Toystar")
-            # the positions in toystar's own frame, bit for bit (x + L/2 - L/2 is not x):
-            # what toystar's readers and a resumed run use
-            _dataset(toy, "Coordinates", state.x)
-            _attribute(toy, "step", np.int64(state.step))
-            _attribute(toy, "time", np.float64(state.t))
-            data = toy.create_group("RestartData")
-            for key, value in restart.items():
-                value = np.asarray(value)
-                if value.size == 1:  # a single number: an attribute is cheaper than a dataset
-                    _attribute(data, key, value.reshape(()))
-                else:
-                    _dataset(data, key, value)
+        datasets, attributes = self._contents(state, fields, restart)
+        layout = (state.n, self.box_size, *((place, v.dtype.str, v.shape) for place, v in datasets.items()),
+                  *((place, v.dtype.str, v.shape) for place, v in attributes.items()))
+        if layout not in self._images:
+            self._images[layout] = self._image(state.n, datasets, attributes)
+        found = self._images[layout]
+        with atomic_write(path) as tmp:
+            if found is None:
+                with h5py.File(tmp, "w", driver="core", backing_store=True) as f:
+                    self._assemble(f, state.n, datasets, attributes)
+            else:
+                image, offsets = found
+                out = bytearray(image)
+                for place, values in (*datasets.items(), *attributes.items()):
+                    raw = np.ascontiguousarray(values).reshape(-1).view(np.uint8)
+                    out[offsets[place]:offsets[place] + raw.shape[0]] = memoryview(raw)
+                tmp.write_bytes(out)
 
 
 @dataclass
