@@ -21,7 +21,6 @@ from numba import njit, prange
 from toystar.parallel import PARALLEL_MIN_PARTICLES
 
 
-@njit(cache=True)
 def grid_period(n):
     """P, a power of two >= 4 with P^3 >= n/2: the periodic bucket grid is P^3."""
     p = 4
@@ -85,7 +84,10 @@ def _radix_sort(keys, nbits):
 
 
 @njit(cache=True)
-def _bucket_starts(sorted_bucket, nbuckets):
+def _sort_buckets(bucket, nbits, nbuckets):
+    """(perm, cell_start, sorted buckets) of the particles' buckets (one compiled call:
+    each entry point a process loads from the cache costs milliseconds)."""
+    perm, sorted_bucket = _radix_sort(bucket, nbits)
     cell_start = np.empty(nbuckets + 1, dtype=np.int64)
     k = 0
     n = sorted_bucket.shape[0]
@@ -93,7 +95,7 @@ def _bucket_starts(sorted_bucket, nbuckets):
         while k < n and sorted_bucket[k] < b:
             k += 1
         cell_start[b] = k
-    return cell_start
+    return perm, cell_start, sorted_bucket
 
 
 def sort_into_cells(x, cell_size):
@@ -113,8 +115,8 @@ def sort_into_cells(x, cell_size):
     else:
         _bucket_rows(x, 1.0 / cell_size, period, bucket, 0, n)
     nbuckets = period * period * period
-    perm, sorted_bucket = _radix_sort(bucket, int(nbuckets - 1).bit_length())
-    return perm, _bucket_starts(sorted_bucket, nbuckets), period, sorted_bucket
+    perm, cell_start, sorted_bucket = _sort_buckets(bucket, int(nbuckets - 1).bit_length(), nbuckets)
+    return perm, cell_start, period, sorted_bucket
 
 
 @njit(cache=True)

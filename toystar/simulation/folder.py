@@ -12,7 +12,6 @@ import h5py
 
 from toystar.effects import build_effects
 from toystar.errors import ConfigError, InputError
-from toystar.figures.plots import diagnostics_plot, snapshot_radial_plot
 from toystar.io.diagnostics_file import read_columns
 from toystar.io.snapshots import load_snapshot
 from toystar.simulation.scene import parse_scene
@@ -168,6 +167,10 @@ class RunFolder:
 def redraw_run_figures(outdir):
     """Draw a finished run's figures again from its files: radial_density.png from
     final.hdf5 and diagnostics.png from diagnostics.csv. Returns the paths written."""
+    # matplotlib is imported where a figure is drawn: a run that draws none (or only at
+    # its end) does not pay for it at start-up
+    from toystar.figures.plots import diagnostics_plot, snapshot_radial_plot
+
     folder = RunFolder(outdir)
     written = []
     final = folder.final_path()

@@ -4,8 +4,9 @@ Measures (each figure is explained in README "Performance"):
 
 * the production run (Table 1: N = 1000, h = 0.2, dt = 0.01, 2000 leapfrog steps)
   warm: the time loop as the run reports it (snapshots included), median and best of
-  several repeats, and the same run with the O(N^2) all-pairs reference in the same
-  process, and their ratio;
+  several repeats, and the same run by the honest baseline in the same process
+  (:mod:`toystar.tools.baseline`: a parallel O(N^2) numba loop, what a student who
+  knows numba writes), and their ratio;
 * time per particle-step, neighbours per particle and pair interactions per second
   for N = 10^3 ... 10^6 with h = 0.2 (1000/N)^(1/3), a few steps each from a
   mk_ini-style ball, and the time of one neighbour-list build;
@@ -33,7 +34,7 @@ from pathlib import Path
 # line (which registers this command's options) stays cheap
 SIZES = (1000, 10_000, 100_000, 1_000_000)
 TARGETS = {
-    "production_s": 0.25, "speedup": 20.0, "flatness": 2.0, "step_1e6_s": 0.5,
+    "production_s": 0.25, "speedup": 25.0, "flatness": 2.0, "step_1e6_s": 0.5,
     "long_run_s": 60.0, "process_warm_s": 3.0, "process_cold_s": 20.0, "rss_per_particle": 1024.0,
     "scene_cost_ratio": 20.0,
 }
@@ -97,8 +98,37 @@ def _pressure_floor(state, steps, repeats=200):
     return {"seconds": steps * float(np.median(times)), "entries_per_particle": pressure.verlet.entries / state.n}
 
 
-def production(workdir, repeats, reference_steps, t_end=20.0):
-    """The production run warm (compute as the run reports it) and the O(N^2) reference."""
+def baseline(steps, repeats):
+    """The honest baseline (toystar.tools.baseline) on the production run's initial state:
+    `steps` leapfrog steps, best of `repeats` after a warm-up, and the interior density
+    error it ends with (after 2000 steps: the production run's figure)."""
+    import tomllib
+
+    from toystar.analysis.diagnostics import density_error
+    from toystar.simulation.initial import make_initial_state
+    from toystar.simulation.scene import dump_toml, parse_scene
+    from toystar.tools.baseline import production_run
+    scene = parse_scene(tomllib.loads(dump_toml(_scene())), "<bench>")
+    state = make_initial_state(scene)
+    from toystar.physics.polytrope import ToyStarProfile, linear_gravity_constant
+    star, pressure = scene.star, scene.effects["pressure"]
+    lam = linear_gravity_constant(star["M"], star["R"], star["K"], star["n"])  # lambda = "auto"
+    args = (state.x, state.v, state.m, pressure["h"], scene.star["K"], lam, scene.effects["damping"]["nu"],
+            scene.time["dt"])
+    production_run(*args, 2)  # compiles or loads the loops
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        x, _, rho = production_run(*args, steps)
+        times.append(time.perf_counter() - t0)
+    profile = ToyStarProfile(star, lam)
+    rms, _ = density_error(x, state.m, rho, profile, 0.8 * star["R"])
+    return {**_stats(times), "steps": steps, "density_rms_error": rms}
+
+
+def production(workdir, repeats, baseline_steps, t_end=20.0):
+    """The production run warm (compute as the run reports it) and the honest baseline
+    in the same process."""
     from toystar.simulation.driver import run_scene
     out = Path(workdir) / "production"
     run_scene(_scene(outdir=out, t_end=t_end))  # compiles or loads every kernel
@@ -109,14 +139,10 @@ def production(workdir, repeats, reference_steps, t_end=20.0):
                 neighbour_list_builds=runs[0]["neighbour_list_builds"],
                 time_split=_median_split([s["time_split"] for s in runs]),
                 floor=_pressure_floor(results[-1].state, runs[0]["steps"]))
-    t_ref = _table_1()["time"]["dt"] * reference_steps
-    ref_scene = _scene(outdir=out, neighbours="all_pairs", t_end=t_ref)
-    ref = run_scene(ref_scene).summary
-    # the reference costs the same every step: scale a shortened run to 2000 steps
-    ref_seconds = ref["compute_seconds"] * fast["steps"] / ref["steps"]
-    return {"fast": fast, "reference": {"compute_seconds": ref_seconds, "steps_run": ref["steps"],
-                                        "density_rms_error": ref["density_rms_error"]},
-            "speedup": ref_seconds / fast["median"]}
+    base = baseline(baseline_steps, 1 if baseline_steps < fast["steps"] else 2)
+    # the baseline costs the same every step: a shortened run scales to the run's steps
+    base_seconds = base["best"] * fast["steps"] / base["steps"]
+    return {"fast": fast, "baseline": {**base, "seconds": base_seconds}, "speedup": base_seconds / fast["median"]}
 
 
 def scaling(n, steps):
@@ -382,17 +408,20 @@ def report(results):
             f"{after:.0f} us after")
     if "production" in results:
         p = results["production"]
-        f, r = p["fast"], p["reference"]
-        scaled = f" (from {r['steps_run']} steps, scaled)" if r["steps_run"] != f["steps"] else ""
+        f, b = p["fast"], p["baseline"]
+        scaled = f" (from {b['steps']} steps, scaled)" if b["steps"] != f["steps"] else ""
         add("")
         add(f"production run (N = 1000, {f['steps']} steps), time loop incl. snapshots, warm"
             + (" (--quick: shortened)" if results.get("quick") else "") + ":")
         add(f"  toystar (Verlet list)   median {_fmt_s(f['median'])}, best {_fmt_s(f['best'])} "
             f"of {f['repeats']}   (target <= {TARGETS['production_s']} s)")
-        add(f"  O(N^2) reference        {_fmt_s(r['compute_seconds'])}{scaled}")
-        add(f"  speed-up                {p['speedup']:.1f}x   (target >= {TARGETS['speedup']:g}x)")
+        add(f"  honest baseline         {_fmt_s(b['seconds'])}{scaled}, best of {b['repeats']}: parallel O(N^2) "
+            f"numba loop (toystar/tools/baseline.py)")
+        add(f"  toystar / baseline      {p['speedup']:.1f}x faster   (target >= {TARGETS['speedup']:g}x)")
+        base_error = (f"baseline {100 * b['density_rms_error']:.2f} %" if b["steps"] == f["steps"]
+                      else f"baseline after {b['steps']} steps {100 * b['density_rms_error']:.2f} %")
         add(f"  interior density error  {100 * f['density_rms_error']:.2f} % rms "
-            f"(reference {100 * r['density_rms_error']:.2f} %), {f['neighbour_list_builds']} list builds")
+            f"({base_error}), {f['neighbour_list_builds']} list builds")
         add(f"  where the time goes (medians): {_split_line(f['time_split'])}")
         add(f"  floor: {f['steps']} pressure evaluations at the final state on a list without "
             f"skin ({f['floor']['entries_per_particle']:.1f} neighbours each), no list builds, "
@@ -480,8 +509,8 @@ def scaling_plot(results, path):
     if "production" in results:
         p = results["production"]
         steps = p["fast"]["steps"]
-        ax.plot([1000], [p["reference"]["compute_seconds"] / steps], "s", color="tab:red",
-                label=f"O(N²) reference, N = 1000 ({p['speedup']:.0f}x slower)")
+        ax.plot([1000], [p["baseline"]["seconds"] / steps], "s", color="tab:red",
+                label=f"parallel O(N²) baseline, N = 1000 ({p['speedup']:.0f}x slower)")
     ax.set_xlabel("N particles (h = 0.2 (1000/N)^(1/3))")
     ax.set_ylabel("wall time per leapfrog step [s]")
     m = results["machine"]
@@ -501,7 +530,7 @@ def run_bench(args):
     with tempfile.TemporaryDirectory(prefix="toystar-bench-") as work:
         say = (lambda *a: None) if args.json_only else (lambda msg: print(msg, file=sys.stderr, flush=True))
         say("production run ...")
-        if args.quick:  # 200 steps, and 20 of the reference
+        if args.quick:  # 200 steps, and 20 of the baseline
             results["production"] = production(work, 1, 20, t_end=2.0)
         else:
             results["production"] = production(work, args.repeats, 2000)
