@@ -98,4 +98,4 @@ def test_bench_quick_runs_and_writes_its_figures(tmp_path, capsys):
     assert (tmp_path / "scaling.png").read_bytes()[:4] == b"\x89PNG"
     assert figures["scene_cost"]["ratio"] > 0
     printed = capsys.readouterr().out
-    assert "speed-up" in printed and "cost follows the scene" in printed
+    assert "honest baseline" in printed and "cost follows the scene" in printed

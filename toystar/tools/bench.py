@@ -35,7 +35,7 @@ from pathlib import Path
 SIZES = (1000, 10_000, 100_000, 1_000_000)
 TARGETS = {
     "production_s": 0.25, "speedup": 25.0, "flatness": 2.0, "step_1e6_s": 0.5,
-    "long_run_s": 60.0, "process_warm_s": 3.0, "process_cold_s": 20.0, "rss_per_particle": 1024.0,
+    "long_run_s": 60.0, "process_warm_s": 1.2, "process_cold_s": 20.0, "rss_per_particle": 1024.0,
     "scene_cost_ratio": 20.0,
 }
 
