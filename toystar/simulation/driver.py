@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from toystar.analysis.diagnostics import density_error, energies, moments
+from toystar.analysis.diagnostics import density_error, energies, moments, rms_radius
 from toystar.effects import build_effects
 from toystar.effects.system import System
 from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
@@ -109,7 +109,7 @@ class Run:
                "com_x": com[0], "com_y": com[1], "com_z": com[2],
                "p_x": momentum[0], "p_y": momentum[1], "p_z": momentum[2],
                "rho_max": float(np.max(state.fields["density"])) if "density" in state.fields else math.nan,
-               "r_outer": outer}
+               "r_outer": outer, "r_rms": rms_radius(state.x, state.m, com)}
         self.diagnostics.append(row)
 
     def set_diagnostics_every(self, state, saved=None):

@@ -8,9 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
+from toystar.effects import build_effects
 from toystar.errors import ConfigError
 from toystar.io.particles import read_particles, write_particles
-from toystar.physics.polytrope import sample_ball
+from toystar.physics.polytrope import ToyStarProfile, equilibrium_profile, sample_ball
+from toystar.physics.sampling import lattice_profile, sample_profile
 from toystar.state import State
 
 log = logging.getLogger("toystar")
@@ -56,23 +58,56 @@ def check_counts(scene):
                           f"(a snapshot every step: snapshot_interval = dt)")
 
 
+def scene_profile(scene):
+    """The analytic equilibrium the scene's gravity holds (physics.polytrope:
+    the toy star's under linear gravity, the Lane-Emden star's under self-gravity), or,
+    where the scene has no single one, the toy star's shape (1 - r^2/R^2)^n of [star]."""
+    gravities = {k: v for k, v in scene.effects.items() if k in ("linear_gravity", "self_gravity")}
+    try:
+        attributes = {}
+        for effect in build_effects(gravities, scene.star):
+            attributes.update(effect.attributes())
+    except ConfigError as exc:  # a parameter the effect itself found out of range
+        raise ConfigError(f"{scene.source}: {exc}") from None
+    # the shape of the toy star's profile does not depend on lambda, only its scale
+    return equilibrium_profile(scene.star, attributes) or ToyStarProfile(scene.star, 1.0)
+
+
+def star_particles(scene):
+    """(x, v, m) of the [star]'s N particles as [initial] distribution and stretch say:
+    the mk_ini ball, a random sample of the equilibrium profile or a stretch-mapped
+    lattice on it, every position times stretch, at rest."""
+    initial, star = scene.initial, scene.star
+    N, seed, kind = initial["N"], initial["seed"], initial["distribution"]
+    if kind == "ball":
+        x, v, m = sample_ball(N, star["R"], star["M"], seed)
+    elif kind == "profile":
+        x, v, m = sample_profile(N, scene_profile(scene), star["M"], seed)
+    else:
+        x, v, m = lattice_profile(N, scene_profile(scene), star["M"])
+    if initial["stretch"] != 1.0:
+        x *= initial["stretch"]
+    return x, v, m
+
+
 def make_initial_state(scene):
-    """The particles of [initial]: a particle file (created with the mk_ini logic if
-    it does not exist) or generated bodies."""
+    """The particles of [initial]: a particle file (created with star_particles if it
+    does not exist), generated bodies, or the [star]'s particles (star_particles)."""
     if scene.initial["file"] is not None:
         path = Path(scene.initial["file"])
         if not path.exists():
-            x, v, m = sample_ball(scene.initial["N"], scene.star["R"], scene.star["M"],
-                                  scene.initial["seed"])
+            x, v, m = star_particles(scene)
             path.parent.mkdir(parents=True, exist_ok=True)
             write_particles(path, x, v, m)
-            log.info("created %s: N = %d uniform in a ball of R = %g, M = %g, seed %d "
-                     "(as mk_ini.py does)", path, len(m), scene.star["R"], scene.star["M"],
-                     scene.initial["seed"])
+            log.info("created %s: N = %d, distribution %s in R = %g (stretch %g), M = %g, seed %d",
+                     path, len(m), scene.initial["distribution"], scene.star["R"],
+                     scene.initial["stretch"], scene.star["M"], scene.initial["seed"])
         x, v, m = read_particles(path)
         if not math.isclose(m.sum(), scene.star["M"], rel_tol=1e-6):
             log.warning("%s: total particle mass %.6g differs from [star] M = %g", path,
                         m.sum(), scene.star["M"])
+    elif "bodies" not in scene.raw.get("initial", {}):
+        x, v, m = star_particles(scene)
     else:
         parts = []
         for body in scene.bodies:

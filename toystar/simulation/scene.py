@@ -43,7 +43,14 @@ INITIAL = {
     "file": Param("path", None, "particle file (x y z vx vy vz m per line); created with "
                   "the mk_ini logic from N, seed and [star] when it does not exist"),
     "N": Param("int", 1000, "particles of a created file", positive),
-    "seed": Param("int", 42, "random seed of a created file", non_negative),
+    "seed": Param("int", 42, "random seed of a created file (and of distribution = \"profile\")",
+                  non_negative),
+    "distribution": Param("str", "ball", 'where the N particles go: "ball" (uniform in the ball of radius '
+                          '[star] R, the mk_ini logic), "profile" (a random sample of the scene\'s analytic '
+                          'equilibrium) or "lattice" (a stretch-mapped fcc lattice on it, deterministic)',
+                          one_of("ball", "profile", "lattice")),
+    "stretch": Param("float", 1.0, "factor on every position after the draw (at rest: 1.15 starts the "
+                     "breathing mode 15 % wide)", positive),
 }
 TIME = {
     "t_end": Param("float", 20.0, "simulation end time", positive),
@@ -165,6 +172,10 @@ def parse_scene(raw, source="<scene>"):
               for k, b in enumerate(bodies_raw)]
     if bodies and initial["file"] is not None:
         raise ConfigError(f"{source}: [initial] give either file or [[initial.bodies]], not both")
+    for key in ("distribution", "stretch"):  # the bodies are balls of their own R and M
+        if bodies and key in initial_raw:
+            raise ConfigError(f"{source}: [initial] {key} applies to the [star]'s particles, "
+                              f"not to [[initial.bodies]]")
     if not bodies and initial["file"] is None:
         bodies = [Body(initial["N"], star["R"], star["M"], initial["seed"], (0.0, 0.0, 0.0),
                        (0.0, 0.0, 0.0))]
