@@ -52,7 +52,7 @@ def compare_breathing(t, r_rms, R0, lam, n, nu=0.0):
     """The run's radius as R(t)/R0 = r_rms(t) / sqrt(3 R0^2/(2n + 5)) (a homologous star
     keeps <r^2>_m = 3R^2/(2n + 5)) against the ODE started from the run's own initial
     ratio, at rest. Starting from the measured ratio, not the nominal stretch, takes
-    out the random sample's error in its own rms radius (0.1 % at N = 4000), which
+    out the random sample's error in its own rms radius (0.43 % rms at N = 4000), which
     would otherwise show as an error of the dynamics."""
     measured = np.asarray(r_rms) / rms_radius_of_profile(R0, n)
     ode, _ = breathing_radius(t, measured[0], lam, n, nu)
