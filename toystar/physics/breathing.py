@@ -25,7 +25,7 @@ def breathing_period(lam, n):
 
 
 def breathing_energy(x, v, lam, n):
-    """The ODE's conserved energy (nu = 0) per unit lambda-scaled mass: v^2/2 + V(x),
+    """The ODE's conserved energy (nu = 0) in x = R/R0: v^2/2 + V(x),
     V = lambda (x^2/2 + (n/3) x^(-3/n)), whose minimum is at x = 1."""
     return 0.5 * v * v + lam * (0.5 * x * x + n / 3.0 * x ** (-3.0 / n))
 
