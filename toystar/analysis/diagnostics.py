@@ -106,9 +106,10 @@ def rms_radius(x, m, centre):
     """The mass-weighted rms distance sqrt(sum m |x - centre|^2 / sum m) of the particles
     from `centre` (3,): the size of the star that the breathing mode's R(t) scales
     (docs/physics.md), one figure of all particles, unlike the outer radius of one."""
-    d = x - centre
-    # numpy's pairwise sum in a fixed order: the same figure on any number of threads
-    return float(np.sqrt(np.sum(m * np.einsum("ij,ij->i", d, d)) / np.sum(m)))
+    with np.errstate(over="ignore", invalid="ignore"):  # a run blowing up records inf or nan, as for the others
+        d = x - centre
+        # numpy's pairwise sum in a fixed order: the same figure on any number of threads
+        return float(np.sqrt(np.sum(m * np.einsum("ij,ij->i", d, d)) / np.sum(m)))
 
 
 def density_residuals(x, m, rho, profile, r_max):
