@@ -26,11 +26,15 @@ def _moment_rows(x, v, m, lo, hi, out):
 
 
 @njit(cache=True)
-def _outer2_rows(x, cx, cy, cz, lo, hi):
+def _radii_rows(x, m, cx, cy, cz, lo, hi):
+    """The largest squared distance from (cx, cy, cz), and sum m d^2."""
     outer2 = 0.0
+    md2 = 0.0
     for i in range(lo, hi):
-        outer2 = max(outer2, (x[i, 0] - cx) ** 2 + (x[i, 1] - cy) ** 2 + (x[i, 2] - cz) ** 2)
-    return outer2
+        d2 = (x[i, 0] - cx) ** 2 + (x[i, 1] - cy) ** 2 + (x[i, 2] - cz) ** 2
+        outer2 = max(outer2, d2)
+        md2 += m[i] * d2
+    return outer2, md2
 
 
 @njit(cache=True)
@@ -44,7 +48,8 @@ def _mass_moments_serial(x, v, m):
     total = np.zeros(8)
     _moment_rows(x, v, m, 0, n, total)
     com = total[1:4] / total[0]
-    return com, total[4:7].copy(), total[7], np.sqrt(_outer2_rows(x, com[0], com[1], com[2], 0, n))
+    outer2, md2 = _radii_rows(x, m, com[0], com[1], com[2], 0, n)
+    return com, total[4:7].copy(), total[7], np.sqrt(outer2), np.sqrt(md2 / total[0])
 
 
 @njit(parallel=True, cache=True)
@@ -57,9 +62,13 @@ def _mass_moments_parallel(x, v, m):
     total = _ordered_sum(partial)
     cx, cy, cz = total[1] / total[0], total[2] / total[0], total[3] / total[0]
     outer2 = np.zeros(nchunks)
+    md2 = np.zeros(nchunks)
     for c in prange(nchunks):
-        outer2[c] = _outer2_rows(x, cx, cy, cz, *_chunk(c, n))
-    return np.array([cx, cy, cz]), total[4:7].copy(), total[7], np.sqrt(outer2.max())
+        outer2[c], md2[c] = _radii_rows(x, m, cx, cy, cz, *_chunk(c, n))
+    md2_total = 0.0
+    for c in range(nchunks):  # in chunk order: the same figure on any number of threads
+        md2_total += md2[c]
+    return np.array([cx, cy, cz]), total[4:7].copy(), total[7], np.sqrt(outer2.max()), np.sqrt(md2_total / total[0])
 
 
 @njit(cache=True)
@@ -72,7 +81,7 @@ def _ordered_sum(partial):
 
 def _mass_moments(x, v, m):
     """Centre of mass (3,), momentum (3,), kinetic energy, and (a second pass) the largest
-    distance from the centre of mass."""
+    and the mass-weighted rms distance from the centre of mass."""
     if x.shape[0] >= PARALLEL_MIN_PARTICLES:
         return _mass_moments_parallel(x, v, m)
     return _mass_moments_serial(x, v, m)
@@ -95,10 +104,11 @@ def energies(state, effects, kinetic=None):
 
 def moments(state, with_kinetic=False):
     """Centre of mass (3,), total momentum (3,), outer radius (the largest distance of a
-    particle from the centre of mass), and with_kinetic the kinetic energy too."""
-    com, momentum, kinetic, outer = _mass_moments(state.x, state.v, state.m)
+    particle from the centre of mass), and with_kinetic the kinetic energy and the rms
+    radius (as rms_radius) too."""
+    com, momentum, kinetic, outer, rms = _mass_moments(state.x, state.v, state.m)
     if with_kinetic:
-        return com, momentum, float(outer), kinetic
+        return com, momentum, float(outer), kinetic, float(rms)
     return com, momentum, float(outer)
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from toystar.analysis.diagnostics import density_error, energies, moments, rms_radius
+from toystar.analysis.diagnostics import density_error, energies, moments
 from toystar.effects import build_effects
 from toystar.effects.system import System
 from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
@@ -103,13 +103,13 @@ class Run:
     @_output_timed
     def record(self, state):
         with np.errstate(over="ignore", invalid="ignore"):  # a run blowing up records inf
-            com, momentum, outer, kinetic = moments(state, with_kinetic=True)
+            com, momentum, outer, kinetic, rms = moments(state, with_kinetic=True)
             e = energies(state, self.effects, kinetic)
         row = {"t": state.t, "step": state.step, **{f"E_{k}": v for k, v in e.items()},
                "com_x": com[0], "com_y": com[1], "com_z": com[2],
                "p_x": momentum[0], "p_y": momentum[1], "p_z": momentum[2],
                "rho_max": float(np.max(state.fields["density"])) if "density" in state.fields else math.nan,
-               "r_outer": outer, "r_rms": rms_radius(state.x, state.m, com)}
+               "r_outer": outer, "r_rms": rms}
         self.diagnostics.append(row)
 
     def set_diagnostics_every(self, state, saved=None):
