@@ -16,7 +16,8 @@ REQUIRED = object()
 @dataclass(frozen=True)
 class Param:
     """One parameter: its type ('float', 'int', 'str', 'bool', 'vec3', or a tuple of
-    those; 'auto' admits the string "auto"), default, an optional range check
+    those; any other word admits that string itself: 'auto' the string "auto"), default,
+    an optional range check
     returning an error text or None, and a one-line help."""
 
     kind: str | tuple
@@ -61,7 +62,7 @@ def _convert(kind, value):
     """The value as `kind`, or raise TypeError with the expected type's name."""
     kinds = kind if isinstance(kind, tuple) else (kind,)
     for k in kinds:
-        if k == "auto" and value == "auto":
+        if k not in _TYPE_NAMES and value == k:  # a word the parameter admits ("auto", "adaptive")
             return value
         if k == "float" and isinstance(value, (int, float)) and not isinstance(value, bool):
             if not math.isfinite(value):
@@ -79,9 +80,11 @@ def _convert(kind, value):
                 isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
                 for c in value):
             return tuple(float(c) for c in value)
-    names = {"float": "a number", "int": "an integer", "str": "a string", "path": "a string",
-             "bool": "true or false", "vec3": "a list of 3 numbers", "auto": '"auto"'}
-    raise TypeError(" or ".join(names[k] for k in kinds))
+    raise TypeError(" or ".join(_TYPE_NAMES.get(k, f'"{k}"') for k in kinds))
+
+
+_TYPE_NAMES = {"float": "a number", "int": "an integer", "str": "a string", "path": "a string",
+               "bool": "true or false", "vec3": "a list of 3 numbers"}
 
 
 def read_table(table, params, where, source):

@@ -47,7 +47,8 @@ class Effect:
     accelerate = None
 
     def __init__(self, values, star):
-        self.values = values
+        # the defaults of the keys a caller left out (a scene's values come complete)
+        self.values = {**{k: p.default for k, p in self.params.items()}, **values}
 
     @staticmethod
     def requires(values):

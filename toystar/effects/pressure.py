@@ -6,8 +6,22 @@ from time import perf_counter
 import numpy as np
 
 from toystar.effects.base import Effect
+from toystar.errors import ConfigError
 from toystar.physics import KERNEL_HELP, KERNELS
 from toystar.schema import Param, non_negative, one_of, positive
+
+# rounds of "solve, rebuild the list for the H that outgrew it" before a step gives up
+MOST_REBUILD_ROUNDS = 40
+# the largest eta: 4 pi/3 eta^3 = 2145 neighbours (list memory grows as eta^3)
+LARGEST_ETA = 8.0
+
+
+def smoothing_length(v):
+    return None if v == "adaptive" else positive(v)
+
+
+def eta_range(v):
+    return None if 0.0 < v <= LARGEST_ETA else f"must be in (0, {LARGEST_ETA:g}], got {v}"
 
 
 class Pressure(Effect):
@@ -21,13 +35,22 @@ class Pressure(Effect):
     (state.h); with ``h`` a number, all are h (the sheet's fixed smoothing length), and
     H_ij = H. The pair terms are in toystar/physics/sph.py, the loops that run them in
     toystar/neighbours/loops.py.
+
+    With ``h = "adaptive"`` each H_i follows the density, H_i = eta (m_i/rho_i)^(1/3)
+    (about 4 pi/3 eta^3 neighbours), solved together with rho_i every step
+    (toystar/neighbours/smoothing.py), and the force carries the grad-h terms
+    (Springel & Hernquist 2002):
+    dv_i/dt = -sum_j m_j [p_i/(Omega_i rho_i^2) grad W(H_i) + p_j/(Omega_j rho_j^2) grad W(H_j)].
     """
 
     name = "pressure"
     summary = "SPH density (eq. 1), polytropic EOS and pressure force (eq. 2)"
     equation = "dv_i/dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad W_ij, p = K rho^(1+1/n)"
     params = {
-        "h": Param("float", 0.2, "smoothing length: the kernel's support radius", positive),
+        "h": Param(("float", "adaptive"), 0.2, "smoothing length: the kernel's support radius H, or \"adaptive\": "
+                   "H_i = eta (m_i/rho_i)^(1/3), solved with rho_i every step (grad-h SPH)", smoothing_length),
+        "eta": Param("float", 2.2, "with h = \"adaptive\": H_i = eta (m_i/rho_i)^(1/3), about 4 pi/3 eta^3 "
+                     "neighbours (2.2: 45, as the sheet's h = 0.2 at the relaxed star's centre)", eta_range),
         "kernel": Param("str", "cubic_spline", "kernel: " + "; ".join(
             f"{k} ({v})" for k, v in KERNEL_HELP.items()), one_of(*KERNELS)),
         "neighbours": Param("str", "verlet", "neighbour search: 'verlet' (cell list + "
@@ -39,6 +62,7 @@ class Pressure(Effect):
 
     def __init__(self, values, star):
         super().__init__(values, star)
+        values = self.values
         # the compiled parts, imported only when a scene with pressure runs
         from toystar.neighbours import loops
         from toystar.neighbours.verlet import VerletList
@@ -46,11 +70,25 @@ class Pressure(Effect):
 
         self._loops, self._reference = loops, reference
         self.h = values["h"]
+        self.adaptive = self.h == "adaptive"
+        self.eta = values["eta"]
+        self.tolerance = 1e-4  # relative, of the adaptive H: neighbours/smoothing.py TOLERANCE
         self.kernel = KERNELS[values["kernel"]]
+        if self.adaptive:
+            from toystar.physics.kernels import KERNEL_NORM
+
+            # below this the particle's own term alone exceeds m eta^3/H^3 at every H: no solution
+            least = KERNEL_NORM[self.kernel] ** (1.0 / 3.0)
+            if self.eta <= least:
+                raise ConfigError(f"[effects.pressure] eta = {self.eta:g} must exceed {least:.4g} with the "
+                                  f"{values['kernel']} kernel (a particle's own weight would exceed the density "
+                                  f"eta^3 m/H^3 at every H)")
+        self.star = star
         self.K = star["K"]
         self.gamma = 1.0 + 1.0 / star["n"]
-        # h is fixed: the list need not watch the smoothing lengths change
-        self.verlet = VerletList(values["skin"], fixed_h=True) if values["neighbours"] == "verlet" else None
+        # with a fixed h the list need not watch the smoothing lengths change
+        self.verlet = (VerletList(values["skin"], fixed_h=not self.adaptive) if values["neighbours"] == "verlet"
+                       else None)
         self.rho = self.p = self.c = None
         self.pair_evaluations = 0  # (i, j) terms visited, density and force passes together
         # wall seconds in the neighbour search (a Verlet list only), eq. (1) with the EOS, and
@@ -59,9 +97,15 @@ class Pressure(Effect):
                                      + ["density (eq. 1)", "pressure force (eq. 2)"], 0.0)
 
     def prepare(self, state):
-        """Every particle's support radius is h (a resumed run brings its own)."""
+        """Every particle's support radius is h (a resumed run brings its own); adaptive,
+        the first guess is eta (m_i / mean density of [star])^(1/3), which the first
+        solve corrects."""
         if state.h is None or state.h.shape[0] != state.n:
-            state.h = np.full(state.n, self.h)
+            if self.adaptive:
+                mean = self.star["M"] / (4.0 / 3.0 * np.pi * self.star["R"] ** 3)
+                state.h = self.eta * (state.m / mean) ** (1.0 / 3.0)
+            else:
+                state.h = np.full(state.n, self.h)
 
     def _allocate(self, state):
         if self.rho is None or self.rho.shape[0] != state.n:
@@ -71,6 +115,9 @@ class Pressure(Effect):
             # the particles in the neighbour list's cell order, and their acceleration
             self._sorted = empty_particles(state.n, self.kernel, self.K, self.gamma)
             self._a_sorted = np.empty((state.n, 3))
+            self.omega = np.ones(state.n)
+            self._h_sorted, self._limit = np.empty(state.n), np.empty(state.n)
+            self._omega_sorted, self._status = np.ones(state.n), np.empty(state.n, dtype=np.int64)
         state.fields.update(density=self.rho, pressure=self.p, sound_speed=self.c)
 
     def accelerate(self, state, a):
@@ -82,15 +129,17 @@ class Pressure(Effect):
             return self._accelerate_all_pairs(state, a)
         nl, P, loops = self.verlet, self._sorted, self._loops
         t0 = perf_counter()
-        if nl.update(state.x, state.h, state.m, state.step) or P.m is not nl.m:
-            # a new list: new arrays of x, 1/h and m in its cell order (nl.X, ...), which
-            # each update refreshes in place
-            P = self._sorted = P._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
+        P = self._update_list(state)
         t1 = perf_counter()
-        loops.density_pass(P, nl, None)
+        if self.adaptive:
+            P = self._solve_adaptive(state)
+            t1 += self._rebuild_seconds
+            force = loops.pressure_force_grad_h_pass
+        else:
+            loops.density_pass(P, nl, None)
+            # one H for all (fixed h): the term that need not read H_j (the same terms)
+            force = loops.pressure_force_equal_h_pass if nl.equal_h else loops.pressure_force_pass
         t2 = perf_counter()
-        # one H for all (fixed h): the term that need not read H_j (the same terms)
-        force = loops.pressure_force_equal_h_pass if nl.equal_h else loops.pressure_force_pass
         force(P, nl, self._a_sorted)
         loops.scatter_sorted(nl.perm, P, self._a_sorted, self.rho, self.p, self.c, a)
         t3 = perf_counter()
@@ -99,15 +148,67 @@ class Pressure(Effect):
         self.seconds["pressure force (eq. 2)"] += t3 - t2
         self.pair_evaluations += 2 * nl.entries
 
+    def _update_list(self, state, rebuild=False):
+        """The list valid for state.x and state.h (built again with `rebuild`), and the
+        particles in its cell order."""
+        nl, P = self.verlet, self._sorted
+        if rebuild:
+            nl.build(state.x, state.h, state.step)
+        if nl.update(state.x, state.h, state.m, state.step) or rebuild or P.m is not nl.m:
+            # a new list: new arrays of x, 1/h and m in its cell order (nl.X, ...), which
+            # each update refreshes in place
+            P = self._sorted = P._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
+        return P
+
+    def _solve_adaptive(self, state):
+        """H_i and rho_i together (neighbours/smoothing.py), the list rebuilt for the
+        particles whose H outgrew it; state.h and self.omega take the solution."""
+        from toystar.errors import NumericalError
+        from toystar.neighbours.smoothing import CONVERGED, FAILED, GROW, solve_smoothing_lengths
+
+        nl, P = self.verlet, self._sorted
+        self._rebuild_seconds = 0.0
+        for _ in range(MOST_REBUILD_ROUNDS):
+            perm = nl.perm
+            np.take(state.h, perm, out=self._h_sorted)
+            np.take(nl.h_ref, perm, out=self._limit)
+            self._limit += nl.headroom()
+            status = solve_smoothing_lengths(P, nl, self._h_sorted, self._limit, self.eta, self._omega_sorted,
+                                             self._status, self.tolerance)
+            state.h[perm] = self._h_sorted
+            self.omega[perm] = self._omega_sorted
+            worst = int(status.max()) if status.shape[0] else CONVERGED
+            if worst == CONVERGED:
+                return P
+            if worst == FAILED:
+                k = int(np.argmax(status == FAILED))
+                raise NumericalError(f"adaptive smoothing length of particle id {state.ids[perm[k]]} did not "
+                                     f"converge at step {state.step}, t = {state.t:.6g} (H = {self._h_sorted[k]:.6g})")
+            assert worst == GROW
+            t0 = perf_counter()
+            P = self._update_list(state, rebuild=True)  # the list for the grown guesses
+            self._rebuild_seconds += perf_counter() - t0
+        k = int(np.argmax(self._status == GROW))
+        raise NumericalError(f"adaptive smoothing length of particle id {state.ids[nl.perm[k]]} still outgrows the "
+                             f"neighbour list after {MOST_REBUILD_ROUNDS} rebuilds at step {state.step}, t = "
+                             f"{state.t:.6g} (H = {self._h_sorted[k]:.6g}: an isolated particle?)")
+
     def _accelerate_all_pairs(self, state, a):
         from toystar.physics.eos import equation_of_state
 
         t0 = perf_counter()
-        self._reference.density_all_pairs(state.x, state.m, state.h, self.kernel, self.rho)
+        ref = self._reference
+        if self.adaptive:
+            ref.adaptive_density_all_pairs(state.x, state.m, self.eta, self.kernel, state.h, self.rho, self.omega)
+        else:
+            ref.density_all_pairs(state.x, state.m, state.h, self.kernel, self.rho)
         equation_of_state(self.rho, self.K, self.gamma, self.p, self.c)
         t1 = perf_counter()
-        self._reference.pressure_acceleration_all_pairs(state.x, state.m, self.rho, self.p, state.h,
-                                                        self.kernel, a)
+        if self.adaptive:
+            ref.pressure_acceleration_grad_h_all_pairs(state.x, state.m, self.rho, self.p, self.omega, state.h,
+                                                       self.kernel, a)
+        else:
+            ref.pressure_acceleration_all_pairs(state.x, state.m, self.rho, self.p, state.h, self.kernel, a)
         self.seconds["density (eq. 1)"] += t1 - t0
         self.seconds["pressure force (eq. 2)"] += perf_counter() - t1
         self.pair_evaluations += 2 * state.n * state.n
@@ -122,13 +223,16 @@ class Pressure(Effect):
         return {"internal": float(np.sum(state.m * self.internal_energy()))}
 
     def attributes(self):
-        return {"h": self.h}
+        return {"h": self.h, "eta": self.eta} if self.adaptive else {"h": self.h}
 
     def snapshot_fields(self, state):
         if self.rho is None:
             return {}
-        return {"Density": self.rho, "Pressure": self.p, "SoundSpeed": self.c,
-                "InternalEnergy": self.internal_energy(), "SmoothingLength": state.h}
+        fields = {"Density": self.rho, "Pressure": self.p, "SoundSpeed": self.c,
+                  "InternalEnergy": self.internal_energy(), "SmoothingLength": state.h}
+        if self.adaptive:  # the grad-h factor of the force
+            fields["Omega"] = self.omega
+        return fields
 
     def summary_entries(self, state):
         out = {"central_density": float(np.max(self.rho)), "pair_evaluations": self.pair_evaluations}

@@ -41,7 +41,13 @@ from numba import njit, prange
 from toystar.parallel import PARALLEL_MIN_PARTICLES, PARALLEL_SUMS_MIN_PARTICLES
 from toystar.physics import SIMD_FASTMATH
 from toystar.physics.particles import Particles
-from toystar.physics.sph import density_term, pressure_from_density, pressure_term, pressure_term_equal_h
+from toystar.physics.sph import (
+    density_term,
+    pressure_from_density,
+    pressure_term,
+    pressure_term_equal_h,
+    pressure_term_grad_h,
+)
 
 _CHUNK = 512  # particles a parallel task sums
 
@@ -266,3 +272,5 @@ density_pass = PairLoop("density", density_term, finish=pressure_from_density)  
 pressure_force_pass = PairLoop("pressure_force", pressure_term)  # eq. (2)
 # eq. (2) for lists whose particles share one support radius (VerletList.equal_h)
 pressure_force_equal_h_pass = PairLoop("pressure_force_equal_h", pressure_term_equal_h)
+# eq. (2) with adaptive smoothing lengths: each particle's own H and the grad-h factors
+pressure_force_grad_h_pass = PairLoop("pressure_force_grad_h", pressure_term_grad_h)

@@ -393,6 +393,7 @@ class VerletList:
         self.X = self.Y = self.Z = self.m = self.inv_h = None
         self.equal_h = False
         self.builds = 0
+        self.moved = 0.0  # the largest distance a particle has moved since the build
 
     def build(self, x_ref, h_ref, step=0):
         """Build the list of radius H + skin from the positions x_ref and the support
@@ -419,6 +420,7 @@ class VerletList:
         self.built_at = step
         self.m = None
         self.builds += 1
+        self.moved = 0.0
 
     def state(self):
         """The arrays that determine the list and its next rebuilds."""
@@ -452,6 +454,7 @@ class VerletList:
                 moved2, grown = gather_sorted(x, self.x_ref, h, self.h_ref, self.perm, self.X, self.Y, self.Z,
                                               self.inv_h)
             rebuilt = grown > self.skin or moved2 > (0.5 * (self.skin - grown)) ** 2
+            self.moved = sqrt(moved2)
             if rebuilt:
                 if self.adaptive:
                     steps = max(1, step - self.built_at)
@@ -460,6 +463,11 @@ class VerletList:
         if self.m is None:  # the masses never change: sorted once per list
             self.m = np.ascontiguousarray(m, dtype=np.float64)[self.perm]
         return rebuilt
+
+    def headroom(self):
+        """How far past its h_ref every H may still grow with the list staying valid:
+        skin - 2 d, d the largest distance moved since the build."""
+        return max(0.0, self.skin - 2.0 * self.moved)
 
     def rows(self):
         """The list as one row per sorted particle (for tests and inspection)."""

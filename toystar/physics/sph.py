@@ -16,7 +16,7 @@ from numba import njit
 
 from toystar.physics import SIMD_FASTMATH
 from toystar.physics.eos import polytrope
-from toystar.physics.kernels import kernel_gradient, kernel_value
+from toystar.physics.kernels import KERNEL_NORM, kernel_gradient, kernel_shape, kernel_shape_dq, kernel_value
 
 # guards 1/r at r = 0 (coincident particles): every kernel's dW/dq is 0 there, so the
 # term is 0, as grad W is defined to be
@@ -61,4 +61,29 @@ def pressure_term_equal_h(i, j, dx, dy, dz, r, P):
     pressure_term's at round-off: the two loops vectorise differently)."""
     f = -P.m[j] * (P.pressure_factor[i] + P.pressure_factor[j]) * kernel_gradient(r, P.inv_h[i], P.kernel) \
         / max(r, R_TINY)
+    return f * dx, f * dy, f * dz
+
+
+# -- adaptive smoothing lengths (grad-h SPH: Springel & Hernquist 2002, Price 2012) ----
+
+@njit(fastmath=SIMD_FASTMATH, cache=True, inline="always")
+def density_and_dh_term(r, inv_h, m_j, kernel):
+    """m_j W(r, H) and m_j dW/dH (r, H) of one pair at a trial support H (1/H given):
+    W = norm/H^3 w(q), so dW/dH = -norm/H^4 (3 w(q) + q w'(q)), q = r/H."""
+    q = r * inv_h
+    w = kernel_shape(q, kernel)
+    norm = KERNEL_NORM[kernel] * inv_h * inv_h * inv_h
+    return m_j * norm * w, -m_j * norm * inv_h * (3.0 * w + q * kernel_shape_dq(q, kernel))
+
+
+@njit(fastmath=SIMD_FASTMATH, cache=True, inline="always")
+def pressure_term_grad_h(i, j, dx, dy, dz, r, P):
+    """Eq. (2) with each particle's own support and the grad-h correction:
+    dv_i/dt = -sum_j m_j [p_i/(Omega_i rho_i^2) grad_i W(r_ij, H_i)
+                          + p_j/(Omega_j rho_j^2) grad_i W(r_ij, H_j)],
+    with P.pressure_factor = p/(Omega rho^2) (the adaptive density solve writes it).
+    Antisymmetric in i and j, so momentum is conserved to round-off; with every H equal
+    and Omega = 1 it is the sheet's eq. (2)."""
+    f = -P.m[j] * (P.pressure_factor[i] * kernel_gradient(r, P.inv_h[i], P.kernel)
+                   + P.pressure_factor[j] * kernel_gradient(r, P.inv_h[j], P.kernel)) / max(r, R_TINY)
     return f * dx, f * dy, f * dz

@@ -1,0 +1,128 @@
+"""Adaptive smoothing lengths: every particle's support radius H_i and density rho_i
+solved together over the rows of the neighbour list (grad-h SPH; Price 2012,
+J. Comput. Phys. 231, 759, section 3.2).
+
+    rho_i = sum_j m_j W(r_ij, H_i)   and   H_i = eta (m_i / rho_i)^(1/3)
+
+i.e. the root of f(H) = rho(H) - m_i eta^3 / H^3. H^3 f(H) = sum_j m_j norm w(r_ij/H)
+- m_i eta^3 grows with H (w falls with q), so the root is unique, and it exists when
+eta^3 exceeds the kernel's norm (the particle's own term alone must not already
+exceed the target density): the pressure effect checks that. Each particle iterates
+Newton's method from its last H, inside a bracket that bisection falls back on.
+Converged (|dH| <= tolerance H), it keeps the density of the last evaluation, at the
+H it was evaluated at, so rho_i and H_i agree exactly, and
+Omega_i = 1 + H_i/(3 rho_i) sum_j m_j dW/dH (r_ij, H_i), the grad-h factor of the
+force (physics/sph.py, pressure_term_grad_h).
+
+The list covers the pairs within max(H_i, H_j) while no H_i grows past the particle's
+`limit` (its H at the build plus what the skin has left, VerletList.headroom). A
+particle whose root lies beyond its limit stops with a larger guess and status
+GROW; the caller rebuilds the list for the new guesses and solves again.
+"""
+
+from math import sqrt
+
+import numpy as np
+from numba import njit, prange
+
+from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
+from toystar.physics import SIMD_FASTMATH
+from toystar.physics.eos import polytrope
+from toystar.physics.sph import density_and_dh_term
+
+TOLERANCE = 1e-4  # relative change of H at which the iteration stops (Phantom's default)
+MAX_ITERATIONS = 100
+CONVERGED, GROW, FAILED = 0, 1, 2
+_CHUNK = 512
+
+
+@njit(fastmath=SIMD_FASTMATH, cache=True)
+def _row_density(k, inv_h, X, Y, Z, m, start, end, index, kernel):
+    """(rho_k, sum_j m_j dW/dH) at the trial support 1/inv_h, over row k and k itself."""
+    rho, drho = density_and_dh_term(0.0, inv_h, m[k], kernel)
+    for t in range(start[k], end[k]):
+        j = index[t]
+        dx = X[k] - X[j]
+        dy = Y[k] - Y[j]
+        dz = Z[k] - Z[j]
+        a, b = density_and_dh_term(sqrt(dx * dx + dy * dy + dz * dz), inv_h, m[j], kernel)
+        rho += a
+        drho += b
+    return rho, drho
+
+
+@njit(cache=True)
+def _solve_rows(first, last, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index,
+                h, limit, eta3, tolerance, omega, status):
+    for k in range(first, last):
+        hk = min(h[k], limit[k])
+        lo, hi = 0.0, limit[k]  # f(lo) < 0 <= f(hi) once hi has been evaluated
+        hi_known = False
+        status[k] = FAILED
+        for _ in range(MAX_ITERATIONS):
+            rho_k, drho = _row_density(k, 1.0 / hk, X, Y, Z, m, start, end, index, kernel)
+            target = m[k] * eta3 / (hk * hk * hk)
+            f = rho_k - target
+            if f < 0.0:
+                lo = hk
+            else:
+                hi, hi_known = hk, True
+            if f < 0.0 and hk >= limit[k]:  # the root lies beyond the list's reach
+                fp = drho + 3.0 * target / hk
+                guess = hk - f / fp if fp > 0.0 else 2.0 * hk
+                h[k] = min(max(guess, 1.1 * hk), 2.0 * hk)
+                status[k] = GROW
+                break
+            fp = drho + 3.0 * target / hk
+            new = hk - f / fp if fp > 0.0 else -1.0
+            if not (lo < new < hi):  # Newton leaves the bracket: bisect it, or try its top
+                if not hi_known:  # (the limit, not yet evaluated: never a converged H)
+                    hk = hi
+                    continue
+                new = 0.5 * (lo + hi)
+            if abs(new - hk) <= tolerance * hk:
+                h[k] = hk
+                inv_h[k] = 1.0 / hk
+                om = 1.0 + hk / (3.0 * rho_k) * drho
+                pk, ck = polytrope(rho_k, K, gamma)
+                rho[k], p[k], c[k] = rho_k, pk, ck
+                omega[k] = om
+                pressure_factor[k] = pk / (om * rho_k * rho_k)
+                status[k] = CONVERGED
+                break
+            hk = new
+
+
+@njit(parallel=True, cache=True)
+def _solve_parallel(X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, h, limit,
+                    eta3, tolerance, omega, status):
+    n = X.shape[0]
+    for q in prange((n + _CHUNK - 1) // _CHUNK):
+        _solve_rows(q * _CHUNK, min(n, (q + 1) * _CHUNK), X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel,
+                    K, gamma, start, end, index, h, limit, eta3, tolerance, omega, status)
+
+
+_rows_loaded = [False]
+
+
+def solve_smoothing_lengths(P, nl, h, limit, eta, omega, status, tolerance=TOLERANCE):
+    """Solve H and rho of every particle in cell order: P the particles (P.inv_h, P.rho,
+    P.p, P.c and P.pressure_factor are written), nl the VerletList, h (N,) the
+    starting guesses (the solved H on return; for status GROW the next guess), limit
+    (N,) how far each H may grow on this list, omega (N,) and status (N,) (CONVERGED,
+    GROW or FAILED) written. In parallel chunks from PARALLEL_SUMS_MIN_PARTICLES on
+    (each chunk writes only its own particles)."""
+    args = (*P, nl.start, nl.end, nl.index, h, limit, float(eta) ** 3, tolerance, omega, status)
+    if h.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
+        if not _rows_loaded[0]:  # the row loop first, as the pair loops (neighbours/loops.py)
+            _solve_rows(0, 0, *args)
+            _rows_loaded[0] = True
+        _solve_parallel(*args)
+    else:
+        _solve_rows(0, h.shape[0], *args)
+    return status
+
+
+def neighbour_number(eta):
+    """The neighbours within H that eta implies at uniform density: (4 pi / 3) eta^3."""
+    return 4.0 * np.pi / 3.0 * eta ** 3
