@@ -60,15 +60,17 @@ def test_results_do_not_depend_on_the_thread_count(n, steps):
         assert np.array_equal(one.fields[name], two.fields[name]), name
 
 
-@pytest.mark.parametrize("skin", [0.25, "auto"])
-def test_resumed_run_continues_bit_for_bit(tmp_path, skin):
+@pytest.mark.parametrize("skin, h", [(0.25, 0.2), ("auto", 0.2), ("auto", "adaptive")])
+def test_resumed_run_continues_bit_for_bit(tmp_path, skin, h):
     """Resume from a snapshot taken between two list rebuilds: the restored neighbour
     list (from the reference positions, skin and build step the snapshot stores) must
     be the same list, or the sums would be added in another order and the runs would
-    drift apart."""
+    drift apart. Adaptive, the first guess of each H (from the step before's, which the
+    snapshot stores too) must be the same, or the solve would stop elsewhere within its
+    tolerance."""
     s = scene(initial={"N": 400, "seed": 3}, time={"t_end": 3.0},
               output={"snapshot_interval": 0.25})
-    s["effects"]["pressure"]["skin"] = skin
+    s["effects"]["pressure"].update(skin=skin, h=h)
     full = run_scene(s, outdir=tmp_path / "full")
     snaps = sorted((tmp_path / "full").glob("snapshot_*.hdf5"))[1:-1]
     between = [p for p in snaps if not np.array_equal(
@@ -81,7 +83,7 @@ def test_resumed_run_continues_bit_for_bit(tmp_path, skin):
             p.unlink()
     resumed = resume_run(part)
     assert resumed.state.step == full.state.step
-    for name in ("x", "v", "a"):
+    for name in ("x", "v", "a", "h"):
         assert np.array_equal(getattr(resumed.state, name), getattr(full.state, name)), name
     assert np.array_equal(resumed.state.fields["density"], full.state.fields["density"])
 

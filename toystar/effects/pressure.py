@@ -73,6 +73,8 @@ class Pressure(Effect):
         self.adaptive = self.h == "adaptive"
         self.eta = values["eta"]
         self.tolerance = 1e-4  # relative, of the adaptive H: neighbours/smoothing.py TOLERANCE
+        self._h_before = None  # the H solved at the step before (adaptive)
+        self._same_state = False  # the next solve is at the state its H was solved for (resume)
         self.kernel = KERNELS[values["kernel"]]
         if self.adaptive:
             from toystar.physics.kernels import KERNEL_NORM
@@ -168,6 +170,15 @@ class Pressure(Effect):
 
         nl, P = self.verlet, self._sorted
         self._rebuild_seconds = 0.0
+        # the first guess extrapolates the last two steps' H (within 10 %): off by
+        # O(dt^2), it is most often the solution already, and one evaluation confirms it
+        solved = state.h.copy()
+        if self._same_state:  # a resumed run's state again: its own H, which the solve keeps
+            self._same_state = False
+        else:
+            if self._h_before is not None and self._h_before.shape == solved.shape:
+                np.clip(2.0 * solved - self._h_before, 0.9 * solved, 1.1 * solved, out=state.h)
+            self._h_before = solved
         for _ in range(MOST_REBUILD_ROUNDS):
             perm = nl.perm
             np.take(state.h, perm, out=self._h_sorted)
@@ -256,10 +267,19 @@ class Pressure(Effect):
         if self.verlet is None or self.verlet.x_ref is None:
             return {}
         # the list is a function of these alone: a resumed run rebuilds the same list
-        return {f"neighbour_{k}": v for k, v in self.verlet.state().items()}
+        data = {f"neighbour_{k}": v for k, v in self.verlet.state().items()}
+        if self._h_before is not None:  # the adaptive H's first guess needs the step before's
+            data["smoothing_lengths_before"] = self._h_before
+        return data
 
     def restore(self, data, state):
         saved = {k[len("neighbour_"):]: v for k, v in data.items() if k.startswith("neighbour_")}
         self.prepare(state)
+        if self.adaptive and "smoothing_lengths_before" in data:
+            self._h_before = np.array(data["smoothing_lengths_before"], dtype=np.float64)
+            # the snapshot's H were solved at its positions: the resumed run's first solve
+            # there starts from them and stops at once (its Newton step is below the
+            # tolerance again), as the uninterrupted run's next step expects
+            self._same_state = True
         if self.verlet is not None and "reference_positions" in saved:
             self.verlet.restore(saved, state.h)
