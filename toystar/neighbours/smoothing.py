@@ -67,20 +67,10 @@ def _solve_rows(first, last, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kern
                 lo = hk
             else:
                 hi, hi_known = hk, True
-            if f < 0.0 and hk >= limit[k]:  # the root lies beyond the list's reach
-                fp = drho + 3.0 * target / hk
-                guess = hk - f / fp if fp > 0.0 else 2.0 * hk
-                h[k] = min(max(guess, 1.1 * hk), 2.0 * hk)
-                status[k] = GROW
-                break
             fp = drho + 3.0 * target / hk
-            new = hk - f / fp if fp > 0.0 else -1.0
-            if not (lo < new < hi):  # Newton leaves the bracket: bisect it, or try its top
-                if not hi_known:  # (the limit, not yet evaluated: never a converged H)
-                    hk = hi
-                    continue
-                new = 0.5 * (lo + hi)
-            if abs(new - hk) <= tolerance * hk:
+            newton = hk - f / fp if fp > 0.0 else -1.0
+            # converged: Newton's step (a root a hair past the limit too), or the bracket
+            if abs(newton - hk) <= tolerance * hk or (hi_known and hi - lo <= tolerance * hk):
                 h[k] = hk
                 inv_h[k] = 1.0 / hk
                 om = 1.0 + hk / (3.0 * rho_k) * drho
@@ -90,6 +80,16 @@ def _solve_rows(first, last, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kern
                 pressure_factor[k] = pk / (om * rho_k * rho_k)
                 status[k] = CONVERGED
                 break
+            if f < 0.0 and hk >= limit[k]:  # the root lies beyond the list's reach
+                h[k] = min(max(newton, 1.1 * hk), 2.0 * hk)
+                status[k] = GROW
+                break
+            new = newton
+            if not (lo < new < hi):  # Newton leaves the bracket: bisect it, or try its top
+                if not hi_known:  # (the limit, not yet evaluated)
+                    hk = hi
+                    continue
+                new = 0.5 * (lo + hi)
             hk = new
 
 
