@@ -98,6 +98,6 @@ def test_bench_quick_runs_and_writes_its_figures(tmp_path, capsys):
     for s in figures["scaling"]:
         assert s["step"]["median"] > 0 and 10 < s["neighbours_per_particle"] < 40
     assert (tmp_path / "scaling.png").read_bytes()[:4] == b"\x89PNG"
-    assert figures["scene_cost"]["ratio"] > 0
+    assert figures["scene_cost"]["ratio"] > 0 and figures["adaptive_cost"]["ratio"] > 0
     printed = capsys.readouterr().out
     assert "honest baseline" in printed and "cost follows the scene" in printed

@@ -36,7 +36,7 @@ SIZES = (1000, 10_000, 100_000, 1_000_000)
 TARGETS = {
     "production_s": 0.25, "speedup": 25.0, "flatness": 2.0, "step_1e6_s": 0.5,
     "long_run_s": 60.0, "process_warm_s": 1.2, "process_cold_s": 20.0, "rss_per_particle": 1024.0,
-    "scene_cost_ratio": 20.0,
+    "scene_cost_ratio": 20.0, "adaptive_ratio": 2.0,
 }
 
 
@@ -143,6 +143,25 @@ def production(workdir, repeats, baseline_steps, t_end=20.0):
     # the baseline costs the same every step: a shortened run scales to the run's steps
     base_seconds = base["best"] * fast["steps"] / base["steps"]
     return {"fast": fast, "baseline": {**base, "seconds": base_seconds}, "speedup": base_seconds / fast["median"]}
+
+
+def adaptive_cost(workdir, repeats, t_end=20.0):
+    """What adaptive smoothing lengths cost (issue 13): the production run with h = 0.2
+    and with h = "adaptive" (eta = 2.2), alternating in this process, warm; the time
+    loops' medians and bests, their ratio, and the interior density errors."""
+    from toystar.simulation.driver import run_scene
+    runs = {"fixed": [], "adaptive": []}
+    for k in range(repeats + 1):  # the first round compiles or loads the loops
+        for label, h in (("fixed", 0.2), ("adaptive", "adaptive")):
+            scene = _scene(outdir=Path(workdir) / f"adaptive-cost-{label}", t_end=t_end)
+            scene["effects"]["pressure"]["h"] = h
+            summary = run_scene(scene).summary
+            if k:
+                runs[label].append(summary)
+    out = {label: {**_stats([s["compute_seconds"] for s in rs]), "density_rms_error": rs[0]["density_rms_error"],
+                   "time_split": _median_split([s["time_split"] for s in rs])} for label, rs in runs.items()}
+    out["ratio"] = out["adaptive"]["median"] / out["fixed"]["median"]
+    return out
 
 
 def scaling(n, steps):
@@ -463,6 +482,17 @@ def report(results):
                 f"{g['step_self_s'] / g['step_linear_s']:>10.1f}x")
         add("  (tree: theta = 0.5; error: rms |a_tree - a_direct| / rms |a|; * scaled as N^2 from the "
             "largest N measured)")
+    if "adaptive_cost" in results:
+        ad = results["adaptive_cost"]
+        f, a = ad["fixed"], ad["adaptive"]
+        add("")
+        add(f"adaptive smoothing lengths, the production run, alternating, median (best) of {f['repeats']}:")
+        add(f"  h = 0.2                {_fmt_s(f['median'])} ({_fmt_s(f['best'])}), interior density error "
+            f"{100 * f['density_rms_error']:.2f} %")
+        add(f"  h = \"adaptive\"         {_fmt_s(a['median'])} ({_fmt_s(a['best'])}), interior density error "
+            f"{100 * a['density_rms_error']:.2f} %")
+        add(f"  ratio                  {ad['ratio']:.2f}x   (target <= {TARGETS['adaptive_ratio']:g}x)")
+        add(f"  where the adaptive run's time goes: {_split_line(a['time_split'])}")
     if "process" in results:
         q = results["process"]
         add("")
@@ -542,6 +572,8 @@ def run_bench(args):
         n_cost = 10_000 if args.quick else 100_000
         say(f"cost of a scene without pressure, N = {n_cost} ...")
         results["scene_cost"] = scene_cost(work, n_cost, 5 if args.quick else 20, 1 if args.quick else 3)
+        say("adaptive smoothing lengths against fixed h ...")
+        results["adaptive_cost"] = adaptive_cost(work, 1 if args.quick else 3, t_end=2.0 if args.quick else 20.0)
         say("self-gravity against linear gravity ...")
         results["gravity_cost"] = gravity_cost([1000, 10_000] if args.quick else [1000, 10_000, 100_000],
                                                2 if args.quick else 5)
