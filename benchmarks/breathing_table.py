@@ -5,7 +5,8 @@ the exact R(t)/R0, and the density error of the equilibrium starts against the r
     NUMBA_NUM_THREADS=1 python benchmarks/breathing_table.py start 1000,0.2 4000,0.126
 
 breathing N,h,distribution[,seed]: the built-in breathing scene (stretch 1.15, four periods)
-with that N, h, distribution and seed; prints max |R/R0 - ODE| (analysis.breathing).
+with that N, h (a number, or "adaptive": eta = 2.2), distribution and seed; prints
+max |R/R0 - ODE| (analysis.breathing).
 start N,h: Table 1's run at that N and h (its final interior density rms error), the
 initial error of the lattice and of the random sample, and the lattice after a damped
 relaxation (nu = 2 to t = 6) with its rms radius against the analytic star's.
@@ -73,8 +74,8 @@ def main(argv):
         for k, config in enumerate(configs):
             fields = config.split(",")
             if what == "breathing":
-                breathing(f"{tmp}/{k}", int(fields[0]), float(fields[1]), fields[2],
-                          *(int(f) for f in fields[3:]))
+                h = fields[1] if fields[1] == "adaptive" else float(fields[1])
+                breathing(f"{tmp}/{k}", int(fields[0]), h, fields[2], *(int(f) for f in fields[3:]))
             else:
                 start(f"{tmp}/{k}", int(fields[0]), float(fields[1]))
 
