@@ -57,7 +57,7 @@ def test_relaxed_star_beats_the_ringing_table_1_run(quick_study):
     reference = table1["reference"]
     assert reference["status"] == "unsettled"
     relaxed = [r for r in quick_study.rows if r["kind"] == "density" and r["status"] == "ok"
-               and r["N"] == 1000 and r["h"] == 0.2 and r["kernel"] == "cubic_spline"]
+               and r["N"] == 1000 and r["h"] == 0.2 and r["kernel"] == "cubic_spline" and r["smoothing"] == "fixed"]
     assert relaxed and all(r["density_rms"] < 0.5 * reference["density_rms"] for r in relaxed)
     assert table1["dominated_by"] >= 1
 

@@ -48,7 +48,9 @@ TABLE_1_STAR = _T1["star"]
 TABLE_1 = {"N": _T1["initial"]["N"], "h": _T1["effects"]["pressure"]["h"],
            "kernel": _T1["effects"]["pressure"]["kernel"], "integrator": _T1["time"]["integrator"],
            "dt": _T1["time"]["dt"], "courant": _T1["time"]["courant"], "nu": _T1["effects"]["damping"]["nu"],
-           "t_end": _T1["time"]["t_end"], "gravity": "linear"}
+           "t_end": _T1["time"]["t_end"], "gravity": "linear", "smoothing": "fixed"}
+# eta of the adaptive smoothing lengths (smoothing = "adaptive"): about 45 neighbours
+ADAPTIVE_ETA = 2.2
 
 STUDY = {
     "seed": Param("int", 42, "random seed of the initial ball", non_negative),
@@ -92,14 +94,16 @@ AXES = {
     "t_end": Param("float", None, "duration of the run", positive),
     "gravity": Param("str", None, '"linear" (a = -lambda x, the sheet\'s) or "self" (self-gravity '
                      'by the tree, G = "auto": the same star in equilibrium)', one_of("linear", "self")),
+    "smoothing": Param("str", None, '"fixed" (every H = h, the sheet\'s) or "adaptive" (H_i = eta (m_i/rho_i)^(1/3) '
+                       f'with eta = {ADAPTIVE_ETA}, grad-h terms; h still names the run)', one_of("fixed", "adaptive")),
 }
 SERIES_KEYS = {"name", "fit", "fit_range", "quick", "reference"}
 KINDS = ("density", "energy")
 TOP = {"title", "study", "output", "relax", "undamped", "findings", *KINDS}
 
 ROW_FIELDS = ["kind", "name", "series", "status", "N", "h", "eta", "kernel", "integrator", "dt",
-              "courant", "nu", "t_end", "gravity", "steps", "mean_dt", "force_passes", "time_s", "wall_s", "cpu_s",
-              "pairs",
+              "courant", "nu", "t_end", "gravity", "smoothing", "steps", "mean_dt", "force_passes", "time_s",
+              "wall_s", "cpu_s", "pairs",
               "neighbours", "threads", "density_rms", "density_max", "density_bias", "kinetic_fraction",
               "energy_error", "energy_error_max", "reference", "note"]
 
@@ -142,12 +146,15 @@ class RunSpec:
         v = self.values
         dt = f"C{v['courant']:g}" if v["dt"] == "auto" else f"dt{v['dt']:g}"
         return (f"{self.kind}-N{v['N']}-h{v['h']:.4g}-{v['kernel']}-{v['integrator']}-{dt}"
-                f"-nu{v['nu']:g}-t{v['t_end']:g}" + ("-selfgravity" if v["gravity"] == "self" else ""))
+                f"-nu{v['nu']:g}-t{v['t_end']:g}" + ("-selfgravity" if v["gravity"] == "self" else "")
+                + ("-adaptive" if v["smoothing"] == "adaptive" else ""))
 
     def scene(self, seed):
         """The scene dict of this run: Table 1 with this run's values."""
         v = self.values
         effects = {"pressure": {"h": v["h"], "kernel": v["kernel"]}}
+        if v["smoothing"] == "adaptive":
+            effects["pressure"] = {"h": "adaptive", "eta": ADAPTIVE_ETA, "kernel": v["kernel"]}
         if v["gravity"] == "self":
             effects["self_gravity"] = {"G": "auto"}
         else:
@@ -674,7 +681,7 @@ def results_markdown(rows):
     lines = []
     for kind, title, cols in (
             ("density", "Density error of the relaxed star (r < 0.8 R)",
-             ("| N | h | eta | kernel | gravity | integrator | dt | nu | t_end | steps | time s | wall s | "
+             ("| N | h | eta | kernel | gravity | smoothing | integrator | dt | nu | t_end | steps | time s | wall s | "
               "pairs | rms % | max % | bias % | status | series |")),
             ("energy", "Energy error of the undamped scene",
              ("| N | h | kernel | integrator | dt | t_end | steps | time s | wall s | pairs | |dE/E| | "
@@ -689,7 +696,8 @@ def results_markdown(rows):
             cost = [_fmt(r.get("steps"), "d"), _fmt(r.get("time_s"), ".3g"), _fmt(r.get("wall_s"), ".3g"),
                     _fmt(r.get("pairs"), ".3g")]
             if kind == "density":
-                cells = common + [f"{r['eta']:.3g}", r["kernel"], r.get("gravity") or "linear", r["integrator"],
+                cells = common + [f"{r['eta']:.3g}", r["kernel"], r.get("gravity") or "linear",
+                                  r.get("smoothing") or "fixed", r["integrator"],
                                   dt, f"{r['nu']:g}",
                                   f"{r['t_end']:g}"] + cost + [
                     _fmt(r.get("density_rms") and 100 * r["density_rms"], ".3g"),
