@@ -11,10 +11,15 @@ from toystar.effects.damping import Damping
 from toystar.effects.linear_gravity import LinearGravity
 from toystar.effects.pressure import Pressure
 from toystar.effects.self_gravity import SelfGravity
+from toystar.effects.viscosity import Viscosity
 
-REGISTRY = {cls.name: cls for cls in (Pressure, LinearGravity, SelfGravity, Damping)}
+REGISTRY = {cls.name: cls for cls in (Pressure, LinearGravity, SelfGravity, Damping, Viscosity)}
 
 
 def build_effects(effects_config, star):
-    """Instantiate the effects a scene names, in a fixed order (the registry's)."""
-    return [REGISTRY[name](values, star) for name, values in effects_config.items()]
+    """Instantiate the effects a scene names, in a fixed order (the registry's), and let
+    each meet the others (Effect.join)."""
+    effects = [REGISTRY[name](values, star) for name, values in effects_config.items()]
+    for effect in effects:
+        effect.join(effects)
+    return effects

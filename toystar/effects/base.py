@@ -45,6 +45,10 @@ class Effect:
     # accelerate(state, a): add the effect's acceleration at state.x to a (N, 3); None for
     # an effect that acts only through its drag
     accelerate = None
+    # after_step(state, dt): look at the synchronous state after every step of dt, and
+    # with dt = 0 at the state a run starts or resumes from (viscosity books its energy
+    # loss); None for the effects that need not (no call at all)
+    after_step = None
 
     def __init__(self, values, star):
         self.values = values
@@ -55,6 +59,10 @@ class Effect:
         (self-gravity's softening = "auto" takes the pressure effect's h)."""
         return {}
 
+    def join(self, effects):
+        """Meet the scene's other effects, once all are built (the viscosity hands
+        itself to the pressure effect, whose pass runs its term)."""
+
     def prepare(self, state):
         """Set up what the effect keeps in the state before the first step (the
         pressure effect's smoothing lengths)."""
@@ -62,6 +70,12 @@ class Effect:
     def energies(self, state):
         """{name: energy} this effect stores (potential, internal): an open set, summed
         with the kinetic energy into the total."""
+        return {}
+
+    def losses(self):
+        """{name: energy} this effect has removed from the system so far (viscosity's; a
+        drag's loss is the diagnostics plot's integral of 2 nu E_kin): diagnostics
+        columns E_lost_<name>, apart from the energies summed into E_total."""
         return {}
 
     def time_scales(self, state):

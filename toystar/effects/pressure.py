@@ -52,6 +52,7 @@ class Pressure(Effect):
         # h is fixed: the list need not watch the smoothing lengths change
         self.verlet = VerletList(values["skin"], fixed_h=True) if values["neighbours"] == "verlet" else None
         self.rho = self.p = self.c = None
+        self.viscosity = None  # the viscosity effect, when the scene names one (its join sets it)
         self.pair_evaluations = 0  # (i, j) terms visited, density and force passes together
         # wall seconds in the neighbour search (a Verlet list only), eq. (1) with the EOS, and
         # eq. (2)
@@ -69,7 +70,9 @@ class Pressure(Effect):
 
             self.rho, self.p, self.c = (np.empty(state.n) for _ in range(3))
             # the particles in the neighbour list's cell order, and their acceleration
-            self._sorted = empty_particles(state.n, self.kernel, self.K, self.gamma)
+            visc = self.viscosity
+            self._sorted = empty_particles(state.n, self.kernel, self.K, self.gamma, *(
+                (visc.alpha, visc.beta, True) if visc is not None else ()))
             self._a_sorted = np.empty((state.n, 3))
         state.fields.update(density=self.rho, pressure=self.p, sound_speed=self.c)
 
@@ -91,6 +94,9 @@ class Pressure(Effect):
         t2 = perf_counter()
         # one H for all (fixed h): the term that need not read H_j (the same terms)
         force = loops.pressure_force_equal_h_pass if nl.equal_h else loops.pressure_force_pass
+        if self.viscosity is not None:  # its term in the same pass, on the velocities in cell order
+            self.viscosity.sort_velocities(state, nl, P)
+            force = loops.pressure_viscosity_force_pass
         force(P, nl, self._a_sorted)
         loops.scatter_sorted(nl.perm, P, self._a_sorted, self.rho, self.p, self.c, a)
         t3 = perf_counter()

@@ -12,6 +12,7 @@ class System:
         self.effects = effects
         self.drag_rate = sum(e.drag_rate for e in effects)
         self.field_effects = [e for e in effects if e.accelerate is not None]
+        self.stepped_effects = [e for e in effects if e.after_step is not None]
         self.force_passes = 0  # acceleration evaluations
 
     def prepare(self, state):
@@ -24,6 +25,17 @@ class System:
         state.a.fill(0.0)
         for effect in self.field_effects:
             effect.accelerate(state, state.a)
+
+    def after_step(self, state, dt):
+        """After a step of dt (0: the state a run starts or resumes from)."""
+        for effect in self.stepped_effects:
+            effect.after_step(state, dt)
+
+    def losses(self):
+        out = {}
+        for effect in self.effects:
+            out.update(effect.losses())
+        return out
 
     def kick_weights(self, t):
         return kick_weights(t, self.drag_rate)

@@ -90,20 +90,25 @@ def energy_budget(t, e_total, e_kinetic, drag_rate):
 
 
 def diagnostics_plot(path, diag, star, profile, drag_rate, title="toy star"):
-    """Four panels over time: the energies with the damping's energy budget; the
-    largest particle density against the analytic central density; the outer radius
-    against R; the drift of the centre of mass and the total momentum (log scale)."""
+    """Four panels over time: the energies with the energy budget of the damping and of
+    the losses the effects book (viscosity's); the largest particle density against the
+    analytic central density; the outer radius against R; the drift of the centre of
+    mass and the total momentum (log scale)."""
     t = diag["t"]
     fig = Figure(figsize=(9.6, 6.6), dpi=100)
     axes = fig.subplots(2, 2, sharex=True)
     ax = axes[0, 0]
     terms = [name[2:] for name in diag if name.startswith("E_") and name != "E_total"] + ["total"]
-    colours = dict(kinetic="tab:red", internal="tab:orange", potential="tab:blue", total="k")
-    for key in terms:  # whatever energies the scene's effects reported
+    colours = dict(kinetic="tab:red", internal="tab:orange", potential="tab:blue", total="k",
+                   lost_viscous="tab:cyan")
+    for key in terms:  # whatever energies the scene's effects reported, and what they lost
         ax.plot(t, diag[f"E_{key}"], color=colours.get(key), lw=1.3 if key == "total" else 1.0, label=key)
-    if drag_rate > 0:
-        budget = energy_budget(t, diag["E_total"], diag["E_kinetic"], drag_rate)
-        ax.plot(t, budget, ":", color="0.45", lw=2.0, label="E(0) − ∫ 2ν E_kin dt")
+    # what the effects booked as lost (viscosity's E_lost_viscous), beside the drag's integral
+    lost = [name for name in diag if name.startswith("E_lost_")]
+    if drag_rate > 0 or lost:
+        budget = energy_budget(t, diag["E_total"], diag["E_kinetic"], drag_rate) - sum(diag[k] for k in lost)
+        label = "E(0)" + (" − ∫ 2ν E_kin dt" if drag_rate > 0 else "") + "".join(f" − {k[2:]}" for k in lost)
+        ax.plot(t, budget, ":", color="0.45", lw=2.0, label=label)
         scale = abs(diag["E_total"][0]) or 1.0
         worst = float(np.max(np.abs(diag["E_total"] - budget))) / scale
         ax.set_title(f"energies (max |E − budget| = {100 * worst:.2g} % of E(0))", fontsize=10)

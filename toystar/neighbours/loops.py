@@ -41,7 +41,13 @@ from numba import njit, prange
 from toystar.parallel import PARALLEL_MIN_PARTICLES, PARALLEL_SUMS_MIN_PARTICLES
 from toystar.physics import SIMD_FASTMATH
 from toystar.physics.particles import Particles
-from toystar.physics.sph import density_term, pressure_from_density, pressure_term, pressure_term_equal_h
+from toystar.physics.sph import (
+    density_term,
+    pressure_from_density,
+    pressure_term,
+    pressure_term_equal_h,
+    viscosity_term,
+)
 
 _CHUNK = 512  # particles a parallel task sums
 
@@ -59,8 +65,10 @@ def no_vector_term(i, j, dx, dy, dz, r, P):
 
 # -- the templates: TERM_A, TERM_B, TERM_C, FINISH and ROWS are bound per loop ----------
 
-def _scalar_rows(first, last, x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, out):
-    P = PARTICLES(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma)  # noqa: F821
+def _scalar_rows(first, last, x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, vx, vy, vz,
+                 avx, avy, avz, alpha, beta, start, end, index, out):
+    P = PARTICLES(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma,  # noqa: F821
+                  vx, vy, vz, avx, avy, avz, alpha, beta)
     for i in range(first, last):
         s = TERM_A(i, i, 0.0, 0.0, 0.0, 0.0, P) + TERM_B(i, i, 0.0, 0.0, 0.0, 0.0, P) \
             + TERM_C(i, i, 0.0, 0.0, 0.0, 0.0, P)  # noqa: F821
@@ -75,8 +83,10 @@ def _scalar_rows(first, last, x, y, z, m, inv_h, rho, p, c, pressure_factor, ker
         FINISH(i, s, P)  # noqa: F821
 
 
-def _vector_rows(first, last, x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, out):
-    P = PARTICLES(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma)  # noqa: F821
+def _vector_rows(first, last, x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, vx, vy, vz,
+                 avx, avy, avz, alpha, beta, start, end, index, out):
+    P = PARTICLES(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma,  # noqa: F821
+                  vx, vy, vz, avx, avy, avz, alpha, beta)
     for i in range(first, last):
         ax = 0.0
         ay = 0.0
@@ -98,11 +108,12 @@ def _vector_rows(first, last, x, y, z, m, inv_h, rho, p, c, pressure_factor, ker
         out[i, 2] = az
 
 
-def _parallel_rows(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, out):
+def _parallel_rows(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, vx, vy, vz, avx, avy, avz,
+                   alpha, beta, start, end, index, out):
     n = x.shape[0]
     for q in prange((n + _CHUNK - 1) // _CHUNK):
         ROWS(q * _CHUNK, min(n, (q + 1) * _CHUNK), x, y, z, m, inv_h, rho, p, c,  # noqa: F821
-             pressure_factor, kernel, K, gamma, start, end, index, out)
+             pressure_factor, kernel, K, gamma, vx, vy, vz, avx, avy, avz, alpha, beta, start, end, index, out)
 
 
 def _physics_digest():
@@ -266,3 +277,5 @@ density_pass = PairLoop("density", density_term, finish=pressure_from_density)  
 pressure_force_pass = PairLoop("pressure_force", pressure_term)  # eq. (2)
 # eq. (2) for lists whose particles share one support radius (VerletList.equal_h)
 pressure_force_equal_h_pass = PairLoop("pressure_force_equal_h", pressure_term_equal_h)
+# eq. (2) and the artificial viscosity (toystar/effects/viscosity.py) in one pass
+pressure_viscosity_force_pass = PairLoop("pressure_viscosity_force", pressure_term, viscosity_term)

@@ -62,3 +62,27 @@ def pressure_term_equal_h(i, j, dx, dy, dz, r, P):
     f = -P.m[j] * (P.pressure_factor[i] + P.pressure_factor[j]) * kernel_gradient(r, P.inv_h[i], P.kernel) \
         / max(r, R_TINY)
     return f * dx, f * dy, f * dz
+
+
+@njit(fastmath=SIMD_FASTMATH, cache=True, inline="always")
+def viscosity_term(i, j, dx, dy, dz, r, P):
+    """Monaghan's (1997) signal-velocity artificial viscosity, for approaching pairs:
+
+    dv_i/dt = -sum_j m_j Pi_ij grad_i W(r_ij, H_ij),
+    Pi_ij = -(alpha/2) v_sig w_ij / rho_ij,  w_ij = v_ij . r_ij / |r_ij| < 0,
+    v_sig = c_i + c_j - beta w_ij,  rho_ij = (rho_i + rho_j)/2,
+
+    Pi_ij = 0 for receding pairs (w_ij >= 0). Pi_ij is symmetric and grad W (the
+    pressure term's, with H_ij) antisymmetric: the pair forces are equal and opposite.
+    The term also adds its acceleration to P.avx[i], ... (zeroed before the pass), the
+    viscous acceleration apart, from which the energy it dissipates is booked; only
+    row i's loop writes them."""
+    w = min((P.vx[i] - P.vx[j]) * dx + (P.vy[i] - P.vy[j]) * dy + (P.vz[i] - P.vz[j]) * dz, 0.0) / max(r, R_TINY)
+    pi_ij = -P.alpha * (P.c[i] + P.c[j] - P.beta * w) * w / (P.rho[i] + P.rho[j])
+    inv_h = 0.5 * (P.inv_h[i] + P.inv_h[j])
+    f = -P.m[j] * pi_ij * kernel_gradient(r, inv_h, P.kernel) / max(r, R_TINY)
+    ax, ay, az = f * dx, f * dy, f * dz
+    P.avx[i] += ax
+    P.avy[i] += ay
+    P.avz[i] += az
+    return ax, ay, az

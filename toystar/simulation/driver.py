@@ -106,6 +106,7 @@ class Run:
             com, momentum, outer, kinetic, rms = moments(state, with_kinetic=True)
             e = energies(state, self.effects, kinetic)
         row = {"t": state.t, "step": state.step, **{f"E_{k}": v for k, v in e.items()},
+               **{f"E_lost_{k}": v for k, v in self.system.losses().items()},
                "com_x": com[0], "com_y": com[1], "com_z": com[2],
                "p_x": momentum[0], "p_y": momentum[1], "p_z": momentum[2],
                "rho_max": float(np.max(state.fields["density"])) if "density" in state.fields else math.nan,
@@ -163,6 +164,7 @@ class Run:
                 state.t = target if landing else state.t + dt
                 if bad >= 0:
                     self._numerical_failure(state, backup, bad)
+                self.system.after_step(state, dt)
                 if state.step % self.diagnostics_every == 0:
                     self.record(state)
                     self.check_energies(state, backup)
@@ -270,6 +272,7 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None):
     # everything that can fail on the input comes before the first byte of output
     run.system.prepare(state)
     run.system.accelerate(state)
+    run.system.after_step(state, 0.0)
     bad = first_non_finite(state)
     if bad >= 0:
         raise NumericalError(f"the initial state already has a non-finite position, velocity or "
@@ -331,6 +334,7 @@ def _resume(outdir, scene_path, progress, plot):
     for effect in run.effects:
         effect.restore(snap.restart, state)
     run.system.accelerate(state)
+    run.system.after_step(state, 0.0)
     run.set_diagnostics_every(state, snap.restart.get("diagnostics_every"))
     run.diagnostics.take_back(snap.step)
     log.info("resuming %s from %s (t = %g, step %d)", outdir, Path(snap.path).name, snap.time, snap.step)

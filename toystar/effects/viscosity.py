@@ -1,0 +1,112 @@
+"""Artificial viscosity: Monaghan's (1997) signal-velocity form, in the pressure pass."""
+
+import numpy as np
+
+from toystar.effects.base import Effect
+from toystar.errors import ConfigError
+from toystar.schema import Param, non_negative
+
+
+class Viscosity(Effect):
+    """Monaghan's (1997) signal-velocity artificial viscosity (DESIGN.md section 1b):
+
+    dv_i/dt = -sum_j m_j Pi_ij grad_i W(r_ij, H_ij)   for approaching pairs (w_ij < 0),
+    Pi_ij = -(alpha/2) v_sig w_ij / rho_ij,  v_sig = c_i + c_j - beta w_ij,
+    w_ij = v_ij . r_ij / |r_ij|,  rho_ij = (rho_i + rho_j)/2.
+
+    alpha scales the whole term (the linear and the quadratic, beta, parts); alpha = 1,
+    beta = 2 are Monaghan's. The pair term is ``viscosity_term`` in
+    toystar/physics/sph.py; it runs inside the pressure effect's force pass (one pass
+    for both), so this effect requires [effects.pressure] and has no pass of its own.
+
+    The toy star is barotropic (no internal-energy equation to heat): the kinetic
+    energy the viscosity removes leaves the system, as damping's does. It is booked in
+    ``lost_energy`` (the diagnostics column E_lost_viscous), so that E_total +
+    E_lost_viscous (+ the damping's loss) stays E(0) to the integrator's accuracy.
+    """
+
+    name = "viscosity"
+    summary = "artificial viscosity, Monaghan (1997) signal velocity (in the pressure pass)"
+    equation = "dv_i/dt = -sum_j m_j Pi_ij grad W_ij, Pi_ij = -(alpha/2) v_sig w_ij / rho_ij for w_ij < 0"
+    params = {
+        "alpha": Param("float", 1.0, "strength alpha of the viscosity (0 turns it off)", non_negative),
+        "beta": Param("float", 2.0, "beta: the signal velocity's term in the approach speed, "
+                      "v_sig = c_i + c_j - beta w_ij", non_negative),
+    }
+    def __init__(self, values, star):
+        super().__init__(values, star)
+        from toystar.neighbours import velocities
+
+        self._passes = velocities
+        self.alpha, self.beta = values["alpha"], values["beta"]
+        self.lost_energy = 0.0  # the kinetic energy the viscous force has removed so far
+        self._power = None  # sum m v . a_visc at the end of the last step (v synchronous)
+        self._nl = self._sorted = None  # the list and the particles of the last force pass
+
+    @staticmethod
+    def requires(values):
+        return {"pressure": "the viscosity (it runs in the pressure force's pass)"}
+
+    def join(self, effects):
+        pressure = next(e for e in effects if e.name == "pressure")
+        if pressure.verlet is None:
+            raise ConfigError('[effects.viscosity] needs [effects.pressure] neighbours = "verlet" (the all-pairs '
+                              "reference has no viscosity)")
+        pressure.viscosity = self
+
+    def sort_velocities(self, state, nl, P):
+        """Before the pressure pass: the velocities into the list's cell order, the
+        viscous accelerations zeroed (the pass sums them)."""
+        self._passes.gather_velocities(nl.perm, state.v, P.vx, P.vy, P.vz, P.avx, P.avy, P.avz)
+        self._nl, self._sorted = nl, P
+
+    def _viscous_power(self, state):
+        P = self._sorted
+        return self._passes.viscous_power(self._nl.perm, P.m, state.v, P.avx, P.avy, P.avz)
+
+    def after_step(self, state, dt):
+        """Book the energy the viscous force took over a step of dt (dt = 0: the state a
+        run starts or resumes from).
+
+        With kick-drift-kick, the kicks that use the acceleration a_n = a(x_n, v_(n-1/2))
+        move v from v_(n-1/2) to v_(n+1/2), a straight line through the synchronous v_n:
+        its exact work sum m a_visc,n . (v_(n-1/2) + v_(n+1/2))/2 dt is dt P_n, with
+        P_n = sum m v_n . a_visc,n. Booked a step at a time, (P_n + P_(n+1)) dt/2 (the
+        trapezoid), it differs from that by (Q_n - Q_(n+1)) dt^2/8, Q = sum m a . a_visc,
+        which telescopes over the run: the booking is exact to a term O(dt^2) at its
+        ends. (P with v_(n+1/2), the velocity the force sees, would be off by Q dt/2
+        every step.) With euler and yoshida4 the trapezoid is exact to their order or
+        to 2nd order."""
+        power = self._viscous_power(state)
+        if self._power is not None and dt > 0.0:
+            self.lost_energy -= 0.5 * (self._power + power) * dt
+        if dt > 0.0 or self._power is None:  # a resumed run keeps the saved power
+            self._power = power
+
+    def losses(self):
+        return {"viscous": self.lost_energy}
+
+    def time_scales(self, state):
+        c = state.fields.get("sound_speed")
+        if c is None or state.h is None or not state.n:
+            return {}
+        # the largest signal velocity a pair can have: c_i + c_j - beta w_ij, |w_ij| <= 2 |v|max
+        vmax = float(np.sqrt(np.max(np.sum(state.v ** 2, axis=1))))
+        signal = 2.0 * float(np.max(c)) + 2.0 * self.beta * vmax
+        return {"viscous signal h/(2c + 2 beta |v|)": float(np.min(state.h)) / signal} if signal > 0 else {}
+
+    def attributes(self):
+        return {"viscosity_alpha": self.alpha, "viscosity_beta": self.beta}
+
+    def summary_entries(self, state):
+        return {"viscous_energy_lost": self.lost_energy}
+
+    def restart_data(self):
+        if self._power is None:
+            return {}
+        return {"viscous_energy_lost": np.array([self.lost_energy]), "viscous_power": np.array([self._power])}
+
+    def restore(self, data, state):
+        if "viscous_energy_lost" in data:
+            self.lost_energy = float(np.asarray(data["viscous_energy_lost"]).reshape(-1)[0])
+            self._power = float(np.asarray(data["viscous_power"]).reshape(-1)[0])
