@@ -14,8 +14,8 @@ from toystar.physics.polytrope import ToyStarProfile, linear_gravity_constant
 from toystar.simulation.driver import run_scene
 from toystar.simulation.scene import builtin_scenes, dump_toml, load_scene
 
-SCENES = ["breathing", "collision", "damped-harmonic", "free-expansion", "harmonic", "lane-emden", "polytrope-n1.5",
-          "toystar", "undamped"]
+SCENES = ["breathing", "collision", "collision-fast", "damped-harmonic", "free-expansion", "harmonic", "lane-emden",
+          "polytrope-n1.5", "toystar", "undamped"]
 LAM = linear_gravity_constant(2.0, 0.75, 0.1, 1.0)
 
 
@@ -35,7 +35,8 @@ def test_scenes_are_listed_with_a_line_each():
 
 @pytest.mark.parametrize("bad, message", [
     ("[effects.presure]\nh = 0.2\n",
-     "unknown effect 'presure' (did you mean 'pressure'?) (valid: pressure, linear_gravity, self_gravity, damping)"),
+     "unknown effect 'presure' (did you mean 'pressure'?) "
+     "(valid: pressure, linear_gravity, self_gravity, damping, viscosity)"),
     ("[effects.damping]\nmu = 0.1\n", "[effects.damping] unknown key 'mu'"),
     ("[effects.pressure]\nkernel = \"gauss\"\n", "[effects.pressure] kernel must be one of"),
 ])
@@ -167,8 +168,9 @@ def test_undamped_energy_stays_bounded_with_leapfrog_and_drifts_with_euler(in_tm
 def test_collision_conserves_mass_and_momentum_and_merges_onto_the_analytic_star(in_tmp):
     """Two centred half-mass stars with opposite velocities: the system's centre of mass
     is at the origin with zero momentum, so the linear gravity sum -lambda M x_com and
-    the pressure pair forces leave the momentum at zero to round-off. The merged star
-    relaxes onto the analytic profile of the total mass M = 2 (measured rms 2.85 %)."""
+    the pressure and viscosity pair forces leave the momentum at zero to round-off. The
+    merged star relaxes onto the analytic profile of the total mass M = 2 (measured rms
+    0.58 % at t = 30; 2.83 % without the viscosity)."""
     result = run_scene("collision", outdir="out")
     d = diagnostics(in_tmp / "out")
     state = result.state
@@ -176,7 +178,7 @@ def test_collision_conserves_mass_and_momentum_and_merges_onto_the_analytic_star
     assert np.all(np.abs([d["p_x"], d["p_y"], d["p_z"]]) < 1e-12)
     mid = load_snapshot(in_tmp / "out" / "snapshot_0008.hdf5")
     err_mid, _ = density_error(mid["Coordinates"], mid["Masses"], mid["Density"], mid.profile, 0.6)
-    assert result.summary["density_rms_error"] < 0.04 < err_mid
+    assert result.summary["density_rms_error"] < 0.01 and err_mid > 0.04
     assert result.summary["outer_radius"] < 0.8
 
 

@@ -95,9 +95,6 @@ class Viscosity(Effect):
         signal = 2.0 * float(np.max(c)) + 2.0 * self.beta * vmax
         return {"viscous signal h/(2c + 2 beta |v|)": float(np.min(state.h)) / signal} if signal > 0 else {}
 
-    def attributes(self):
-        return {"viscosity_alpha": self.alpha, "viscosity_beta": self.beta}
-
     def summary_entries(self, state):
         return {"viscous_energy_lost": self.lost_energy}
 
