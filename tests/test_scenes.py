@@ -14,7 +14,7 @@ from toystar.physics.polytrope import ToyStarProfile, linear_gravity_constant
 from toystar.simulation.driver import run_scene
 from toystar.simulation.scene import builtin_scenes, dump_toml, load_scene
 
-SCENES = ["breathing", "collision", "collision-fast", "damped-harmonic", "free-expansion", "harmonic", "lane-emden",
+SCENES = ["breathing", "collision-fast", "collision", "damped-harmonic", "free-expansion", "harmonic", "lane-emden",
           "polytrope-n1.5", "toystar", "undamped"]
 LAM = linear_gravity_constant(2.0, 0.75, 0.1, 1.0)
 
