@@ -118,3 +118,24 @@ def test_an_isolated_particle_is_a_one_line_error_not_a_nan(in_tmp, capsys):
 def _toml(s):
     from toystar.simulation.scene import dump_toml
     return dump_toml(json.loads(json.dumps(s)))
+
+
+def test_grad_h_and_viscosity_forces_conserve_momentum_to_round_off():
+    """Adaptive h with the artificial viscosity in the same pass (the fused grad-h loop):
+    approaching and receding pairs alike, the pair forces stay equal and opposite."""
+    from toystar.effects import build_effects
+
+    x, _, m = sample_ball(600, 0.75, 2.0, 9)
+    v = np.random.default_rng(4).normal(0.0, 0.5, x.shape)
+    effects = build_effects({"pressure": {"h": "adaptive", "kernel": "cubic_spline", "neighbours": "verlet",
+                                          "skin": 0.25, "eta": 2.2},
+                             "viscosity": {"alpha": 1.0, "beta": 2.0}}, STAR)
+    state = State(x=x, v=v, m=m, ids=np.arange(len(m)))
+    system = System(effects)
+    system.prepare(state)
+    system.accelerate(state)
+    force = m[:, None] * state.a
+    assert np.max(np.abs(force.sum(axis=0))) < 1e-14 * np.abs(force).sum()
+    still = State(x=x, v=np.zeros_like(x), m=m, ids=np.arange(len(m)))
+    system.accelerate(still)
+    assert not np.allclose(state.a, still.a)  # the viscosity did act

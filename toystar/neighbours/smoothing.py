@@ -112,7 +112,9 @@ def solve_smoothing_lengths(P, nl, h, limit, eta, omega, status, tolerance=TOLER
     (N,) how far each H may grow on this list, omega (N,) and status (N,) (CONVERGED,
     GROW or FAILED) written. In parallel chunks from PARALLEL_SUMS_MIN_PARTICLES on
     (each chunk writes only its own particles)."""
-    args = (*P, nl.start, nl.end, nl.index, h, limit, float(eta) ** 3, tolerance, omega, status)
+    # the fields the solve reads and writes, by name (Particles may carry more)
+    args = (P.x, P.y, P.z, P.m, P.inv_h, P.rho, P.p, P.c, P.pressure_factor, P.kernel, P.K, P.gamma,
+            nl.start, nl.end, nl.index, h, limit, float(eta) ** 3, tolerance, omega, status)
     if h.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
         if not _rows_loaded[0]:  # the row loop first, as the pair loops (neighbours/loops.py)
             _solve_rows(0, 0, *args)
