@@ -173,6 +173,8 @@ def describe_config(row):
     dt = f"C {row['courant']:g}" if row["dt"] == "auto" else f"dt {row['dt']:g}"
     text = (f"N {row['N']}, h {row['h']:.3g} (eta {row['eta']:.3g}), {row['kernel']}, "
             f"{row['integrator']} {dt}")
+    if row.get("viscosity"):
+        text += f", viscosity alpha {row['viscosity']:g}"
     if row.get("smoothing") == "adaptive":
         text = text.replace(f"h {row['h']:.3g} (eta {row['eta']:.3g})", "adaptive h")
     if row["kind"] == "density":

@@ -48,7 +48,8 @@ TABLE_1_STAR = _T1["star"]
 TABLE_1 = {"N": _T1["initial"]["N"], "h": _T1["effects"]["pressure"]["h"],
            "kernel": _T1["effects"]["pressure"]["kernel"], "integrator": _T1["time"]["integrator"],
            "dt": _T1["time"]["dt"], "courant": _T1["time"]["courant"], "nu": _T1["effects"]["damping"]["nu"],
-           "t_end": _T1["time"]["t_end"], "gravity": "linear", "smoothing": "fixed"}
+           "t_end": _T1["time"]["t_end"], "gravity": "linear", "smoothing": "fixed",
+           "viscosity": 0.0}
 # eta of the adaptive smoothing lengths (smoothing = "adaptive"): about 45 neighbours
 ADAPTIVE_ETA = 2.2
 
@@ -96,14 +97,16 @@ AXES = {
                      'by the tree, G = "auto": the same star in equilibrium)', one_of("linear", "self")),
     "smoothing": Param("str", None, '"fixed" (every H = h, the sheet\'s) or "adaptive" (H_i = eta (m_i/rho_i)^(1/3) '
                        f'with eta = {ADAPTIVE_ETA}, grad-h terms; h still names the run)', one_of("fixed", "adaptive")),
+    "viscosity": Param("float", None, "alpha of the artificial viscosity (Monaghan 1997, beta = 2 alpha); 0: none, "
+                       "the sheet's", non_negative),
 }
 SERIES_KEYS = {"name", "fit", "fit_range", "quick", "reference"}
 KINDS = ("density", "energy")
 TOP = {"title", "study", "output", "relax", "undamped", "findings", *KINDS}
 
 ROW_FIELDS = ["kind", "name", "series", "status", "N", "h", "eta", "kernel", "integrator", "dt",
-              "courant", "nu", "t_end", "gravity", "smoothing", "steps", "mean_dt", "force_passes", "time_s",
-              "wall_s", "cpu_s", "pairs",
+              "courant", "nu", "t_end", "gravity", "smoothing", "viscosity", "steps", "mean_dt", "force_passes",
+              "time_s", "wall_s", "cpu_s", "pairs",
               "neighbours", "threads", "density_rms", "density_max", "density_bias", "kinetic_fraction",
               "energy_error", "energy_error_max", "reference", "note"]
 
@@ -147,7 +150,8 @@ class RunSpec:
         dt = f"C{v['courant']:g}" if v["dt"] == "auto" else f"dt{v['dt']:g}"
         return (f"{self.kind}-N{v['N']}-h{v['h']:.4g}-{v['kernel']}-{v['integrator']}-{dt}"
                 f"-nu{v['nu']:g}-t{v['t_end']:g}" + ("-selfgravity" if v["gravity"] == "self" else "")
-                + ("-adaptive" if v["smoothing"] == "adaptive" else ""))
+                + ("-adaptive" if v["smoothing"] == "adaptive" else "")
+                + (f"-visc{v['viscosity']:g}" if v["viscosity"] > 0 else ""))
 
     def scene(self, seed):
         """The scene dict of this run: Table 1 with this run's values."""
@@ -161,6 +165,8 @@ class RunSpec:
             effects["linear_gravity"] = {"lambda": "auto"}
         if v["nu"] > 0:
             effects["damping"] = {"nu": v["nu"]}
+        if v["viscosity"] > 0:
+            effects["viscosity"] = {"alpha": v["viscosity"], "beta": 2.0 * v["viscosity"]}
         return {"title": self.name, "star": dict(TABLE_1_STAR),
                 "initial": {"N": v["N"], "seed": seed},
                 "time": {"t_end": v["t_end"], "dt": v["dt"], "courant": v["courant"],
