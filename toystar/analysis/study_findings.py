@@ -176,7 +176,7 @@ def describe_config(row):
     if row.get("viscosity"):
         text += f", viscosity alpha {row['viscosity']:g}"
     if row.get("smoothing") == "adaptive":
-        text = text.replace(f"h {row['h']:.3g} (eta {row['eta']:.3g})", "adaptive h")
+        text = text.replace(f"h {row['h']:.3g} (eta {row['eta']:.3g})", f"adaptive h (eta {row['adaptive_eta']:g})")
     if row["kind"] == "density":
         text += f", nu {row['nu']:g} to t {row['t_end']:g}"
     return text

@@ -49,9 +49,7 @@ TABLE_1 = {"N": _T1["initial"]["N"], "h": _T1["effects"]["pressure"]["h"],
            "kernel": _T1["effects"]["pressure"]["kernel"], "integrator": _T1["time"]["integrator"],
            "dt": _T1["time"]["dt"], "courant": _T1["time"]["courant"], "nu": _T1["effects"]["damping"]["nu"],
            "t_end": _T1["time"]["t_end"], "gravity": "linear", "smoothing": "fixed",
-           "viscosity": 0.0}
-# eta of the adaptive smoothing lengths (smoothing = "adaptive"): about 45 neighbours
-ADAPTIVE_ETA = 2.2
+           "viscosity": 0.0, "adaptive_eta": 2.2}
 
 STUDY = {
     "seed": Param("int", 42, "random seed of the initial ball", non_negative),
@@ -95,8 +93,10 @@ AXES = {
     "t_end": Param("float", None, "duration of the run", positive),
     "gravity": Param("str", None, '"linear" (a = -lambda x, the sheet\'s) or "self" (self-gravity '
                      'by the tree, G = "auto": the same star in equilibrium)', one_of("linear", "self")),
-    "smoothing": Param("str", None, '"fixed" (every H = h, the sheet\'s) or "adaptive" (H_i = eta (m_i/rho_i)^(1/3) '
-                       f'with eta = {ADAPTIVE_ETA}, grad-h terms; h still names the run)', one_of("fixed", "adaptive")),
+    "smoothing": Param("str", None, '"fixed" (every H = h, the sheet\'s) or "adaptive" (H_i = adaptive_eta '
+                       '(m_i/rho_i)^(1/3), grad-h terms; h still names the run)', one_of("fixed", "adaptive")),
+    "adaptive_eta": Param("float", None, 'eta of smoothing = "adaptive": about 4 pi/3 eta^3 neighbours (2.2: 45)',
+                          positive),
     "viscosity": Param("float", None, "alpha of the artificial viscosity (Monaghan 1997, beta = 2 alpha); 0: none, "
                        "the sheet's", non_negative),
 }
@@ -105,8 +105,8 @@ KINDS = ("density", "energy")
 TOP = {"title", "study", "output", "relax", "undamped", "findings", *KINDS}
 
 ROW_FIELDS = ["kind", "name", "series", "status", "N", "h", "eta", "kernel", "integrator", "dt",
-              "courant", "nu", "t_end", "gravity", "smoothing", "viscosity", "steps", "mean_dt", "force_passes",
-              "time_s", "wall_s", "cpu_s", "pairs",
+              "courant", "nu", "t_end", "gravity", "smoothing", "adaptive_eta", "viscosity", "steps", "mean_dt",
+              "force_passes", "time_s", "wall_s", "cpu_s", "pairs",
               "neighbours", "threads", "density_rms", "density_max", "density_bias", "kinetic_fraction",
               "energy_error", "energy_error_max", "reference", "note"]
 
@@ -150,7 +150,7 @@ class RunSpec:
         dt = f"C{v['courant']:g}" if v["dt"] == "auto" else f"dt{v['dt']:g}"
         return (f"{self.kind}-N{v['N']}-h{v['h']:.4g}-{v['kernel']}-{v['integrator']}-{dt}"
                 f"-nu{v['nu']:g}-t{v['t_end']:g}" + ("-selfgravity" if v["gravity"] == "self" else "")
-                + ("-adaptive" if v["smoothing"] == "adaptive" else "")
+                + (f"-adaptive{v['adaptive_eta']:g}" if v["smoothing"] == "adaptive" else "")
                 + (f"-visc{v['viscosity']:g}" if v["viscosity"] > 0 else ""))
 
     def scene(self, seed):
@@ -158,7 +158,7 @@ class RunSpec:
         v = self.values
         effects = {"pressure": {"h": v["h"], "kernel": v["kernel"]}}
         if v["smoothing"] == "adaptive":
-            effects["pressure"] = {"h": "adaptive", "eta": ADAPTIVE_ETA, "kernel": v["kernel"]}
+            effects["pressure"] = {"h": "adaptive", "eta": v["adaptive_eta"], "kernel": v["kernel"]}
         if v["gravity"] == "self":
             effects["self_gravity"] = {"G": "auto"}
         else:
