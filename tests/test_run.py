@@ -87,7 +87,8 @@ def test_run_warns_when_the_particle_mass_differs_from_M(in_tmp, caplog):
     caplog.clear()
     (in_tmp / "right.dat").write_text("0.1 0 0 0 0 0 1.0\n-0.1 0 0 0 0 0 1.0\n")
     with caplog.at_level("WARNING", logger="toystar"):
-        run_scene(scene(initial={"file": "right.dat", "N": None, "seed": None}, time={"t_end": 0.02}))
+        run_scene(scene(initial={"file": "right.dat", "N": None, "seed": None}, time={"t_end": 0.02}),
+                  overwrite=True)
     assert not any("differs" in r.message for r in caplog.records)
 
 

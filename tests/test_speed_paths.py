@@ -76,9 +76,11 @@ def test_resumed_run_continues_bit_for_bit(tmp_path, skin):
     assert between, "no snapshot falls between two rebuilds"
     part = tmp_path / "part"
     shutil.copytree(tmp_path / "full", part)
-    for p in sorted(part.glob("snapshot_*.hdf5")) + [part / "final.hdf5"]:
+    for p in sorted(part.glob("snapshot_*.hdf5")):  # the run as a kill after that snapshot leaves it
         if p.name > between[0].name:
             p.unlink()
+    for name in ("final.hdf5", "final.dat", "summary.json"):
+        (part / name).unlink()
     resumed = resume_run(part)
     assert resumed.state.step == full.state.step
     for name in ("x", "v", "a"):

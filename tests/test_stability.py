@@ -22,13 +22,19 @@ from toystar.errors import NumericalError
 from toystar.io.particles import write_particles
 from toystar.io.snapshots import load_snapshot
 from toystar.physics.polytrope import analytic_density, linear_gravity_constant, sample_ball
-from toystar.simulation.driver import run_scene
+from toystar.simulation import driver
 from toystar.simulation.scene import dump_toml
 
 TESTS = Path(__file__).resolve().parent
 LAM = linear_gravity_constant(2.0, 0.75, 0.1, 1.0)
 W0_CUBIC = 8.0 / (pi * 0.2 ** 3)  # cubic spline W(0) for h = 0.2
 TABLE_1_EFFECTS = TABLE_1["effects"]
+
+
+def run_scene(*args, **kwargs):
+    """Every test here runs its scenes into one folder (from_particles' tmp/out), each
+    run replacing the last."""
+    return driver.run_scene(*args, overwrite=True, **kwargs)
 
 
 def from_particles(tmp, x, v, m, **changes):

@@ -37,22 +37,26 @@ class Result:
         named = {"final": "final.hdf5", "final_dat": "final.dat", "summary": "summary.json",
                  "diagnostics": "diagnostics.csv", "scene": "scene.toml",
                  "radial_density_plot": "radial_density.png", "diagnostics_plot": "diagnostics.png"}
-        paths = {key: out / name for key, name in named.items() if (out / name).is_file()}
-        paths["snapshots"] = sorted(out.glob("snapshot_*.hdf5"))
+        from toystar.simulation.folder import Manifest
+
+        manifest = Manifest.load(out)
+        paths = {key: out / name for key, name in named.items() if manifest.has(name)}
+        paths["snapshots"] = manifest.snapshot_paths()
         return cls(result.state, result.summary, out, paths)
 
 
-def run(scene="params.toml", outdir=None, progress=False, plot=None):
+def run(scene="params.toml", outdir=None, progress=False, plot=None, overwrite=False):
     """Run a scene from its initial conditions and return a :class:`Result`.
 
     scene: a scene file (``"params.toml"``), a built-in scene's name (``"harmonic"``),
     a dict of its TOML tables, or a :class:`toystar.simulation.scene.Scene`. outdir: the output
     folder (default: the scene's ``[output] dir``). progress: draw the progress bar on
-    stderr. plot: draw the figures (default: the scene's ``[output] plot``)."""
+    stderr. plot: draw the figures (default: the scene's ``[output] plot``). overwrite:
+    replace a run already in outdir (without it, such a folder is refused)."""
     if isinstance(scene, Scene):
         scene = scene.raw
     bar = ProgressBar() if progress else None
-    return Result.of(run_scene(scene, outdir=outdir, progress=bar, plot=plot))
+    return Result.of(run_scene(scene, outdir=outdir, progress=bar, plot=plot, overwrite=overwrite))
 
 
 def load(path, centred=True):

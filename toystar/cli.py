@@ -16,7 +16,7 @@ log = logging.getLogger("toystar")
 
 EXAMPLES = {
     "run": "examples:\n  toystar run params.toml\n  toystar run harmonic -o out-harmonic\n"
-           "  toystar run --resume output",
+           "  toystar run --resume output\n  toystar run params.toml --overwrite   # replace the run in output/",
     "scenes": "example:\n  toystar scenes",
     "plot": "examples:\n  toystar plot output/snapshot_0005.hdf5     # writes "
             "output/snapshot_0005_radial_density.png\n"
@@ -63,9 +63,14 @@ def cmd_run(args):
     from toystar.simulation.progress import ProgressBar
     progress = ProgressBar.for_terminal(quiet=args.quiet)
     if args.resume:
+        given = [name for name, value in (("a scene", args.scene != "params.toml"), ("-o", args.output),
+                                          ("--overwrite", args.overwrite)) if value]
+        if given:  # a resume's scene, folder and files are the run's own
+            raise ToystarError(f"--resume {args.resume} takes no {given[0]}: it continues the run in that folder "
+                               f"with its own scene.toml")
         result = resume_run(args.resume, progress=progress)
     else:
-        result = run_scene(args.scene, outdir=args.output, progress=progress)
+        result = run_scene(args.scene, outdir=args.output, progress=progress, overwrite=args.overwrite)
     if not args.quiet:
         _print_summary(result.summary, result.outdir)
     return 0
@@ -157,7 +162,11 @@ def build_parser():
     p.add_argument("scene", nargs="?", default="params.toml",
                    help="scene file or built-in scene name (default: params.toml)")
     p.add_argument("-o", "--output", help="output folder (default: the scene's [output] dir)")
-    p.add_argument("--resume", metavar="OUTDIR", help="continue the run in OUTDIR from its last snapshot")
+    p.add_argument("--resume", metavar="OUTDIR", help="continue the run in OUTDIR from its last snapshot "
+                   "(or complete its final outputs)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the run already in the output folder: its files (as its manifest.json lists "
+                        "them) are removed first; other files stay")
     add("scenes", "list the built-in scenes", cmd_scenes)
     p = add("plot", "redraw the radial density plot from a snapshot, or a run's figures from its folder",
             cmd_plot)

@@ -10,6 +10,7 @@ run continues with ``toystar run --resume OUTDIR``, bit for bit.
 import json
 import logging
 import math
+import os
 import signal
 import time as wallclock
 import tomllib
@@ -29,7 +30,16 @@ from toystar.io.particles import atomic_write, write_particles
 from toystar.io.snapshots import SnapshotWriter, load_snapshot
 from toystar.io.source import source_digest
 from toystar.physics.polytrope import equilibrium_profile
-from toystar.simulation.folder import SCENE_COPY, FolderLock, check_outdir, prepare_outdir
+from toystar.simulation.folder import (
+    SCENE_COPY,
+    SNAPSHOT_NAME,
+    FolderLock,
+    Manifest,
+    check_outdir,
+    claim_outdir,
+    prepare_outdir,
+    scene_digest,
+)
 from toystar.simulation.initial import MOST_STEPS, check_counts, make_initial_state
 from toystar.simulation.scene import dump_toml, load_scene, parse_scene, resolve_scene
 from toystar.simulation.timestep import choose_dt, first_non_finite, time_scales, warn_if_unstable
@@ -88,6 +98,15 @@ class Run:
         self.profile = equilibrium_profile(scene.star, self.attributes)
         self.writer = SnapshotWriter(scene, scene_text, self.attributes)
         self.output_seconds = 0.0  # wall time in snapshots and diagnostics (_output_timed)
+        self.manifest = Manifest(self.outdir, scene_digest(scene_text))  # a resume brings the folder's
+        # for the fault-injection tests only (tests/test_faults.py): TOYSTAR_FAULT = "KILL@final.dat"
+        # sends the process SIGKILL (or TERM, INT, ...) right after it wrote that file
+        fault = os.environ.get("TOYSTAR_FAULT", "")
+        self._fault = fault.split("@", 1) if "@" in fault else None
+
+    def _wrote(self, name):
+        if self._fault is not None and self._fault[1] == name:
+            os.kill(os.getpid(), getattr(signal, "SIG" + self._fault[0]))
 
     # -- outputs -----------------------------------------------------------------
     @_output_timed
@@ -98,7 +117,9 @@ class Run:
             restart.update(effect.restart_data())
         if self.diagnostics_every is not None:
             restart["diagnostics_every"] = np.int64(self.diagnostics_every)
+        self.manifest.add(name)
         self.writer.write(self.outdir / name, state, fields, restart)
+        self._wrote(name)
 
     @_output_timed
     def record(self, state):
@@ -126,7 +147,9 @@ class Run:
 
     @_output_timed
     def write_diagnostics(self):
+        self.manifest.add(DIAGNOSTICS)
         self.diagnostics.write()
+        self._wrote(DIAGNOSTICS)
 
     # -- the loop ------------------------------------------------------------------
     def _on_signal(self, signum, frame):
@@ -194,6 +217,13 @@ class Run:
         t = index * interval
         return t_end if abs(t - t_end) <= 1e-9 * interval else t
 
+    def stop_if_signalled(self, state, written):
+        """Between two final outputs: a SIGINT/SIGTERM received stops here."""
+        if self.stop_signal is not None:
+            raise Interrupted(f"stopped by signal {signal.Signals(self.stop_signal).name} after the time loop "
+                              f"reached t = {state.t:.6g}, while writing the final outputs ({written} written); "
+                              f"complete them with 'toystar run --resume {self.outdir}'")
+
     def _dt_guess(self, state):
         dt = choose_dt(self.scene, self.effects, state)
         return dt if dt > 0 and math.isfinite(dt) else self.scene.time["t_end"] / 100
@@ -253,9 +283,10 @@ class Run:
             f"last good state saved to {self.outdir / 'last_good.hdf5'}")
 
 
-def run_scene(scene_ref, outdir=None, progress=None, plot=None):
+def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False):
     """Run a scene from its initial conditions. scene_ref is a scene file, a built-in
-    scene's name, or a scene dict (the TOML tables as Python dicts)."""
+    scene's name, or a scene dict (the TOML tables as Python dicts). A folder that holds
+    another run is refused, unless `overwrite`: its files are removed first."""
     if isinstance(scene_ref, dict):
         text = dump_toml(scene_ref)
         scene = parse_scene(tomllib.loads(text), "<scene>")
@@ -285,6 +316,8 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None):
     warn_if_unstable(scene, run.effects, state)
     prepare_outdir(run.outdir)
     with FolderLock(run.outdir):  # one writer at a time, from the scene copy to the summary
+        claim_outdir(run.outdir, overwrite)
+        run.manifest.add(SCENE_COPY)
         with atomic_write(run.outdir / SCENE_COPY) as tmp:
             tmp.write_text(text)
         run.set_diagnostics_every(state)
@@ -310,22 +343,46 @@ def _resume(outdir, scene_path, progress, plot):
         raw = tomllib.loads(text)
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise InputError(f"{scene_path}: cannot read the scene copy ({exc})") from None
+    manifest = Manifest.load(outdir)
+    if manifest is not None and manifest.scene_sha256 != scene_digest(text):
+        raise InputError(f"{scene_path}: not the scene the run in {outdir} started with (its digest differs "
+                         f"from {outdir / manifest.path.name}'s); put the original back to resume")
     for stale in outdir.glob(".*.tmp[0-9]*"):  # half-written files of a killed run
         stale.unlink()
+    if manifest is None:  # a folder of an older toystar: its files by name
+        names = [p.name for p in outdir.iterdir()]
+        numbers = [int(m[1]) for m in map(SNAPSHOT_NAME.fullmatch, names) if m]
+        files = [SCENE_COPY, DIAGNOSTICS, *(n for n in ("final.hdf5", "final.dat", "summary.json",
+                                                         "interrupted.hdf5") if n in names)]
+        manifest = Manifest(outdir, scene_digest(text), "done" if "summary.json" in names else "running", files,
+                            max(numbers) + 1 if numbers else 0)
+    # final.hdf5 is written only when the time loop is done (killed at once, the phase
+    # may still say "running")
+    finishing = manifest.has("final.hdf5")
+    if finishing:
+        if manifest.phase == "done" and all(manifest.has(n) for n in ("summary.json", "final.dat")):
+            t_end = parse_scene(raw, str(scene_path)).time["t_end"]
+            raise InputError(f"{outdir}: the run already reached t_end = {t_end:g} and wrote its outputs; "
+                             f"nothing to resume (run it again with --overwrite)")
+        paths = [outdir / "final.hdf5"]  # the time loop is done: only the outputs after it are left
+        manifest.phase = "finishing"
+    else:
+        manifest.phase = "running"  # (a "done" run whose final files were removed runs its end again)
+        paths = manifest.snapshot_paths() + ([outdir / "interrupted.hdf5"] if manifest.has("interrupted.hdf5")
+                                             else [])
     # only this scene's snapshots (a folder may hold files of an earlier, different run)
-    snaps = [s for s in (load_snapshot(p) for p in sorted(outdir.glob("snapshot_*.hdf5"))
-                         + sorted(outdir.glob("interrupted.hdf5")))
-             if s.params.get("scene_toml") == text]
+    snaps = [s for s in (load_snapshot(p) for p in paths) if s.params.get("scene_toml") == text]
     if not snaps:
         raise InputError(f"{outdir}: no snapshot of the scene in {SCENE_COPY} to resume from")
     snap = max(snaps, key=lambda s: (s.time, s.step))
     # the original scene's name, so the title and every output match the uninterrupted run
     scene = parse_scene(raw, str(snap.params.get("scene_source", scene_path)))
-    if snap.time >= scene.time["t_end"]:
+    if snap.time >= scene.time["t_end"] and not finishing:
         raise InputError(f"{outdir}: the run already reached t_end = {scene.time['t_end']:g}")
     state = State(x=snap["Coordinates"], v=snap["Velocities"], m=snap["Masses"],
                   ids=snap["ParticleIDs"], t=snap.time, step=snap.step, h=snap.data.get("SmoothingLength"))
     run = Run(scene, text, outdir, progress)
+    run.manifest = manifest
     run.writer.box_size = snap.box_size  # the same box as the snapshots before (None: a new one)
     run.system.prepare(state)
     for effect in run.effects:
@@ -333,7 +390,11 @@ def _resume(outdir, scene_path, progress, plot):
     run.system.accelerate(state)
     run.set_diagnostics_every(state, snap.restart.get("diagnostics_every"))
     run.diagnostics.take_back(snap.step)
-    log.info("resuming %s from %s (t = %g, step %d)", outdir, Path(snap.path).name, snap.time, snap.step)
+    if finishing:
+        log.info("completing the final outputs of %s from final.hdf5 (t = %g, step %d)", outdir, snap.time,
+                 snap.step)
+    else:
+        log.info("resuming %s from %s (t = %g, step %d)", outdir, Path(snap.path).name, snap.time, snap.step)
     return _finish(run, state, plot)
 
 
@@ -341,25 +402,29 @@ def _finish(run, state, plot):
     scene = run.scene
     t0, cpu0 = wallclock.perf_counter(), wallclock.process_time()
     steps0, split0, output0 = state.step, run.system.time_split(), run.output_seconds
-    if run.progress is not None:
-        run.progress.start(state.t, scene.time["t_end"])
+    # SIGINT/SIGTERM stop the time loop after a step, and the final outputs between two
+    # files: either way what is written is complete and --resume goes on from it
+    handlers = run._install_signal_handlers()
     try:
-        run.evolve(state)
-    finally:
         if run.progress is not None:
-            run.progress.close()
-    compute, compute_cpu = wallclock.perf_counter() - t0, wallclock.process_time() - cpu0
-    if not run.diagnostics.rows or run.diagnostics.rows[-1]["step"] != state.step:
-        run.record(state)
-        run.check_energies(state, None)
-    split = {what: seconds - split0[what] for what, seconds in run.system.time_split().items()}
-    split["snapshots and diagnostics"] = run.output_seconds - output0
-    summary = summarize(run, state, compute, state.step - steps0, split)
-    summary["compute_cpu_seconds"] = compute_cpu  # all threads; on a busy machine, the work done
-    write_final(run, state, summary, scene.output["plot"] if plot is None else plot)
-    interrupted = run.outdir / "interrupted.hdf5"
-    if interrupted.exists():
-        interrupted.unlink()
+            run.progress.start(state.t, scene.time["t_end"])
+        try:
+            run.evolve(state)
+        finally:
+            if run.progress is not None:
+                run.progress.close()
+        compute, compute_cpu = wallclock.perf_counter() - t0, wallclock.process_time() - cpu0
+        if not run.diagnostics.rows or run.diagnostics.rows[-1]["step"] != state.step:
+            run.record(state)
+            run.check_energies(state, None)
+        split = {what: seconds - split0[what] for what, seconds in run.system.time_split().items()}
+        split["snapshots and diagnostics"] = run.output_seconds - output0
+        summary = summarize(run, state, compute, state.step - steps0, split)
+        summary["compute_cpu_seconds"] = compute_cpu  # all threads; on a busy machine, the work done
+        write_final(run, state, summary, scene.output["plot"] if plot is None else plot)
+    finally:
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)
     return RunResult(state, run.outdir, summary)
 
 
@@ -393,19 +458,42 @@ def summarize(run, state, compute, steps, split=None):
 
 
 def write_final(run, state, summary, plot):
+    """The outputs after the time loop, a resumable phase: the history and final.hdf5
+    first, then the manifest's phase "finishing"; from there --resume loads final.hdf5
+    and writes the rest again (the same bytes), and a stop between two files loses
+    nothing. The phase is "done" with the last file."""
     out = run.outdir
-    run.snapshot(state, "final.hdf5")
+    if run.manifest.phase == "running":
+        run.write_diagnostics()  # the whole history before the state that ends it
+        run.snapshot(state, "final.hdf5")
+        run.manifest.set_phase("finishing")
+    run.stop_if_signalled(state, "final.hdf5")
+    run.manifest.add("final.dat")
     write_particles(out / "final.dat", state.x, state.v, state.m,
                     state.fields.get("density"), state.fields.get("pressure"))
-    run.write_diagnostics()
+    run._wrote("final.dat")
+    run.stop_if_signalled(state, "final.dat")
     if plot and "density" in state.fields and run.profile is not None:
         from toystar.figures.plots import radial_density_plot
+        run.manifest.add("radial_density.png")
         radial_density_plot(out / "radial_density.png", state.x, state.m, state.fields["density"],
                             run.scene.star, run.profile, state.t, run.scene.title,
                             summary.get("density_rms_error"))
+        run._wrote("radial_density.png")
+        run.stop_if_signalled(state, "radial_density.png")
     if plot:
         from toystar.figures.plots import diagnostics_plot
+        run.manifest.add("diagnostics.png")
         diagnostics_plot(out / "diagnostics.png", read_columns(out / DIAGNOSTICS),
                          run.scene.star, run.profile, run.system.drag_rate, run.scene.title)
+        run._wrote("diagnostics.png")
+        run.stop_if_signalled(state, "diagnostics.png")
+    run.manifest.add("summary.json")
     with atomic_write(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2) + "\n")
+    run._wrote("summary.json")
+    interrupted = out / "interrupted.hdf5"
+    if interrupted.exists():
+        interrupted.unlink()
+    run.manifest.files.discard(interrupted.name)
+    run.manifest.set_phase("done")

@@ -2,13 +2,13 @@
 derived constants (lambda, the damping rate) that the figures, the animation and the
 bundle need."""
 
+import hashlib
 import json
 import os
+import re
 import tomllib
 from functools import cached_property
 from pathlib import Path
-
-import h5py
 
 from toystar.effects import build_effects
 from toystar.errors import ConfigError, InputError
@@ -16,6 +16,7 @@ from toystar.figures.plots import diagnostics_plot, snapshot_radial_plot
 from toystar.io.diagnostics_file import read_columns
 from toystar.io.snapshots import load_snapshot
 from toystar.simulation.scene import parse_scene
+from toystar.version import __version__
 
 
 def check_outdir(outdir):
@@ -83,6 +84,142 @@ class FolderLock:
         return False
 
 
+MANIFEST = "manifest.json"  # the run's own list of its files and how far it got
+PHASES = ("running", "finishing", "done")
+# every name a run (or animate, bundle) writes into its folder: a manifest lists only
+# these, so a crafted one cannot make --overwrite remove anything else; --overwrite of a
+# folder an older toystar wrote (no manifest) removes exactly these
+KNOWN_NAME = re.compile(r"(snapshot_\d{4,}|final|interrupted|last_good)\.hdf5|final\.dat|scene\.toml|"
+                        r"summary\.json|diagnostics\.(csv|png)|radial_density\.png|animation\.(gif|mp4)|"
+                        r"toystar_submission\.zip")
+SNAPSHOT_NAME = re.compile(r"snapshot_(\d{4,})\.hdf5")
+
+
+def scene_digest(text):
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+class Manifest:
+    """outdir/manifest.json: the files of the one run in the folder, its scene's digest
+    and its phase ("running": the time loop; "finishing": the time loop is done and
+    final.hdf5 written, the other outputs pending; "done"). A name is listed before its
+    file is written (files are written atomically), so every file of the run is listed
+    even if a kill comes between the two; readers take the listed files that exist and
+    never glob. Snapshots are listed as a count (snapshot_0000 ... of a run are
+    consecutive), which keeps the manifest small at any number of them. The content
+    depends only on the run, not on when it ran or whether it was resumed."""
+
+    def __init__(self, outdir, scene_sha256, phase="running", files=(), snapshots=0):
+        self.outdir = Path(outdir)
+        self.path = self.outdir / MANIFEST
+        self.scene_sha256 = scene_sha256
+        self.phase = phase
+        self.files = set(files)
+        self.snapshots = snapshots
+
+    @classmethod
+    def load(cls, outdir):
+        """The folder's manifest, None without one; one that is not a toystar manifest is
+        an InputError naming it."""
+        path = Path(outdir) / MANIFEST
+        try:
+            text = path.read_text()
+        except FileNotFoundError:
+            return None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError(f"{path}: cannot read the run's manifest ({exc})") from None
+        try:
+            raw = json.loads(text)
+        except (ValueError, RecursionError) as exc:
+            raise InputError(f"{path}: not valid JSON ({exc})") from None
+        ok = (isinstance(raw, dict) and raw.get("toystar_manifest") == 1 and isinstance(raw.get("scene_sha256"), str)
+              and raw.get("phase") in PHASES and type(raw.get("snapshots")) is int and 0 <= raw["snapshots"] <= 10 ** 6
+              and isinstance(raw.get("files"), list)
+              and all(isinstance(f, str) and KNOWN_NAME.fullmatch(f) for f in raw["files"]))
+        if not ok:
+            raise InputError(f"{path}: not a toystar manifest (remove it, or choose another folder with -o)")
+        return cls(outdir, raw["scene_sha256"], raw["phase"], raw["files"], raw["snapshots"])
+
+    def save(self):
+        from toystar.io.particles import atomic_write
+
+        data = {"toystar_manifest": 1, "code_version": __version__, "scene_sha256": self.scene_sha256,
+                "phase": self.phase, "snapshots": self.snapshots, "files": sorted(self.files)}
+        with atomic_write(self.path) as tmp:
+            tmp.write_text(json.dumps(data, indent=1) + "\n")
+
+    def add(self, name):
+        """List `name` (a file about to be written) as the run's; saved when it is new."""
+        match = SNAPSHOT_NAME.fullmatch(name)
+        if match:
+            if int(match[1]) < self.snapshots:
+                return
+            self.snapshots = int(match[1]) + 1
+        elif name in self.files:
+            return
+        else:
+            self.files.add(name)
+        self.save()
+
+    def forget(self, names):
+        """Files the run removed (interrupted.hdf5 once resumed, the study's pruned snapshots)."""
+        names = set(names)
+        self.files -= names
+        while self.snapshots and f"snapshot_{self.snapshots - 1:04d}.hdf5" in names:
+            self.snapshots -= 1
+        self.save()
+
+    def set_phase(self, phase):
+        self.phase = phase
+        self.save()
+
+    def names(self):
+        return [f"snapshot_{k:04d}.hdf5" for k in range(self.snapshots)] + sorted(self.files)
+
+    def has(self, name):
+        """Listed and present."""
+        match = SNAPSHOT_NAME.fullmatch(name)
+        listed = int(match[1]) < self.snapshots if match else name in self.files
+        return listed and (self.outdir / name).is_file()
+
+    def snapshot_paths(self):
+        """The run's numbered snapshots that exist, in order."""
+        paths = (self.outdir / f"snapshot_{k:04d}.hdf5" for k in range(self.snapshots))
+        return [p for p in paths if p.is_file()]
+
+
+def run_files(outdir):
+    """What --overwrite removes: the files the manifest lists, or, in a folder an older
+    toystar wrote (no manifest), toystar's own names; the manifest last (a kill in
+    between leaves a manifest that still lists what is left)."""
+    outdir = Path(outdir)
+    manifest = Manifest.load(outdir)
+    if manifest is not None:
+        return [outdir / n for n in manifest.names() if (outdir / n).is_file()], manifest
+    names = sorted(p.name for p in outdir.iterdir() if KNOWN_NAME.fullmatch(p.name) and p.is_file()) \
+        if outdir.is_dir() else []
+    return [outdir / n for n in names], None
+
+
+def claim_outdir(outdir, overwrite):
+    """Make outdir this run's: refused (ConfigError) when it holds another run, unless
+    `overwrite`, which removes that run's files (only those: a file toystar did not
+    write stays). Called with the folder's lock held."""
+    outdir = Path(outdir)
+    files, manifest = run_files(outdir)
+    if manifest is None and not files:
+        return
+    if not overwrite:
+        what = "another run" if manifest is not None else "the files of a run of an older toystar"
+        raise ConfigError(f"{outdir}: output folder holds {what} (scene.toml, snapshots, ...); pass --overwrite "
+                          f"to replace it, 'toystar run --resume {outdir}' to continue it, or choose another "
+                          f"folder (-o)")
+    for path in files:
+        path.unlink()
+    if manifest is not None:
+        manifest.path.unlink()
+
+
 class RunFolder:
     """An output folder of ``toystar run``; every problem is an InputError naming it."""
 
@@ -94,6 +231,9 @@ class RunFolder:
         if not self.scene_path.is_file():
             raise InputError(f"{self.path}: no {SCENE_COPY} here; not a toystar output folder")
         _ = self.scene  # a scene copy that cannot be read or parsed fails here, before any tool writes
+        # the run's own list of its files; a folder of an older toystar has none, and its
+        # files are found by name as they were then
+        self.manifest = Manifest.load(self.path)
 
     @cached_property
     def scene_text(self):
@@ -128,11 +268,31 @@ class RunFolder:
     def drag_rate(self):
         return sum(e.drag_rate for e in self.effects)
 
+    def has(self, name):
+        """The run wrote `name` and it is there."""
+        if self.manifest is not None:
+            return self.manifest.has(name)
+        return (self.path / name).is_file()
+
+    def register(self, path):
+        """List a file a tool (animate, bundle, plot) is about to write into the folder as
+        the run's, so that --overwrite removes it with the run; refused while a run writes
+        here (the lock)."""
+        path = Path(path)
+        if self.manifest is None or not KNOWN_NAME.fullmatch(path.name) \
+                or path.absolute().parent != self.path.absolute():
+            return
+        with FolderLock(self.path):
+            self.manifest = Manifest.load(self.path) or self.manifest
+            self.manifest.add(path.name)
+
     def snapshot_paths(self):
-        """snapshot_*.hdf5 in order, then final.hdf5 (if present)."""
-        paths = sorted(self.path.glob("snapshot_*.hdf5"))
-        final = self.path / "final.hdf5"
-        return paths + ([final] if final.is_file() else [])
+        """The run's snapshot_NNNN.hdf5 in order, then final.hdf5 (if present)."""
+        if self.manifest is not None:
+            paths = self.manifest.snapshot_paths()
+        else:
+            paths = sorted(p for p in self.path.glob("snapshot_*.hdf5") if SNAPSHOT_NAME.fullmatch(p.name))
+        return paths + ([self.path / "final.hdf5"] if self.has("final.hdf5") else [])
 
     def snapshots(self):
         """The snapshots in time order, final.hdf5 included only when it is later than
@@ -149,9 +309,10 @@ class RunFolder:
     def _finished_file(self, name):
         """The path of a file a run writes only when it finishes."""
         path = self.path / name
-        if not path.is_file():
-            raise InputError(f"{self.path}: no {name}; the run has not finished "
-                             f"(continue it with 'toystar run --resume {self.path}')")
+        finished = self.manifest is None or self.manifest.phase == "done"
+        if not finished or not self.has(name):
+            raise InputError(f"{self.path}: {'no ' + name + '; ' if not self.has(name) else ''}the run has not "
+                             f"finished (continue it with 'toystar run --resume {self.path}')")
         return path
 
     def final_path(self):
@@ -160,9 +321,12 @@ class RunFolder:
     def summary(self):
         path = self._finished_file("summary.json")
         try:
-            return json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
+            summary = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
             raise InputError(f"{path}: not valid JSON ({exc})") from None
+        if not isinstance(summary, dict):
+            raise InputError(f"{path}: not a toystar summary (a JSON object)")
+        return summary
 
 
 def redraw_run_figures(outdir):
@@ -171,12 +335,12 @@ def redraw_run_figures(outdir):
     folder = RunFolder(outdir)
     written = []
     final = folder.final_path()
-    with h5py.File(final, "r") as f:
-        has_density = "Density" in f["PartType0"]
-    if has_density:  # the scene computed a density field
+    if "Density" in load_snapshot(final):  # the scene computed a density field
+        folder.register(folder.path / "radial_density.png")
         written.append(snapshot_radial_plot(final, folder.path / "radial_density.png"))
     diag = folder.path / "diagnostics.csv"
-    if diag.is_file():
+    if folder.has("diagnostics.csv"):
+        folder.register(folder.path / "diagnostics.png")
         diagnostics_plot(folder.path / "diagnostics.png", read_columns(diag), folder.scene.star,
                          folder.profile, folder.drag_rate, folder.scene.title)
         written.append(folder.path / "diagnostics.png")

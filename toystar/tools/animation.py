@@ -139,6 +139,7 @@ def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0):
             writer = _writer(path, fps)
             # a partial file keeps the suffix: the writers pick the format from it
             tmp = path.with_name(f".{path.stem}.partial{os.getpid()}{path.suffix}")
+            folder.register(path)
             try:
                 anim.save(str(tmp), writer=writer, dpi=dpi)
                 os.replace(tmp, path)

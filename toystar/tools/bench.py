@@ -101,8 +101,8 @@ def production(workdir, repeats, reference_steps, t_end=20.0):
     """The production run warm (compute as the run reports it) and the O(N^2) reference."""
     from toystar.simulation.driver import run_scene
     out = Path(workdir) / "production"
-    run_scene(_scene(outdir=out, t_end=t_end))  # compiles or loads every kernel
-    results = [run_scene(_scene(outdir=out, t_end=t_end)) for _ in range(repeats)]
+    run_scene(_scene(outdir=out, t_end=t_end), overwrite=True)  # compiles or loads every kernel
+    results = [run_scene(_scene(outdir=out, t_end=t_end), overwrite=True) for _ in range(repeats)]
     runs = [result.summary for result in results]
     fast = _stats([s["compute_seconds"] for s in runs])
     fast.update(steps=runs[0]["steps"], density_rms_error=runs[0]["density_rms_error"],
@@ -111,7 +111,7 @@ def production(workdir, repeats, reference_steps, t_end=20.0):
                 floor=_pressure_floor(results[-1].state, runs[0]["steps"]))
     t_ref = _table_1()["time"]["dt"] * reference_steps
     ref_scene = _scene(outdir=out, neighbours="all_pairs", t_end=t_ref)
-    ref = run_scene(ref_scene).summary
+    ref = run_scene(ref_scene, overwrite=True).summary
     # the reference costs the same every step: scale a shortened run to 2000 steps
     ref_seconds = ref["compute_seconds"] * fast["steps"] / ref["steps"]
     return {"fast": fast, "reference": {"compute_seconds": ref_seconds, "steps_run": ref["steps"],
@@ -227,7 +227,7 @@ def long_run(workdir, n=100_000):
     """A full run to t = 20 at N = 1e5 (h scaled), snapshots every 1.0 included."""
     from toystar.simulation.driver import run_scene
     t0 = time.perf_counter()
-    summary = run_scene(_scene(n=n, h=scaled_h(n), outdir=Path(workdir) / "long")).summary
+    summary = run_scene(_scene(n=n, h=scaled_h(n), outdir=Path(workdir) / "long"), overwrite=True).summary
     return {"N": n, "wall": time.perf_counter() - t0, "compute_seconds": summary["compute_seconds"],
             "steps": summary["steps"], "neighbour_list_builds": summary["neighbour_list_builds"],
             "density_rms_error": summary["density_rms_error"], "time_split": summary["time_split"]}
@@ -251,7 +251,7 @@ def scene_cost(workdir, n=100_000, steps=20, repeats=3):
                "effects": effects}
         times = []
         for k in range(repeats):
-            result = run_scene(raw, outdir=Path(workdir) / f"scene-cost-{label}-{k}")
+            result = run_scene(raw, outdir=Path(workdir) / f"scene-cost-{label}-{k}", overwrite=True)
             times.append(result.summary["compute_seconds"] / result.summary["steps"])
         per_step[label] = _stats(times)
     return {"N": n, "steps": steps, "per_step": per_step,
@@ -310,7 +310,7 @@ def gravity_cost(sizes, steps=5, direct_max=20_000):
                    "output": {"snapshot_interval": 0.0, "plot": False, "diagnostics_every": 5},
                    "effects": {"pressure": {"h": scaled_h(n)}, **gravity, "damping": {"nu": 0.1}}}
             with tempfile.TemporaryDirectory(prefix="toystar-bench-") as work:
-                result = run_scene(raw, outdir=Path(work) / "out")
+                result = run_scene(raw, outdir=Path(work) / "out", overwrite=True)
             row[f"step_{label}_s"] = result.summary["compute_seconds"] / result.summary["steps"]
         out.append(row)
     return out

@@ -25,7 +25,7 @@ from toystar.errors import InputError
 from toystar.io.particles import atomic_write, read_particles
 from toystar.io.snapshots import load_snapshot
 from toystar.io.source import digest_on_disk, package_files, project_files
-from toystar.simulation.folder import RunFolder
+from toystar.simulation.folder import Manifest, RunFolder
 from toystar.version import __version__
 
 log = logging.getLogger("toystar")
@@ -61,7 +61,7 @@ def initial_file(folder):
     if not path.is_file():
         return None, f"{name} not found from here (the run reads it relative to its working folder)"
     first = folder.path / "snapshot_0000.hdf5"
-    if not first.is_file():
+    if not folder.has(first.name):
         return None, f"{name} not packed: no snapshot_0000.hdf5 to check it against"
     x, _, _ = read_particles(path)
     x0 = load_snapshot(first)["Coordinates"]
@@ -140,13 +140,13 @@ def make_bundle(outdir, path=None, allow_changed_source=False):
                          "the code that made the results, or pass --allow-changed-source")
     # a figure missing (a run with plot = false; a scene without density has no radial plot,
     # and the redraw draws what the run's files allow)
-    if not all((folder.path / name).is_file() for name in ("diagnostics.png", "radial_density.png")):
+    if not all(folder.has(name) for name in ("diagnostics.png", "radial_density.png")):
         from toystar.simulation.folder import redraw_run_figures
         redraw_run_figures(folder.path)
 
     top = f"toystar-{folder.scene.title}".replace(" ", "_").replace("/", "_")
-    members = [(name, folder.path / name, what) for name, what in RESULTS.items()
-               if (folder.path / name).is_file()]
+    folder.manifest = Manifest.load(folder.path)  # with the figures just drawn
+    members = [(name, folder.path / name, what) for name, what in RESULTS.items() if folder.has(name)]
     initial, initial_note = initial_file(folder)
     if initial is not None:
         members.append((initial.name, initial, "the initial particle file the run read"))
@@ -160,6 +160,7 @@ def make_bundle(outdir, path=None, allow_changed_source=False):
     text = summary_text(folder, summary, files, initial_note, source_note, "pyproject.toml" in extra)
 
     path = Path(path) if path is not None else folder.path / "toystar_submission.zip"
+    folder.register(path)
     with atomic_write(path) as tmp, zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         zf.writestr(f"{top}/SUMMARY.txt", text)
         for name, source, _ in members:

@@ -404,7 +404,7 @@ def execute(spec, outroot, seed, clock, repeats, repeat_below, settled_kinetic, 
     best = None
     try:
         for _ in range(repeats):
-            result = run_scene(spec.scene(seed), outdir=outdir, plot=False)
+            result = run_scene(spec.scene(seed), outdir=outdir, plot=False, overwrite=True)
             if best is None or result.summary[key] < best.summary[key]:
                 best = result
             if result.summary[key] >= repeat_below:
@@ -452,9 +452,15 @@ def _density_bias(state, summary):
 
 def _prune(outdir):
     """Keep each run's scene, summary and diagnostics; its snapshots would fill the disk."""
-    for path in list(Path(outdir).glob("*.hdf5")) + [Path(outdir) / "final.dat"]:
-        if path.exists():
-            path.unlink()
+    from toystar.simulation.folder import Manifest
+
+    manifest = Manifest.load(outdir)
+    if manifest is None:
+        return
+    pruned = [name for name in manifest.names() if name.endswith(".hdf5") or name == "final.dat"]
+    for name in pruned:
+        (Path(outdir) / name).unlink(missing_ok=True)
+    manifest.forget(pruned)
 
 
 # -- the whole study ---------------------------------------------------------------
