@@ -204,6 +204,11 @@ def build_parser():
     return parser
 
 
+def _one_line(message):
+    """A message as one line, whatever a library put in it."""
+    return " ".join(str(message).split())
+
+
 def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -225,14 +230,14 @@ def main(argv=None):
     try:
         return args.func(args)
     except ToystarError as exc:
-        print(f"toystar: error: {exc}", file=sys.stderr)
+        print(f"toystar: error: {_one_line(exc)}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:  # before the time loop's own handler is installed, or after it
         print("toystar: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:  # the disk, not the input: a full disk, a folder removed mid-run
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"toystar: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        print(f"toystar: error: {where}{_one_line(exc.strerror or exc)}", file=sys.stderr)
         return 1
 
 

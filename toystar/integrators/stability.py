@@ -37,6 +37,8 @@ def oscillator_limit(integrator, omega, system):
         system.accelerate(state)
         step(state, system, dt)
         one_step = np.array([[state.x[0, 0], state.x[1, 0]], [state.v[0, 0], state.v[1, 0]]])
+        if not np.all(np.isfinite(one_step)):  # omega dt so large that one step overflows
+            return math.inf
         return float(np.max(np.abs(np.linalg.eigvals(one_step))))
 
     def stable(dt):

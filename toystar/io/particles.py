@@ -6,6 +6,8 @@ are blank or start with '#' are skipped.
 
 import math
 import os
+import re
+import stat
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -26,9 +28,33 @@ def atomic_write(path):
     try:
         yield tmp
         os.replace(tmp, path)
+    except OSError as exc:
+        # a full disk is reported on the file the user knows (writers name the temporary
+        # one, or none: h5py, numpy's savetxt)
+        code = exc.errno
+        if code is None:  # h5py: the C library's errno inside a message of several lines
+            found = re.search(r"errno = (\d+)", str(exc))
+            code = int(found[1]) if found else None
+        if code is not None and exc.filename in (None, str(tmp), tmp):
+            raise OSError(code, os.strerror(code), str(path)) from None
+        if code is None:
+            raise OSError(None, f"cannot write {path} ({' '.join(str(exc).split())})") from None
+        raise
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def not_a_regular_file(path):
+    """Why `path` cannot be read as a file (a device such as /dev/urandom, a FIFO: reading
+    them would never end), or None for a regular file or one that does not exist."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return None
+    if stat.S_ISDIR(mode):
+        return "is a folder, not a file"
+    return None if stat.S_ISREG(mode) else "is not a regular file (a device or a pipe)"
 
 
 def read_particles(path):
@@ -36,6 +62,9 @@ def read_particles(path):
 
     Raises InputError naming the file and line for anything that is not a particle."""
     path = Path(path)
+    why = not_a_regular_file(path)
+    if why is not None and "folder" not in why:
+        raise InputError(f"{path}: {why}; give a particle file")
     try:
         text = path.read_text()
     except FileNotFoundError:

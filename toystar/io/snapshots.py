@@ -47,6 +47,7 @@ read as they are.
 """
 
 import io
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -294,12 +295,25 @@ class Snapshot:
         keys = ("R", "M", "n", "K")
         if not all(f"resolved/star/{k}" in self.params for k in keys):
             return None
-        return {k: float(self.params[f"resolved/star/{k}"]) for k in keys}
+        star = {k: self._number(f"resolved/star/{k}") for k in keys}
+        if not all(math.isfinite(v) and v > 0 for v in star.values()):
+            raise InputError(f"{self.path}: Parameters resolved/star holds {star}: not a star")
+        return star
+
+    def _number(self, key, default=None):
+        """A Parameters attribute as a float; a crafted one (a string, an array) is an
+        InputError naming the file."""
+        value = self.params.get(key, default)
+        try:
+            return float(np.asarray(value).reshape(()))
+        except (ValueError, TypeError) as exc:
+            raise InputError(f"{self.path}: Parameters attribute {key} = {str(value)[:80]!r} is not a number "
+                             f"({exc})") from None
 
     @property
     def lam(self):
         """lambda of the linear gravity, or None when the run had none."""
-        lam = float(self.params.get("lambda", np.nan))
+        lam = self._number("lambda", np.nan)
         return None if np.isnan(lam) else lam
 
     @property
@@ -313,7 +327,7 @@ class Snapshot:
             return None
         attributes = {"lambda": self.lam}
         if "G" in self.params:
-            attributes["G"] = float(self.params["G"])
+            attributes["G"] = self._number("G")
         return equilibrium_profile(star, {k: v for k, v in attributes.items() if v is not None})
 
 
@@ -345,5 +359,38 @@ def load_snapshot(path):
     except IsADirectoryError:
         raise InputError(f"{path}: is a folder, not a snapshot") from None
     except (OSError, KeyError) as exc:
-        raise InputError(f"{path}: not a readable toystar/SWIFT snapshot ({exc})") from None
+        raise InputError(f"{path}: not a readable toystar/SWIFT snapshot ({str(exc)[:200]})") from None
+    except (ValueError, TypeError, IndexError, AttributeError) as exc:  # attributes of the wrong type or shape
+        raise InputError(f"{path}: not a toystar/SWIFT snapshot: a malformed attribute or dataset "
+                         f"({str(exc)[:200]})") from None
+    _check_snapshot(path, time, step, data, box)
     return Snapshot(str(path), time, step, data, params, restart, box_size=box)
+
+
+def _check_snapshot(path, time, step, data, box):
+    """What every reader of a snapshot relies on: a finite time, a step >= 0, N particles
+    with finite (N, 3) positions and velocities and N positive masses, a finite box."""
+    def bad(what):
+        raise InputError(f"{path}: not a usable snapshot: {what}")
+    if not np.isfinite(time):
+        bad(f"Time = {time}")
+    if step < 0:
+        bad(f"step = {step}")
+    if box is not None and not (np.isfinite(box) and box > 0):
+        bad(f"BoxSize = {box}")
+    for name in ("Coordinates", "Velocities", "Masses"):
+        if name not in data:
+            bad(f"no PartType0/{name}")
+    x, v, m = data["Coordinates"], data["Velocities"], data["Masses"]
+    n = m.shape[0] if m.ndim == 1 else -1
+    for name, values, shape in (("Coordinates", x, (n, 3)), ("Velocities", v, (n, 3)), ("Masses", m, (n,))):
+        if values.shape != shape or values.dtype.kind not in "fiu":
+            bad(f"PartType0/{name} has shape {values.shape} and type {values.dtype}, not {shape} numbers "
+                f"(N = {n})")
+        if not np.all(np.isfinite(values)):
+            bad(f"PartType0/{name} holds NaN or Inf")
+    if not np.all(m > 0):
+        bad("PartType0/Masses holds a mass <= 0")
+    for name, values in data.items():
+        if values.ndim < 1 or values.shape[0] != n:
+            bad(f"PartType0/{name} has shape {values.shape}, not N = {n} rows")

@@ -168,45 +168,53 @@ class Run:
         handlers = self._install_signal_handlers()
         try:
             while state.t < t_end:
-                snap_t = self._snapshot_time(index, interval, t_end)
-                target = min(snap_t, t_end)
-                dt = choose_dt(self.scene, self.effects, state)
-                if not (0.0 < dt < math.inf) or (t_end - state.t) / dt > MOST_STEPS:
-                    self._time_step_failure(state, dt)
-                # land exactly on the target when within round-off of one step (t accumulates
-                # round-off over many steps, which must not cost a sliver of an extra step)
-                landing = target - state.t <= dt * (1.0 + 1e-6)
-                if landing:
-                    dt = target - state.t
-                # the integrator copies x and v into the backup in its first pass (backup.a
-                # is recomputed from x on a failure) and checks them in its last
-                backup.t, backup.step = state.t, state.step
-                bad = self.integrator(state, self.system, dt, backup)
-                state.step += 1
-                state.t = target if landing else state.t + dt
-                if bad >= 0:
-                    self._numerical_failure(state, backup, bad)
-                if state.step % self.diagnostics_every == 0:
-                    self.record(state)
-                    self.check_energies(state, backup)
-                if self.progress is not None:
-                    self.progress.update(state)
-                if landing and index is not None and target == snap_t:
-                    # the history first: a run killed between the two resumes from the
-                    # previous snapshot and takes the rows up to it
-                    self.write_diagnostics()
-                    self.snapshot(state, f"snapshot_{index:04d}.hdf5")
-                    index += 1
-                if self.stop_signal is not None:
-                    self.write_diagnostics()
-                    self.snapshot(state, "interrupted.hdf5")
-                    raise Interrupted(f"stopped by signal {signal.Signals(self.stop_signal).name} at "
-                                      f"t = {state.t:.6g} (step {state.step}); state saved to "
-                                      f"{self.outdir / 'interrupted.hdf5'}; continue with "
-                                      f"'toystar run --resume {self.outdir}'")
+                try:
+                    index = self._step(state, backup, index, interval, t_end)
+                except (ArithmeticError, np.linalg.LinAlgError) as exc:  # an overflow numba or Python raised
+                    self._numerical_failure(state, backup, -1, f"{exc.__class__.__name__} ({exc}) in the step")
         finally:
             for signum, handler in handlers.items():
                 signal.signal(signum, handler)
+
+    def _step(self, state, backup, index, interval, t_end):
+        """One step, its diagnostics, snapshot and signal check; returns the next snapshot's index."""
+        snap_t = self._snapshot_time(index, interval, t_end)
+        target = min(snap_t, t_end)
+        dt = choose_dt(self.scene, self.effects, state)
+        if not (0.0 < dt < math.inf) or (t_end - state.t) / dt > MOST_STEPS:
+            self._time_step_failure(state, dt)
+        # land exactly on the target when within round-off of one step (t accumulates
+        # round-off over many steps, which must not cost a sliver of an extra step)
+        landing = target - state.t <= dt * (1.0 + 1e-6)
+        if landing:
+            dt = target - state.t
+        # the integrator copies x and v into the backup in its first pass (backup.a
+        # is recomputed from x on a failure) and checks them in its last
+        backup.t, backup.step = state.t, state.step
+        bad = self.integrator(state, self.system, dt, backup)
+        state.step += 1
+        state.t = target if landing else state.t + dt
+        if bad >= 0:
+            self._numerical_failure(state, backup, bad)
+        if state.step % self.diagnostics_every == 0:
+            self.record(state)
+            self.check_energies(state, backup)
+        if self.progress is not None:
+            self.progress.update(state)
+        if landing and index is not None and target == snap_t:
+            # the history first: a run killed between the two resumes from the
+            # previous snapshot and takes the rows up to it
+            self.write_diagnostics()
+            self.snapshot(state, f"snapshot_{index:04d}.hdf5")
+            index += 1
+        if self.stop_signal is not None:
+            self.write_diagnostics()
+            self.snapshot(state, "interrupted.hdf5")
+            raise Interrupted(f"stopped by signal {signal.Signals(self.stop_signal).name} at "
+                              f"t = {state.t:.6g} (step {state.step}); state saved to "
+                              f"{self.outdir / 'interrupted.hdf5'}; continue with "
+                              f"'toystar run --resume {self.outdir}'")
+        return index
 
     @staticmethod
     def _snapshot_time(index, interval, t_end):
@@ -241,14 +249,21 @@ class Run:
         """Stop on a blow-up in the step just taken: particle `bad`'s x, v or a, or `what`
         (a non-finite energy); the state before the step is the last good one."""
         # the effects' fields belong to the failed step: recompute them for the good state
-        self.system.accelerate(backup)
+        # (an overflow that raised may raise again there: the snapshot then lacks them)
+        try:
+            self.system.accelerate(backup)
+        except (ArithmeticError, np.linalg.LinAlgError):
+            pass
         backup.fields = dict(backup.fields)
         self.snapshot(backup, "last_good.hdf5")
         if not recorded:
-            self.record(state)  # the blow-up itself, for the record
+            try:
+                self.record(state)  # the blow-up itself, for the record
+            except (ArithmeticError, np.linalg.LinAlgError):
+                pass
         self.write_diagnostics()
         where = (f"particle id {state.ids[bad]} (position {state.x[bad].tolist()})" if what is None
-                 else f"{what} (every position, velocity and acceleration finite)")
+                 else what)
         raise NumericalError(
             f"non-finite value (NaN/Inf) at step {state.step}, t = {state.t:.6g}, {where}; last good state "
             f"(t = {backup.t:.6g}, step {backup.step}) saved to {self.outdir / 'last_good.hdf5'}")
@@ -263,7 +278,8 @@ class Run:
         if not bad:
             return
         if backup is not None:
-            self._numerical_failure(state, backup, -1, f"{bad[0]} = {row[bad[0]]}", recorded=True)
+            self._numerical_failure(state, backup, -1, f"{bad[0]} = {row[bad[0]]} (every position, velocity and "
+                                    f"acceleration finite)", recorded=True)
         self.write_diagnostics()
         raise NumericalError(f"non-finite value (NaN/Inf) at step {state.step}, t = {state.t:.6g}, "
                              f"{bad[0]} = {row[bad[0]]}; the last snapshot holds the last good state")
@@ -296,9 +312,29 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False)
     outdir = Path(outdir or scene.output["dir"])
     check_outdir(outdir)
     check_counts(scene)
+    try:
+        run, state = _set_up(scene, text, outdir, progress)
+    except (ArithmeticError, np.linalg.LinAlgError) as exc:
+        # values each in its range whose combination overflows (h = 1e300, K = 1e300 ...)
+        raise ConfigError(f"{scene.source}: the scene's values overflow the floating-point range while setting up "
+                          f"the run ({exc.__class__.__name__}: {exc}); bring [star], [initial] and the effects' "
+                          f"parameters nearer to 1") from None
+    prepare_outdir(run.outdir)
+    with FolderLock(run.outdir):  # one writer at a time, from the scene copy to the summary
+        claim_outdir(run.outdir, overwrite)
+        run.manifest.add(SCENE_COPY)
+        with atomic_write(run.outdir / SCENE_COPY) as tmp:
+            tmp.write_text(text)
+        run.record(state)
+        run.snapshot(state, "snapshot_0000.hdf5")
+        return _finish(run, state, plot)
+
+
+def _set_up(scene, text, outdir, progress):
+    """The run and its initial state, checked: everything that can fail on the input
+    comes before the first byte of output."""
     state = make_initial_state(scene)
     run = Run(scene, text, outdir, progress)
-    # everything that can fail on the input comes before the first byte of output
     run.system.prepare(state)
     run.system.accelerate(state)
     bad = first_non_finite(state)
@@ -314,16 +350,8 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False)
                              f"velocity and acceleration finite, but too large to square or sum): check "
                              f"[star], the effects' parameters and the particle file")
     warn_if_unstable(scene, run.effects, state)
-    prepare_outdir(run.outdir)
-    with FolderLock(run.outdir):  # one writer at a time, from the scene copy to the summary
-        claim_outdir(run.outdir, overwrite)
-        run.manifest.add(SCENE_COPY)
-        with atomic_write(run.outdir / SCENE_COPY) as tmp:
-            tmp.write_text(text)
-        run.set_diagnostics_every(state)
-        run.record(state)
-        run.snapshot(state, "snapshot_0000.hdf5")
-        return _finish(run, state, plot)
+    run.set_diagnostics_every(state)
+    return run, state
 
 
 def resume_run(outdir, progress=None, plot=None):
@@ -371,9 +399,11 @@ def _resume(outdir, scene_path, progress, plot):
         paths = manifest.snapshot_paths() + ([outdir / "interrupted.hdf5"] if manifest.has("interrupted.hdf5")
                                              else [])
     # only this scene's snapshots (a folder may hold files of an earlier, different run)
-    snaps = [s for s in (load_snapshot(p) for p in paths) if s.params.get("scene_toml") == text]
+    snaps = [s for s in (load_snapshot(p) for p in paths)
+             if isinstance(s.params.get("scene_toml"), str) and s.params["scene_toml"] == text]
     if not snaps:
-        raise InputError(f"{outdir}: no snapshot of the scene in {SCENE_COPY} to resume from")
+        raise InputError(f"{outdir}: no snapshot of the scene in {SCENE_COPY} to resume from (the run stopped "
+                         f"before its first: start it again with --overwrite)")
     snap = max(snaps, key=lambda s: (s.time, s.step))
     # the original scene's name, so the title and every output match the uninterrupted run
     scene = parse_scene(raw, str(snap.params.get("scene_source", scene_path)))
@@ -385,10 +415,16 @@ def _resume(outdir, scene_path, progress, plot):
     run.manifest = manifest
     run.writer.box_size = snap.box_size  # the same box as the snapshots before (None: a new one)
     run.system.prepare(state)
-    for effect in run.effects:
-        effect.restore(snap.restart, state)
+    try:
+        for effect in run.effects:
+            effect.restore(snap.restart, state)
+        saved_every = snap.restart.get("diagnostics_every")
+        if saved_every is not None and not 1 <= int(saved_every) <= MOST_STEPS:
+            raise ValueError(f"diagnostics_every = {saved_every}")
+    except (ValueError, TypeError, KeyError, IndexError) as exc:  # restart data toystar did not write
+        raise InputError(f"{snap.path}: its Toystar/RestartData cannot restart the run ({str(exc)[:200]})") from None
     run.system.accelerate(state)
-    run.set_diagnostics_every(state, snap.restart.get("diagnostics_every"))
+    run.set_diagnostics_every(state, saved_every)
     run.diagnostics.take_back(snap.step)
     if finishing:
         log.info("completing the final outputs of %s from final.hdf5 (t = %g, step %d)", outdir, snap.time,

@@ -124,6 +124,11 @@ def resolve_scene(name_or_path):
 def read_toml(path, what):
     """(tables, text) of a TOML file; a missing, unreadable or malformed file is a
     one-line ConfigError naming it (`what`: "scene", "study")."""
+    from toystar.io.particles import not_a_regular_file
+
+    why = not_a_regular_file(path)
+    if why is not None:
+        raise ConfigError(f"{path}: {why}; give a {what} file")
     try:
         text = Path(path).read_text()
     except FileNotFoundError:
