@@ -226,6 +226,7 @@ def main(argv=None):
         handler.addFilter(lambda record: bool(str(record.getMessage()).strip()))
         root.addHandler(handler)
         root.setLevel(logging.WARNING)
+        logging.captureWarnings(True)  # a library's warning as one line too, without its source line
     log.setLevel(level)
     try:
         return args.func(args)

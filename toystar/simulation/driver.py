@@ -313,7 +313,10 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False)
     check_outdir(outdir)
     check_counts(scene)
     try:
-        run, state = _set_up(scene, text, outdir, progress)
+        # an overflow is the checks' to report (below, and the watchdog's in the loop), in
+        # one line, not numpy's warning with its source line
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            run, state = _set_up(scene, text, outdir, progress)
     except (ArithmeticError, np.linalg.LinAlgError) as exc:
         # values each in its range whose combination overflows (h = 1e300, K = 1e300 ...)
         raise ConfigError(f"{scene.source}: the scene's values overflow the floating-point range while setting up "
@@ -407,8 +410,8 @@ def _resume(outdir, scene_path, progress, plot):
     snap = max(snaps, key=lambda s: (s.time, s.step))
     # the original scene's name, so the title and every output match the uninterrupted run
     scene = parse_scene(raw, str(snap.params.get("scene_source", scene_path)))
-    if snap.time >= scene.time["t_end"] and not finishing:
-        raise InputError(f"{outdir}: the run already reached t_end = {scene.time['t_end']:g}")
+    # a snapshot at t_end without final.hdf5 (the disk filled as it was written): the
+    # run goes on from there to its final outputs, as if interrupted after that snapshot
     state = State(x=snap["Coordinates"], v=snap["Velocities"], m=snap["Masses"],
                   ids=snap["ParticleIDs"], t=snap.time, step=snap.step, h=snap.data.get("SmoothingLength"))
     run = Run(scene, text, outdir, progress)
@@ -445,7 +448,8 @@ def _finish(run, state, plot):
         if run.progress is not None:
             run.progress.start(state.t, scene.time["t_end"])
         try:
-            run.evolve(state)
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # the watchdog's to report
+                run.evolve(state)
         finally:
             if run.progress is not None:
                 run.progress.close()

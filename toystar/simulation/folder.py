@@ -335,13 +335,15 @@ def redraw_run_figures(outdir):
     folder = RunFolder(outdir)
     written = []
     final = folder.final_path()
-    if "Density" in load_snapshot(final):  # the scene computed a density field
+    # every file read (and found malformed) before the first figure is drawn
+    density = "Density" in load_snapshot(final)  # the scene computed a density field
+    columns = read_columns(folder.path / "diagnostics.csv") if folder.has("diagnostics.csv") else None
+    if density:
         folder.register(folder.path / "radial_density.png")
         written.append(snapshot_radial_plot(final, folder.path / "radial_density.png"))
-    diag = folder.path / "diagnostics.csv"
-    if folder.has("diagnostics.csv"):
+    if columns is not None:
         folder.register(folder.path / "diagnostics.png")
-        diagnostics_plot(folder.path / "diagnostics.png", read_columns(diag), folder.scene.star,
+        diagnostics_plot(folder.path / "diagnostics.png", columns, folder.scene.star,
                          folder.profile, folder.drag_rate, folder.scene.title)
         written.append(folder.path / "diagnostics.png")
     return written

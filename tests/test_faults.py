@@ -1,0 +1,470 @@
+"""Fault injection (issue 16): signals at chosen moments, the final writes included; two
+writers; a folder holding another run; a full disk; malformed files of toystar's own;
+values that pass validation and overflow later; a read-only install. Each must end in
+exit 0, 2 or 3 (1 for the machine's disk, 130 for a signal), one line and no traceback,
+and leave a folder that ``--resume`` completes bit for bit."""
+
+import errno
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from test_resume import assert_same_outputs
+
+from toystar.cli import main
+from toystar.simulation.folder import FolderLock, RunFolder
+
+SCENE = """title = "fault-test"
+[initial]
+N = 200
+seed = 5
+[time]
+t_end = 0.5
+dt = 0.01
+[output]
+snapshot_interval = 0.1
+plot = true
+[effects.pressure]
+h = 0.3
+[effects.linear_gravity]
+[effects.damping]
+nu = 0.1
+"""
+ENV = {**os.environ, "NUMBA_NUM_THREADS": os.environ.get("NUMBA_NUM_THREADS", "1")}
+
+
+def tree(root):
+    """{relative path: bytes} of every file under root."""
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(Path(root).rglob("*")) if p.is_file()}
+
+
+def one_line_error(err, *expected):
+    lines = err.strip().splitlines()
+    assert "Traceback" not in err, err
+    assert len(lines) == 1 and lines[0].startswith("toystar: error: "), err
+    for text in expected:
+        assert text in lines[0], lines[0]
+    return lines[0]
+
+
+def cli(capsys, *argv):
+    """main(argv) in this process: (exit code, stderr)."""
+    capsys.readouterr()
+    code = main(list(argv))
+    return code, capsys.readouterr().err
+
+
+def toystar_process(*argv, fault=None, cwd=None):
+    env = dict(ENV, **({"TOYSTAR_FAULT": fault} if fault else {}))
+    return subprocess.run([sys.executable, "-m", "toystar", *argv], capture_output=True, text=True, env=env,
+                          cwd=cwd, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The uninterrupted run of SCENE, figures included."""
+    root = tmp_path_factory.mktemp("faults")
+    (root / "s.toml").write_text(SCENE)
+    assert main(["run", str(root / "s.toml"), "-q", "-o", str(root / "whole")]) == 0
+    return root / "s.toml", root / "whole"
+
+
+# -- signals at chosen moments -------------------------------------------------------
+
+@pytest.mark.parametrize("fault", [
+    "KILL@snapshot_0002.hdf5", "TERM@snapshot_0003.hdf5", "INT@diagnostics.csv",
+    "KILL@final.hdf5", "TERM@final.hdf5", "KILL@final.dat", "INT@final.dat", "KILL@radial_density.png",
+    "INT@radial_density.png", "TERM@diagnostics.png", "KILL@summary.json"])
+def test_a_signal_at_any_moment_leaves_a_folder_that_resume_completes_bit_for_bit(reference, tmp_path, capsys,
+                                                                                fault):
+    """The process sends itself the signal right after writing the named file (the
+    TOYSTAR_FAULT hook): in the time loop, and at each step of the final writes."""
+    scene_path, whole = reference
+    out = tmp_path / "out"
+    done = toystar_process("run", str(scene_path), "-q", "-o", str(out), fault=fault)
+    name, written = fault.split("@")
+    if name == "KILL":
+        assert done.returncode == -signal.SIGKILL and done.stderr == ""
+    else:
+        assert done.returncode == 130
+        line = one_line_error(done.stderr, f"stopped by signal SIG{name}", f"'toystar run --resume {out}'")
+        if written not in ("snapshot_0002.hdf5", "snapshot_0003.hdf5", "diagnostics.csv"):
+            assert "while writing the final outputs" in line
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["phase"] != "done"
+    assert not (out / "summary.json").exists() or manifest["phase"] == "finishing"
+    # a folder interrupted anywhere is not a finished run to the tools
+    code, err = cli(capsys, "bundle", str(out), "--allow-changed-source")
+    assert code == 2 and "the run has not finished (continue it with 'toystar run --resume" in err
+    code, err = cli(capsys, "run", "--resume", str(out), "-q")
+    assert code == 0, err
+    assert_same_outputs(out, whole)
+    assert json.loads((out / "manifest.json").read_text())["phase"] == "done"
+    code, err = cli(capsys, "run", "--resume", str(out))
+    assert code == 2 and "already reached t_end = 0.5 and wrote its outputs; nothing to resume" in err
+
+
+def test_resume_of_a_finished_run_without_snapshots_is_refused_not_rerun(in_tmp, capsys):
+    """snapshot_interval = 0: only snapshot_0000 and final.hdf5; --resume reran the whole
+    run from snapshot_0000 (final.hdf5 was not a snapshot to it)."""
+    (in_tmp / "s.toml").write_text(SCENE.replace("snapshot_interval = 0.1", "snapshot_interval = 0")
+                                   .replace("plot = true", "plot = false"))
+    assert main(["run", "s.toml", "-q", "-o", "out"]) == 0
+    before = tree(in_tmp / "out")
+    code, err = cli(capsys, "run", "--resume", "out")
+    assert code == 2
+    one_line_error(err, "out: the run already reached t_end = 0.5 and wrote its outputs; nothing to resume")
+    assert tree(in_tmp / "out") == before
+
+
+# -- two writers -----------------------------------------------------------------------
+
+def test_a_second_writer_and_a_tool_are_refused_while_the_folder_is_held(reference, tmp_path, capsys):
+    """flock locks are per open file: this process holding the lock stands for a run still
+    writing. A run, a --resume and animate (which lists its movie in the manifest) are
+    refused naming the holder's PID, and write nothing."""
+    scene_path, whole = reference
+    out = tmp_path / "out"
+    shutil.copytree(whole, out)
+    before = tree(out)
+    with FolderLock(out):
+        for argv in (["run", str(scene_path), "-o", str(out), "--overwrite"], ["run", "--resume", str(out)],
+                     ["animate", str(out)]):
+            code, err = cli(capsys, *argv)
+            assert code == 2
+            one_line_error(err, f"{out}: output folder in use by another toystar run (PID {os.getpid()})")
+        assert tree(out) == before
+
+
+# -- a folder holding another run ---------------------------------------------------------
+
+def test_a_folder_holding_another_run_is_refused_or_replaced_with_overwrite(in_tmp, capsys):
+    """A longer run in out/, a file of the user's beside it; a shorter run into out/ is
+    refused (even the same scene: a rerun is another run) unless --overwrite, which
+    removes the old run's files, so that no later snapshot of it is left for animate,
+    and never the user's."""
+    long_scene = SCENE.replace("t_end = 0.5", "t_end = 1.0").replace("plot = true", "plot = false")
+    (in_tmp / "long.toml").write_text(long_scene)
+    (in_tmp / "short.toml").write_text(long_scene.replace("t_end = 1.0", "t_end = 0.3"))
+    assert main(["run", "long.toml", "-q", "-o", "out"]) == 0
+    assert main(["animate", "out", "-q", "-o", "out/animation.gif"]) == 0
+    (in_tmp / "out" / "notes.txt").write_text("mine")
+    (in_tmp / "out" / "snapshot_0099.hdf5").write_text("not toystar's: the manifest does not list it")
+    before = tree(in_tmp / "out")
+    for scene_file in ("short.toml", "long.toml"):
+        code, err = cli(capsys, "run", scene_file, "-o", "out")
+        assert code == 2
+        one_line_error(err, "out: output folder holds another run", "pass --overwrite",
+                       "'toystar run --resume out'")
+        assert tree(in_tmp / "out") == before
+
+    assert main(["run", "short.toml", "-q", "-o", "out", "--overwrite"]) == 0
+    names = sorted(p.name for p in (in_tmp / "out").iterdir())
+    assert names == [".toystar.lock", "diagnostics.csv", "final.dat", "final.hdf5", "manifest.json", "notes.txt",
+                     "scene.toml", "snapshot_0000.hdf5", "snapshot_0001.hdf5", "snapshot_0002.hdf5",
+                     "snapshot_0003.hdf5", "snapshot_0099.hdf5", "summary.json"]  # animation.gif went with its run
+    assert (in_tmp / "out" / "notes.txt").read_text() == "mine"
+    folder = RunFolder(in_tmp / "out")
+    assert [s.time for s in folder.snapshots()] == pytest.approx([0.0, 0.1, 0.2, 0.3])
+    assert folder.summary()["t"] == 0.3
+
+
+def test_an_interrupted_rerun_is_not_bundled_beside_the_old_runs_summary(in_tmp, capsys):
+    (in_tmp / "s.toml").write_text(SCENE.replace("plot = true", "plot = false"))
+    assert main(["run", "s.toml", "-q", "-o", "out"]) == 0
+    done = toystar_process("run", "s.toml", "-q", "-o", "out", "--overwrite", fault="KILL@snapshot_0002.hdf5",
+                           cwd=in_tmp)
+    assert done.returncode == -signal.SIGKILL
+    assert not (in_tmp / "out" / "summary.json").exists()  # the old run's went first
+    code, err = cli(capsys, "bundle", "out", "--allow-changed-source")
+    assert code == 2
+    one_line_error(err, "out: no summary.json; the run has not finished")
+
+
+def test_a_folder_of_an_older_toystar_without_manifest(reference, tmp_path, capsys):
+    """No manifest: the readers find the files by name as before; a new run is refused,
+    and --overwrite removes toystar's own names only."""
+    scene_path, whole = reference
+    out = tmp_path / "old"
+    shutil.copytree(whole, out)
+    (out / "manifest.json").unlink()
+    (out / "notes.txt").write_text("mine")
+    assert len(RunFolder(out).snapshots()) == 6
+    code, err = cli(capsys, "run", str(scene_path), "-o", str(out))
+    assert code == 2
+    one_line_error(err, "holds the files of a run of an older toystar", "--overwrite")
+    code, err = cli(capsys, "run", "--resume", str(out))
+    assert code == 2 and "already reached t_end" in err
+    assert main(["run", str(scene_path), "-q", "-o", str(out), "--overwrite"]) == 0
+    assert (out / "notes.txt").read_text() == "mine"
+    (out / "notes.txt").unlink()
+    assert_same_outputs(out, whole)
+
+
+# -- a full disk ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("writer", ["final.dat", "final.hdf5", "summary.json", "diagnostics.png"])
+def test_a_full_disk_during_the_final_writes_names_the_file_and_resume_completes(reference, tmp_path, capsys,
+                                                                               monkeypatch, writer):
+    """A writer that fails with ENOSPC (as a full disk makes it): one line naming the
+    file, exit 1; once there is room, --resume completes the outputs bit for bit."""
+    import matplotlib.figure
+
+    from toystar.io import snapshots
+    scene_path, whole = reference
+    out = tmp_path / "out"
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    def only(name, write):  # the writer fails for `name` (its temporary file) only
+        return lambda target, *a, **k: full() if name in str(target) else write(target, *a, **k)
+    if writer == "final.dat":
+        monkeypatch.setattr(np, "savetxt", only("final.dat", np.savetxt))
+    elif writer == "final.hdf5":  # h5py: errno only inside a message of several lines
+        h5py_file = h5py.File
+
+        def h5py_full(target, *a, **k):
+            if "final.hdf5" in str(target):
+                raise OSError(None, "Unable to synchronously create file (write to backing store failed:\n"
+                                    ", errno = 28, error message = 'No space left on device')")
+            return h5py_file(target, *a, **k)
+        monkeypatch.setattr(snapshots.h5py, "File", h5py_full)
+    elif writer == "summary.json":
+        monkeypatch.setattr(Path, "write_text", only("summary.json", Path.write_text))
+    else:
+        savefig = matplotlib.figure.Figure.savefig
+        monkeypatch.setattr(matplotlib.figure.Figure, "savefig",
+                            lambda fig, target, *a, **k: full() if "diagnostics.png" in str(target)
+                            else savefig(fig, target, *a, **k))
+    code, err = cli(capsys, "run", str(scene_path), "-q", "-o", str(out))
+    assert code == 1
+    assert err == f"toystar: error: {out / writer}: No space left on device\n"
+    assert not list(out.glob(".*tmp*"))
+    monkeypatch.undo()
+    code, err = cli(capsys, "run", "--resume", str(out), "-q")
+    assert code == 0, err
+    assert_same_outputs(out, whole)
+
+
+@pytest.fixture
+def small_filesystem(tmp_path):
+    """A 300 KiB tmpfs, where the machine lets this process mount one (root in a
+    container that allows it); else the test is skipped (the failing writers above stand in)."""
+    mount = tmp_path / "small"
+    mount.mkdir()
+    if shutil.which("mount") is None or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs",
+                                                         str(mount)], capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a small filesystem here")
+    yield mount
+    if subprocess.run(["umount", str(mount)], capture_output=True).returncode != 0:
+        subprocess.run(["umount", "-l", str(mount)], check=True)  # (busy: detached now, freed when released)
+
+
+def test_a_real_full_disk_is_one_line_and_leaves_only_complete_files(reference, small_filesystem, capsys):
+    scene_path, whole = reference
+    out = small_filesystem / "out"
+    code, err = cli(capsys, "run", str(scene_path), "-q", "-o", str(out))
+    assert code == 1
+    line = one_line_error(err, "No space left on device")
+    assert line.startswith(f"toystar: error: {out}/")
+    assert not list(out.glob(".*tmp*"))
+    for path in out.glob("*.hdf5"):
+        with h5py.File(path, "r") as f:
+            assert f["PartType0/Coordinates"].shape == (200, 3)
+
+
+# -- toystar's own files, malformed ---------------------------------------------------------
+
+def _no_part_type(out):
+    with h5py.File(out / "final.hdf5", "a") as f:
+        del f["PartType0"]
+
+
+def _attribute(name, value, file="final.hdf5", group="Header"):
+    def craft(out):
+        with h5py.File(out / file, "a") as f:
+            f[group].attrs[name] = value
+    return craft
+
+
+def _truncate(out):
+    data = (out / "final.hdf5").read_bytes()
+    (out / "final.hdf5").write_bytes(data[:5000])
+
+
+def _write(name, content):
+    return lambda out: (out / name).write_bytes(content)
+
+
+MALFORMED = {
+    "final-without-PartType0": (_no_part_type, "final.hdf5"),
+    "time-nan": (_attribute("Time", np.array([np.nan])), "final.hdf5: not a usable snapshot: Time = nan"),
+    "time-a-string": (_attribute("Time", np.array([b"noon"])), "final.hdf5: not a toystar/SWIFT snapshot"),
+    "step-nan": (_attribute("step", np.nan, group="Toystar"), "final.hdf5: not a toystar/SWIFT snapshot"),
+    "box-negative": (_attribute("BoxSize", np.full(3, -1.0)), "final.hdf5: not a usable snapshot: BoxSize"),
+    "star-a-string": (_attribute("resolved/star/R", "x" * 100_000, group="Parameters"),
+                      "final.hdf5: Parameters attribute resolved/star/R"),
+    "truncated-hdf5": (_truncate, "final.hdf5: not a readable toystar/SWIFT snapshot"),
+    "summary-not-json": (_write("summary.json", b"{garbage"), "summary.json: not valid JSON"),
+    "summary-a-list": (_write("summary.json", b"[1, 2]"), "summary.json: not a toystar summary"),
+    "summary-not-utf8": (_write("summary.json", b"\xff\xfe{}"), "summary.json: not valid JSON"),
+    "manifest-garbage": (_write("manifest.json", b"\x00\x01"), "manifest.json: not valid JSON"),
+    "manifest-escapes": (_write("manifest.json", json.dumps(
+        {"toystar_manifest": 1, "scene_sha256": "", "phase": "done", "snapshots": 1,
+         "files": ["../../etc/passwd"]}).encode()), "manifest.json: not a toystar manifest"),
+    "diagnostics-binary": (_write("diagnostics.csv", bytes(range(256)) * 8), "diagnostics.csv: cannot read"),
+    "diagnostics-garbage": (_write("diagnostics.csv", b"a,b\n1,2\n"), "diagnostics.csv: not a toystar diagnostics"),
+    "scene-copy-not-utf8": (lambda out: (out / "scene.toml").write_bytes((out / "scene.toml").read_bytes() + b"\xff"),
+                            "scene.toml: cannot read the scene copy"),
+}
+# which commands read which file (a file a command does not read cannot fail it)
+READS = {"plot": {"final", "time", "step", "box", "star", "truncated", "manifest", "diagnostics", "scene"},
+         "animate": {"final", "time", "step", "box", "truncated", "manifest", "scene"},
+         "bundle": set(k.split("-")[0] for k in MALFORMED) - {"diagnostics"},
+         "resume": {"manifest", "scene"}}
+
+
+@pytest.mark.parametrize("command, case", [(command, case) for command in READS for case in MALFORMED
+                                           if case.split("-")[0] in READS[command]])
+def test_a_malformed_file_of_a_run_is_one_line_naming_it(reference, tmp_path, capsys, case, command):
+    _, whole = reference
+    out = tmp_path / "out"
+    shutil.copytree(whole, out)
+    for name in ("radial_density.png", "diagnostics.png"):  # so that bundle redraws them from the files
+        (out / name).unlink()
+    craft, expected = MALFORMED[case]
+    craft(out)
+    before = tree(out)
+    argv = {"plot": ["plot", str(out)], "animate": ["animate", str(out), "-o", str(out / "animation.gif")],
+            "bundle": ["bundle", str(out), "--allow-changed-source"], "resume": ["run", "--resume", str(out)]}
+    code, err = cli(capsys, *argv[command])
+    assert code == 2
+    one_line_error(err, expected)
+    assert {k: v for k, v in tree(out).items() if k != ".toystar.lock"} == \
+        {k: v for k, v in before.items() if k != ".toystar.lock"}
+
+
+# -- values that pass validation ---------------------------------------------------------------
+
+@pytest.mark.parametrize("star, pressure, time, extra, code, expected", [
+    ("R = 1e-300", "", "", "", 2, 'lambda = "auto": the polytrope formula gives inf'),
+    ("n = 1e300", "", "", "", 2, 'lambda = "auto": the polytrope formula gives inf'),
+    ("R = 1e300", "", "", "", 2, 'lambda = "auto": the polytrope formula gives inf'),
+    ("K = 1e300", "", "", "", 3, "non-finite value (NaN/Inf) at step 1"),
+    ("M = 1e300", "", "", "", 3, "the initial state already has a non-finite"),
+    ("", "h = 1e-21", "", "", 0, None),
+    ("", "h = 1e-300", "", "", 3, "the initial state's internal energy is inf"),
+    ("", "h = 1e300", "", "", 2, "the scene's values overflow the floating-point range"),
+    ("", "", "dt = 1e-300", "", 2, "means 5e+298 steps; more than 1e+09"),
+    ("", "", "dt = 1e300", "", 0, None),
+    ("", "", "", "[effects.linear_gravity]\nlambda = 1e300", 3, "non-finite value (NaN/Inf) at step 1"),
+    ("", "", "", "[effects.damping]\nnu = 1e300", 0, None),
+    ("", "", "", "[initial]\nN = 100000000000000", 2, "[initial] N = 100000000000000 needs about"),
+], ids=["R=1e-300", "n=1e300", "R=1e300", "K=1e300", "M=1e300", "h=1e-21", "h=1e-300", "h=1e300", "dt=1e-300",
+        "dt=1e300", "lambda=1e300", "nu=1e300", "N=1e14"])
+def test_values_that_pass_validation_run_or_stop_cleanly(in_tmp, capsys, star, pressure, time, extra, code, expected):
+    text = (f"[star]\n{star}\n[time]\nt_end = 0.05\n{time or 'dt = 0.01'}\n[output]\nsnapshot_interval = 0\n"
+            f"plot = false\n[effects.pressure]\n{pressure}\n")
+    text += extra + "\n" if extra.startswith("[initial]") else ""
+    text += "[initial]\nN = 50\n" if not extra.startswith("[initial]") else ""
+    if "linear_gravity" in extra:
+        text += extra + "\n"
+    else:
+        text += "[effects.linear_gravity]\n"
+    text += extra + "\n" if "damping" in extra else "[effects.damping]\n"
+    (in_tmp / "s.toml").write_text(text)
+    got, err = cli(capsys, "run", "s.toml", "-q", "-o", "out")
+    assert got == code, err
+    assert "Traceback" not in err
+    if expected is not None:
+        one_line_error(err, expected)
+    if code == 2:
+        assert not (in_tmp / "out").exists()
+    if code == 3:
+        assert (in_tmp / "out" / "last_good.hdf5").exists() or "initial state" in err
+
+
+def test_a_fixed_dt_far_past_the_stability_limit_stops_with_exit_3(in_tmp, capsys):
+    """The production scene at dt = 2 (the limit is 0.086): the orbit grows until it
+    overflows. It once ended in a ZeroDivisionError traceback in the Verlet skin."""
+    text = (Path(__file__).resolve().parent.parent / "params.toml").read_text()
+    text = (text.replace("dt = 0.01 ", "dt = 2.0 ").replace("t_end = 20.0", "t_end = 2000.0")
+            .replace("snapshot_interval = 1.0", "snapshot_interval = 0").replace("plot = true", "plot = false")
+            .replace('file = "random_distribution.dat"', "seed = 42"))
+    text = text.replace("seed = 42\nN = 1000", "N = 1000").replace("seed = 42           # random", "# random", 1)
+    (in_tmp / "s.toml").write_text(text)
+    code, err = cli(capsys, "run", "s.toml", "-q", "-o", "out")
+    assert code == 3
+    one_line_error(err, "non-finite value (NaN/Inf) at step", "last good state", "out/last_good.hdf5")
+    from toystar.io.snapshots import load_snapshot
+    good = load_snapshot(in_tmp / "out" / "last_good.hdf5")
+    assert np.all(np.isfinite(good["Coordinates"])) and good.time > 0
+
+
+# -- command line options --------------------------------------------------------------------
+
+@pytest.mark.parametrize("argv, expected", [
+    (["run", "--resume", "out", "--overwrite"], "--resume out takes no --overwrite"),
+    (["run", "--resume", "out", "-o", "elsewhere"], "--resume out takes no -o"),
+    (["run", "other.toml", "--resume", "out"], "--resume out takes no a scene"),
+])
+def test_resume_takes_no_scene_folder_or_overwrite(in_tmp, capsys, argv, expected):
+    code, err = cli(capsys, *argv)
+    assert code == 2
+    one_line_error(err, expected)
+
+
+@pytest.mark.parametrize("argv", [["animate", "out", "--fps", "0"], ["animate", "out", "--fps", "x"],
+                                  ["study", "-j", "-1"]])
+def test_bad_option_values_are_refused_by_the_parser(in_tmp, capsys, argv):
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2 and "Traceback" not in capsys.readouterr().err
+
+
+# -- a read-only install ----------------------------------------------------------------------
+
+def test_a_read_only_install_runs_with_its_numba_cache_in_the_users_cache(tmp_path):
+    """A copy of the package where nothing can be written beside the source (each
+    __pycache__ a plain file: even root cannot create files in it, where chmod would not
+    stop root) and NUMBA_CACHE_DIR unset: numba's cache goes to $XDG_CACHE_HOME/toystar/numba
+    instead of a RuntimeError traceback at import."""
+    package = Path(__file__).resolve().parent.parent / "toystar"
+    install = tmp_path / "install"
+    shutil.copytree(package, install / "toystar", ignore=shutil.ignore_patterns("__pycache__"))
+    for folder in [install / "toystar", *(p for p in (install / "toystar").rglob("*") if p.is_dir())]:
+        (folder / "__pycache__").write_text("")
+    (tmp_path / "s.toml").write_text(SCENE.replace("plot = true", "plot = false")
+                                     .replace("t_end = 0.5", "t_end = 0.05"))
+    env = {k: v for k, v in ENV.items() if k != "NUMBA_CACHE_DIR"}
+    env.update(PYTHONPATH=str(install), XDG_CACHE_HOME=str(tmp_path / "cache"), PYTHONDONTWRITEBYTECODE="1")
+    done = subprocess.run([sys.executable, "-m", "toystar", "run", "s.toml", "-q", "-o", "out"], cwd=tmp_path,
+                          env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ""
+    assert list((tmp_path / "cache" / "toystar" / "numba").rglob("*.nbi"))  # the kernels were cached there
+
+
+def test_with_no_writable_cache_anywhere_caching_is_off_with_one_line(monkeypatch, capsys):
+    import numba.core.dispatcher
+
+    import toystar
+    monkeypatch.setattr(toystar, "_writable", lambda folder: False)
+    monkeypatch.setattr(numba.core.dispatcher.Dispatcher, "enable_caching",
+                        numba.core.dispatcher.Dispatcher.enable_caching)  # restored after the test
+    toystar._numba_cache()
+    err = capsys.readouterr().err
+    assert err.startswith("toystar: warning: no writable folder for numba's cache") and err.count("\n") == 1
+
+    @numba.njit(cache=True)  # would raise "no locator available" with caching on
+    def twice(x):
+        return 2 * x
+    assert twice(3) == 6
