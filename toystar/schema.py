@@ -57,6 +57,13 @@ def one_of(*choices):
     return check
 
 
+def _finite(number):
+    try:
+        return math.isfinite(number)
+    except OverflowError:  # an integer beyond any float
+        return False
+
+
 def _convert(kind, value):
     """The value as `kind`, or raise TypeError with the expected type's name."""
     kinds = kind if isinstance(kind, tuple) else (kind,)
@@ -64,10 +71,16 @@ def _convert(kind, value):
         if k == "auto" and value == "auto":
             return value
         if k == "float" and isinstance(value, (int, float)) and not isinstance(value, bool):
+            try:
+                value = float(value)  # (a TOML integer has any number of digits: 1e400 overflows)
+            except OverflowError:
+                raise TypeError("a finite number") from None
             if not math.isfinite(value):
                 raise TypeError("a finite number")
-            return float(value)
+            return value
         if k == "int" and isinstance(value, int) and not isinstance(value, bool):
+            if not -2 ** 63 <= value < 2 ** 63:  # what the snapshots' HDF5 attributes can hold
+                raise TypeError("an integer of at most 19 digits")
             return value
         if k in ("str", "path") and isinstance(value, str):
             if has_control_characters(value):
@@ -76,8 +89,7 @@ def _convert(kind, value):
         if k == "bool" and isinstance(value, bool):
             return value
         if k == "vec3" and isinstance(value, list) and len(value) == 3 and all(
-                isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
-                for c in value):
+                isinstance(c, (int, float)) and not isinstance(c, bool) and _finite(c) for c in value):
             return tuple(float(c) for c in value)
     names = {"float": "a number", "int": "an integer", "str": "a string", "path": "a string",
              "bool": "true or false", "vec3": "a list of 3 numbers", "auto": '"auto"'}

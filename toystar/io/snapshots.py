@@ -86,6 +86,8 @@ def _flatten(prefix, table, out):
             out[name] = "none"
         elif isinstance(value, (tuple, list)):
             out[name] = np.asarray(value, dtype=np.float64)
+        elif isinstance(value, int) and not -2 ** 63 <= value < 2 ** 63:  # a TOML integer beyond int64 (R = 10**30)
+            out[name] = float(value)
         else:
             out[name] = value
     return out
