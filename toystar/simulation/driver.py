@@ -325,7 +325,12 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False)
     prepare_outdir(run.outdir)
     with FolderLock(run.outdir):  # one writer at a time, from the scene copy to the summary
         claim_outdir(run.outdir, overwrite)
-        run.manifest.add(SCENE_COPY)
+        # the snapshots the run will write, listed at once: a rewrite of the manifest per
+        # snapshot would cost about a millisecond each (the scheduling rounds t_end /
+        # interval down, one more name is listed than can be written)
+        interval = scene.time["t_end"] / scene.output["snapshot_interval"] if scene.output["snapshot_interval"] else 0
+        run.manifest.snapshots = int(math.floor(interval + 1e-9)) + 2 if interval else 1
+        run.manifest.add(SCENE_COPY, DIAGNOSTICS)
         with atomic_write(run.outdir / SCENE_COPY) as tmp:
             tmp.write_text(text)
         run.record(state)
@@ -503,19 +508,20 @@ def write_final(run, state, summary, plot):
     and writes the rest again (the same bytes), and a stop between two files loses
     nothing. The phase is "done" with the last file."""
     out = run.outdir
+    density_plot = plot and "density" in state.fields and run.profile is not None
+    run.manifest.add("final.hdf5", "final.dat", "summary.json", *(["radial_density.png"] if density_plot else []),
+                     *(["diagnostics.png"] if plot else []))
     if run.manifest.phase == "running":
         run.write_diagnostics()  # the whole history before the state that ends it
         run.snapshot(state, "final.hdf5")
         run.manifest.set_phase("finishing")
     run.stop_if_signalled(state, "final.hdf5")
-    run.manifest.add("final.dat")
     write_particles(out / "final.dat", state.x, state.v, state.m,
                     state.fields.get("density"), state.fields.get("pressure"))
     run._wrote("final.dat")
     run.stop_if_signalled(state, "final.dat")
-    if plot and "density" in state.fields and run.profile is not None:
+    if density_plot:
         from toystar.figures.plots import radial_density_plot
-        run.manifest.add("radial_density.png")
         radial_density_plot(out / "radial_density.png", state.x, state.m, state.fields["density"],
                             run.scene.star, run.profile, state.t, run.scene.title,
                             summary.get("density_rms_error"))
@@ -523,12 +529,10 @@ def write_final(run, state, summary, plot):
         run.stop_if_signalled(state, "radial_density.png")
     if plot:
         from toystar.figures.plots import diagnostics_plot
-        run.manifest.add("diagnostics.png")
         diagnostics_plot(out / "diagnostics.png", read_columns(out / DIAGNOSTICS),
                          run.scene.star, run.profile, run.system.drag_rate, run.scene.title)
         run._wrote("diagnostics.png")
         run.stop_if_signalled(state, "diagnostics.png")
-    run.manifest.add("summary.json")
     with atomic_write(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2) + "\n")
     run._wrote("summary.json")

@@ -148,18 +148,19 @@ class Manifest:
         with atomic_write(self.path) as tmp:
             tmp.write_text(json.dumps(data, indent=1) + "\n")
 
-    def add(self, name):
-        """List `name` (a file about to be written) as the run's; saved when it is new."""
-        match = SNAPSHOT_NAME.fullmatch(name)
-        if match:
-            if int(match[1]) < self.snapshots:
-                return
-            self.snapshots = int(match[1]) + 1
-        elif name in self.files:
-            return
-        else:
-            self.files.add(name)
-        self.save()
+    def add(self, *names):
+        """List `names` (files about to be written) as the run's; saved when one is new."""
+        new = False
+        for name in names:
+            match = SNAPSHOT_NAME.fullmatch(name)
+            if match:
+                if int(match[1]) >= self.snapshots:
+                    self.snapshots, new = int(match[1]) + 1, True
+            elif name not in self.files:
+                self.files.add(name)
+                new = True
+        if new:
+            self.save()
 
     def forget(self, names):
         """Files the run removed (interrupted.hdf5 once resumed, the study's pruned snapshots)."""

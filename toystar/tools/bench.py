@@ -196,7 +196,7 @@ def whole_process(workdir, repeats, cold=True):
     env = dict(os.environ, MPLBACKEND="Agg")
     if cold:
         env["NUMBA_CACHE_DIR"] = str(cache)
-    cmd = [sys.executable, "-m", "toystar", "run", "-q", "params.toml"]
+    cmd = [sys.executable, "-m", "toystar", "run", "-q", "--overwrite", "params.toml"]  # each run replaces the last
     cold = _run_process(cmd, folder, env)[0] if cold else None
     warm = [_run_process(cmd, folder, env)[0] for _ in range(repeats)]
     summary = json.loads((folder / "output" / "summary.json").read_text())
