@@ -300,6 +300,12 @@ def _truncate(out):
     (out / "final.hdf5").write_bytes(data[:5000])
 
 
+def _density_2d(out):
+    with h5py.File(out / "final.hdf5", "a") as f:
+        del f["PartType0/Density"]
+        f["PartType0/Density"] = np.ones((200, 3))
+
+
 def _write(name, content):
     return lambda out: (out / name).write_bytes(content)
 
@@ -322,12 +328,15 @@ MALFORMED = {
          "files": ["../../etc/passwd"]}).encode()), "manifest.json: not a toystar manifest"),
     "diagnostics-binary": (_write("diagnostics.csv", bytes(range(256)) * 8), "diagnostics.csv: cannot read"),
     "diagnostics-garbage": (_write("diagnostics.csv", b"a,b\n1,2\n"), "diagnostics.csv: not a toystar diagnostics"),
+    "diagnostics-columns-missing": (_write("diagnostics.csv", b"t,step\n0,0\n1,1\n"),
+                                    "diagnostics.csv: not a toystar diagnostics table (no column 'E_kinetic')"),
+    "density-2d": (_density_2d, "final.hdf5: not a usable snapshot: PartType0/Density has shape (200, 3)"),
     "scene-copy-not-utf8": (lambda out: (out / "scene.toml").write_bytes((out / "scene.toml").read_bytes() + b"\xff"),
                             "scene.toml: cannot read the scene copy"),
 }
 # which commands read which file (a file a command does not read cannot fail it)
-READS = {"plot": {"final", "time", "step", "box", "star", "truncated", "manifest", "diagnostics", "scene"},
-         "animate": {"final", "time", "step", "box", "truncated", "manifest", "scene"},
+READS = {"plot": {"final", "time", "step", "box", "star", "truncated", "manifest", "diagnostics", "scene", "density"},
+         "animate": {"final", "time", "step", "box", "truncated", "manifest", "scene", "density"},
          "bundle": set(k.split("-")[0] for k in MALFORMED) - {"diagnostics"},
          "resume": {"manifest", "scene"}}
 

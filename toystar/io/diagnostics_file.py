@@ -70,9 +70,17 @@ def read_rows(path):
     return rows
 
 
+# the columns every run writes (the energies besides E_total depend on its effects)
+COLUMNS = ("t", "step", "E_kinetic", "E_total", "com_x", "com_y", "com_z", "p_x", "p_y", "p_z", "rho_max", "r_outer")
+
+
 def read_columns(path):
-    """The diagnostics file as {column: array}."""
+    """The diagnostics file as {column: array}, with every column of COLUMNS (the figures
+    draw them all)."""
     rows = read_rows(path)
     if not rows:
         raise InputError(f"{path}: the diagnostics table has no rows")
+    missing = [key for key in COLUMNS if key not in rows[0]]
+    if missing:
+        raise InputError(f"{path}: not a toystar diagnostics table (no column {missing[0]!r})")
     return {key: np.array([row[key] for row in rows]) for key in rows[0]}

@@ -396,3 +396,5 @@ def _check_snapshot(path, time, step, data, box):
     for name, values in data.items():
         if values.ndim < 1 or values.shape[0] != n:
             bad(f"PartType0/{name} has shape {values.shape}, not N = {n} rows")
+        if name in EXPONENTS and name not in ("Coordinates", "Velocities", "Acceleration") and values.shape != (n,):
+            bad(f"PartType0/{name} has shape {values.shape}, not ({n},)")

@@ -125,6 +125,8 @@ def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0):
     for path in paths:
         _check_format(path)
     snaps = folder.snapshots()
+    for path in paths:  # (refused here while a run writes into the folder)
+        folder.register(path)
     if len(snaps) < 2:
         raise InputError(f"{folder.path}: {len(snaps)} snapshot(s); a movie needs at least two "
                          "(set [output] snapshot_interval > 0)")
@@ -139,7 +141,6 @@ def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0):
             writer = _writer(path, fps)
             # a partial file keeps the suffix: the writers pick the format from it
             tmp = path.with_name(f".{path.stem}.partial{os.getpid()}{path.suffix}")
-            folder.register(path)
             try:
                 anim.save(str(tmp), writer=writer, dpi=dpi)
                 os.replace(tmp, path)
