@@ -432,11 +432,28 @@ def test_resume_takes_no_scene_folder_or_overwrite(in_tmp, capsys, argv, expecte
 
 
 @pytest.mark.parametrize("argv", [["animate", "out", "--fps", "0"], ["animate", "out", "--fps", "x"],
-                                  ["study", "-j", "-1"]])
+                                  ["animate", "out", "--fps", str(10 ** 20)], ["study", "-j", "-1"]])
 def test_bad_option_values_are_refused_by_the_parser(in_tmp, capsys, argv):
     with pytest.raises(SystemExit) as exit_:
         main(argv)
     assert exit_.value.code == 2 and "Traceback" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [["bundle", "out", "--allow-changed-source", "-o"],
+                                     ["plot", "out/final.hdf5", "-o"], ["animate", "out", "-o"]])
+@pytest.mark.parametrize("target", ["pipe.gif", "folder.gif"])
+def test_an_output_that_is_not_a_regular_file_is_refused(reference, in_tmp, capsys, command, target):
+    """A rename onto -o /dev/full replaced the device with the zip (as root); a pipe
+    stands in for the device here."""
+    shutil.copytree(reference[1], in_tmp / "out")
+    if target == "pipe.gif":
+        os.mkfifo(in_tmp / target)
+    else:
+        (in_tmp / target).mkdir()
+    code, err = cli(capsys, *command, target)
+    assert code == 2
+    one_line_error(err, f"{target}: ", "give the name of a")
+    assert (in_tmp / target).is_fifo() if target == "pipe.gif" else (in_tmp / target).is_dir()
 
 
 # -- a read-only install ----------------------------------------------------------------------

@@ -127,13 +127,15 @@ def cmd_study(args):
     return 0
 
 
-def _positive_int(text):
+def _positive_int(text, most=10_000):
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    if value > most:  # (--fps 1e20 overflowed inside the movie writer)
+        raise argparse.ArgumentTypeError(f"must be at most {most}, got {value}")
     return value
 def cmd_bench(args):
     from toystar.tools.bench import run_bench

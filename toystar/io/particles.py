@@ -24,6 +24,9 @@ def atomic_write(path):
     """Yield a temporary path beside `path`; rename it onto `path` only when the
     block finishes, so a killed run never leaves a truncated file."""
     path = Path(path)
+    why = not_a_regular_file(path)
+    if why is not None:  # the rename would replace a device (-o /dev/full, as root) or fail on a folder
+        raise InputError(f"{path}: {why}; give the name of a file to write")
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     try:
         yield tmp

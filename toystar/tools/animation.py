@@ -99,6 +99,11 @@ class Movie:
 
 
 def _check_format(path):
+    from toystar.io.particles import not_a_regular_file
+
+    why = not_a_regular_file(path)
+    if why is not None:
+        raise InputError(f"{path}: {why}; give the name of a movie file to write")
     if path.suffix not in FORMATS:
         raise InputError(f"{path}: unknown movie format '{path.suffix}' (use .gif or .mp4)")
     if path.suffix == ".mp4" and not ffmpeg_available():
