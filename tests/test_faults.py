@@ -456,6 +456,27 @@ def test_an_output_that_is_not_a_regular_file_is_refused(reference, in_tmp, caps
     assert (in_tmp / target).is_fifo() if target == "pipe.gif" else (in_tmp / target).is_dir()
 
 
+@pytest.mark.parametrize("which", ["particle file", "scene file"])
+def test_a_device_or_pipe_as_an_input_file_is_refused_not_read_forever(in_tmp, capsys, which):
+    """file = "/dev/urandom" hung (read to the end, which never comes); a FIFO stands in
+    for the device, and an alarm turns a regression into a failure instead of a hang."""
+    os.mkfifo(in_tmp / "pipe")
+    (in_tmp / "s.toml").write_text(SCENE.replace("[initial]", '[initial]\nfile = "pipe"').replace("N = 200\n", ""))
+
+    def hung(signum, frame):
+        raise AssertionError("the input was read as if it would end")
+    previous = signal.signal(signal.SIGALRM, hung)
+    signal.alarm(20)
+    try:
+        code, err = cli(capsys, "run", "s.toml" if which == "particle file" else "pipe", "-o", "out")
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    assert code == 2
+    one_line_error(err, "pipe: is not a regular file (a device or a pipe); give a")
+    assert not (in_tmp / "out").exists()
+
+
 # -- a read-only install ----------------------------------------------------------------------
 
 def test_a_read_only_install_runs_with_its_numba_cache_in_the_users_cache(tmp_path):

@@ -8,6 +8,7 @@ import contextlib
 import io
 import json
 import math
+import os
 import signal
 import tempfile
 from pathlib import Path
@@ -104,13 +105,16 @@ def run_cli(folder, scene_bytes, particles=None):
     out = folder / "out"
     err = io.StringIO()
     previous = signal.signal(signal.SIGALRM, _overtime)
-    signal.setitimer(signal.ITIMER_REAL, 10.0)
+    signal.setitimer(signal.ITIMER_REAL, 5.0)
+    here = os.getcwd()
+    os.chdir(folder)  # a particle file the scene names relatively is created here, not in the project
     try:
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
             code = main(["run", str(folder / "s.toml"), "-q", "-o", str(out)])
     except _Overtime:
         code = None
     finally:
+        os.chdir(here)
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
     text = err.getvalue()
