@@ -4,7 +4,9 @@ t_end, and write snapshots, the final files, the plot and the summary.
 Safety: every step is checked for NaN/Inf (the watchdog); on detection the run
 stops, writes the last good state and raises NumericalError. SIGINT/SIGTERM finish
 the current step, write ``interrupted.hdf5`` and raise Interrupted (exit 130); the
-run continues with ``toystar run --resume OUTDIR``, bit for bit.
+run continues with ``toystar run --resume OUTDIR``, bit for bit. The folder's
+manifest (simulation/folder.py) lists every file the run writes and its phase; the
+outputs after the time loop are a phase of their own that --resume completes.
 """
 
 import json
@@ -98,7 +100,7 @@ class Run:
         self.profile = equilibrium_profile(scene.star, self.attributes)
         self.writer = SnapshotWriter(scene, scene_text, self.attributes)
         self.output_seconds = 0.0  # wall time in snapshots and diagnostics (_output_timed)
-        self.manifest = Manifest(self.outdir, scene_digest(scene_text))  # a resume brings the folder's
+        self.manifest = Manifest(self.outdir, scene_digest(scene_text))  # (a resume puts the folder's here)
         # for the fault-injection tests only (tests/test_faults.py): TOYSTAR_FAULT = "KILL@final.dat"
         # sends the process SIGKILL (or TERM, INT, ...) right after it wrote that file
         fault = os.environ.get("TOYSTAR_FAULT", "")
@@ -328,8 +330,8 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False)
         # the snapshots the run will write, listed at once: a rewrite of the manifest per
         # snapshot would cost about a millisecond each (the scheduling rounds t_end /
         # interval down, one more name is listed than can be written)
-        interval = scene.time["t_end"] / scene.output["snapshot_interval"] if scene.output["snapshot_interval"] else 0
-        run.manifest.snapshots = int(math.floor(interval + 1e-9)) + 2 if interval else 1
+        every = scene.output["snapshot_interval"]
+        run.manifest.snapshots = int(math.floor(scene.time["t_end"] / every + 1e-9)) + 2 if every else 1
         run.manifest.add(SCENE_COPY, DIAGNOSTICS)
         with atomic_write(run.outdir / SCENE_COPY) as tmp:
             tmp.write_text(text)

@@ -1,6 +1,7 @@
-"""A finished run's output folder, read back: its scene, snapshots, summary and the
-derived constants (lambda, the damping rate) that the figures, the animation and the
-bundle need."""
+"""A run's output folder: who may write it (FolderLock), what in it is the run's and how
+far the run got (Manifest, claim_outdir), and the folder read back (RunFolder): its
+scene, snapshots, summary and the derived constants (lambda, the damping rate) that the
+figures, the animation and the bundle need."""
 
 import hashlib
 import json
