@@ -401,6 +401,44 @@ def test_values_that_pass_validation_run_or_stop_cleanly(in_tmp, capsys, star, p
         assert (in_tmp / "out" / "last_good.hdf5").exists() or "initial state" in err
 
 
+BODY = ("[time]\nt_end = 0.05\ndt = 0.01\n[output]\nsnapshot_interval = 0\nplot = false\n[effects.pressure]\n"
+        "{pressure}\n[effects.{gravity}]\n{g}\n[[initial.bodies]]\nN = 50\nR = {R}\nM = {M}\n"
+        "offset = {offset}\nvelocity = {velocity}\n")
+
+
+@pytest.mark.parametrize("changes, code, expected", [
+    ({"R": "1e-300"}, 0, None),
+    ({"R": "1e300"}, 3, "the initial state's potential energy is inf"),
+    ({"M": "1e300"}, 3, "the initial state already has a non-finite"),
+    ({"offset": "[1e300, 0, 0]"}, 3, "the initial state's potential energy is inf"),
+    ({"velocity": "[0, 1e300, 0]"}, 3, "the initial state's kinetic energy is inf"),
+    ({"gravity": "self_gravity", "g": "G = 1e300"}, 3, "E_kinetic = inf (every position"),
+    ({"gravity": "self_gravity", "g": "G = 1e-300"}, 0, None),
+    ({"pressure": "skin = 1e300"}, 2, "[effects.pressure] skin must be in [0, 10], got 1e+300"),
+    ({"pressure": "h = 1e-300\nkernel = \"wendland_c4\""}, 3, "the initial state's internal energy is inf"),
+], ids=["body-R=1e-300", "body-R=1e300", "body-M=1e300", "offset=1e300", "velocity=1e300", "G=1e300", "G=1e-300",
+        "skin=1e300", "wendland-h=1e-300"])
+def test_bodies_and_effects_that_overflow_run_or_stop_cleanly(in_tmp, capsys, changes, code, expected):
+    values = {"pressure": "h = 0.3", "gravity": "linear_gravity", "g": "lambda = 1.0", "R": "1.0", "M": "1.0",
+              "offset": "[0, 0, 0]", "velocity": "[0, 0, 0]", **changes}
+    (in_tmp / "s.toml").write_text(BODY.format(**values))
+    got, err = cli(capsys, "run", "s.toml", "-q", "-o", "out")
+    assert got == code, err
+    if expected is None:
+        assert err == ""
+    else:
+        one_line_error(err, expected)
+    refused = code == 2 or "initial state" in (expected or "")  # before the first byte of output
+    assert (in_tmp / "out").exists() != refused
+
+
+def test_a_dt_auto_that_collapses_stops_with_exit_3(in_tmp, capsys):
+    (in_tmp / "s.toml").write_text(SCENE.replace("dt = 0.01", 'dt = "auto"\ncourant = 1e-300'))
+    code, err = cli(capsys, "run", "s.toml", "-q", "-o", "out")
+    assert code == 3
+    one_line_error(err, "time step dt = ", "more than 1e+09", "last good state saved to out/last_good.hdf5")
+
+
 def test_a_fixed_dt_far_past_the_stability_limit_stops_with_exit_3(in_tmp, capsys):
     """The production scene at dt = 2 (the limit is 0.086): the orbit grows until it
     overflows. It once ended in a ZeroDivisionError traceback in the Verlet skin."""

@@ -7,7 +7,13 @@ import numpy as np
 
 from toystar.effects.base import Effect
 from toystar.physics import KERNEL_HELP, KERNELS
-from toystar.schema import Param, non_negative, one_of, positive
+from toystar.schema import Param, one_of, positive
+
+
+def _skin_range(v):
+    # a list of radius 11 H holds every pair of any star one would run; beyond, the cell
+    # arithmetic overflows (skin = 1e300 was an OverflowError inside the first step)
+    return None if 0 <= v <= 10 else f"must be in [0, 10], got {v}"
 
 
 class Pressure(Effect):
@@ -34,7 +40,7 @@ class Pressure(Effect):
                             "Verlet list, O(N)) or 'all_pairs' (the O(N^2) reference)",
                             one_of("verlet", "all_pairs")),
         "skin": Param(("float", "auto"), "auto", "Verlet-list skin as a fraction of h, or \"auto\": "
-                      "chosen at each rebuild from how fast the particles move", non_negative),
+                      "chosen at each rebuild from how fast the particles move", _skin_range),
     }
 
     def __init__(self, values, star):

@@ -173,7 +173,8 @@ class Run:
                 try:
                     index = self._step(state, backup, index, interval, t_end)
                 except (ArithmeticError, np.linalg.LinAlgError) as exc:  # an overflow numba or Python raised
-                    self._numerical_failure(state, backup, -1, f"{exc.__class__.__name__} ({exc}) in the step")
+                    self._numerical_failure(state, backup, -1, f"{exc.__class__.__name__} ({exc}) in the step",
+                                            kind="overflow")
         finally:
             for signum, handler in handlers.items():
                 signal.signal(signum, handler)
@@ -247,7 +248,7 @@ class Run:
             pass
         return handlers
 
-    def _numerical_failure(self, state, backup, bad, what=None, recorded=False):
+    def _numerical_failure(self, state, backup, bad, what=None, recorded=False, kind="non-finite value (NaN/Inf)"):
         """Stop on a blow-up in the step just taken: particle `bad`'s x, v or a, or `what`
         (a non-finite energy); the state before the step is the last good one."""
         # the effects' fields belong to the failed step: recompute them for the good state
@@ -267,7 +268,7 @@ class Run:
         where = (f"particle id {state.ids[bad]} (position {state.x[bad].tolist()})" if what is None
                  else what)
         raise NumericalError(
-            f"non-finite value (NaN/Inf) at step {state.step}, t = {state.t:.6g}, {where}; last good state "
+            f"{kind} at step {state.step}, t = {state.t:.6g}, {where}; last good state "
             f"(t = {backup.t:.6g}, step {backup.step}) saved to {self.outdir / 'last_good.hdf5'}")
 
     def check_energies(self, state, backup):
