@@ -306,6 +306,14 @@ def _density_2d(out):
         f["PartType0/Density"] = np.ones((200, 3))
 
 
+def _edit_summary(**changes):
+    def edit(out):
+        summary = json.loads((out / "summary.json").read_text())
+        summary.update(changes)
+        (out / "summary.json").write_text(json.dumps({k: v for k, v in summary.items() if v is not None}))
+    return edit
+
+
 def _write(name, content):
     return lambda out: (out / name).write_bytes(content)
 
@@ -321,6 +329,12 @@ MALFORMED = {
     "truncated-hdf5": (_truncate, "final.hdf5: not a readable toystar/SWIFT snapshot"),
     "summary-not-json": (_write("summary.json", b"{garbage"), "summary.json: not valid JSON"),
     "summary-a-list": (_write("summary.json", b"[1, 2]"), "summary.json: not a toystar summary"),
+    "summary-wrong-types": (_write("summary.json", b'{"scene": "x", "N": "many", "t": 1}'),
+                            "summary.json: not a toystar summary (N = 'many', not int)"),
+    "summary-energy-strings": (_edit_summary(energy={"total": "high"}),
+                               "summary.json: not a toystar summary (energy must map"),
+    "summary-half-density": (_edit_summary(central_density=None),
+                             "summary.json: not a toystar summary (density_rms_error without central_density)"),
     "summary-not-utf8": (_write("summary.json", b"\xff\xfe{}"), "summary.json: not valid JSON"),
     "manifest-garbage": (_write("manifest.json", b"\x00\x01"), "manifest.json: not valid JSON"),
     "manifest-escapes": (_write("manifest.json", json.dumps(

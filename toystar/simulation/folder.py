@@ -222,6 +222,16 @@ def claim_outdir(outdir, overwrite):
         manifest.path.unlink()
 
 
+# what the bundle and the printout read from a summary.json, and its JSON types
+SUMMARY_TYPES = {"scene": (str,), "N": (int,), "t": (int, float), "steps": (int,), "compute_seconds": (int, float),
+                 "outer_radius": (int, float), "energy": (dict,), "steps_this_run": (int,), "lambda": (int, float),
+                 "density_rms_error": (int, float), "density_max_error": (int, float),
+                 "density_error_radius": (int, float), "central_density": (int, float),
+                 "source_digest": (str,), "code_version": (str,)}
+OPTIONAL_SUMMARY = {"steps_this_run", "lambda", "density_rms_error", "density_max_error", "density_error_radius",
+                    "central_density", "source_digest", "code_version"}
+
+
 class RunFolder:
     """An output folder of ``toystar run``; every problem is an InputError naming it."""
 
@@ -328,6 +338,22 @@ class RunFolder:
             raise InputError(f"{path}: not valid JSON ({exc})") from None
         if not isinstance(summary, dict):
             raise InputError(f"{path}: not a toystar summary (a JSON object)")
+        for key, kinds in SUMMARY_TYPES.items():
+            value = summary.get(key)
+            if key in OPTIONAL_SUMMARY and value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, kinds):
+                raise InputError(f"{path}: not a toystar summary ({key} = {str(value)[:60]!r}, not "
+                                 f"{' or '.join(k.__name__ for k in kinds)})")
+        if "density_rms_error" in summary:  # reported together
+            missing = [k for k in ("density_max_error", "density_error_radius", "central_density") if k not in summary]
+            if missing:
+                raise InputError(f"{path}: not a toystar summary (density_rms_error without {missing[0]})")
+        energy = summary["energy"]
+        if "total" not in energy or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                            for v in energy.values()):
+            raise InputError(f"{path}: not a toystar summary (energy must map its terms, total among them, to "
+                             f"numbers)")
         return summary
 
 
