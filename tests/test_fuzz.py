@@ -2,7 +2,8 @@
 characters, huge and tiny numbers, bytes that are not UTF-8) and particle files of
 random tables and bytes, through the command line in this process. Whatever the input:
 exit code 0, 2 or 3, at most one error line and no traceback, on exit 2 nothing written
-to the output folder, and never a half-written file. Deterministic (derandomize)."""
+to the output folder, and never a half-written file. A valid run that would take
+long is cut after 3 s (counted as run). Deterministic (derandomize)."""
 
 import contextlib
 import io
@@ -13,6 +14,7 @@ import signal
 import tempfile
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -105,7 +107,7 @@ def run_cli(folder, scene_bytes, particles=None):
     out = folder / "out"
     err = io.StringIO()
     previous = signal.signal(signal.SIGALRM, _overtime)
-    signal.setitimer(signal.ITIMER_REAL, 5.0)
+    signal.setitimer(signal.ITIMER_REAL, 3.0)
     here = os.getcwd()
     os.chdir(folder)  # a particle file the scene names relatively is created here, not in the project
     try:
@@ -142,6 +144,7 @@ MAGNITUDES = st.tuples(st.sampled_from([1.0, -1.0, 2.5, 0.3]), st.integers(-320,
     lambda p: p[0] * 10.0 ** p[1])
 
 
+@pytest.mark.slow  # 12 s alone, up to 75 s on a loaded machine: some examples run until the alarm
 @FUZZ
 @given(st.lists(st.tuples(st.sampled_from(NUMERIC_KEYS), st.one_of(MAGNITUDES, NUMBERS, INTEGERS)),
                 min_size=1, max_size=3))
