@@ -16,7 +16,7 @@ log = logging.getLogger("toystar")
 
 EXAMPLES = {
     "run": "examples:\n  toystar run params.toml\n  toystar run harmonic -o out-harmonic\n"
-           "  toystar run --resume output",
+           "  toystar run --resume output\n  toystar run params.toml --overwrite   # replace the run in output/",
     "scenes": "example:\n  toystar scenes",
     "plot": "examples:\n  toystar plot output/snapshot_0005.hdf5     # writes "
             "output/snapshot_0005_radial_density.png\n"
@@ -63,9 +63,14 @@ def cmd_run(args):
     from toystar.simulation.progress import ProgressBar
     progress = ProgressBar.for_terminal(quiet=args.quiet)
     if args.resume:
+        given = [name for name, value in (("a scene", args.scene != "params.toml"), ("-o", args.output),
+                                          ("--overwrite", args.overwrite)) if value]
+        if given:  # a resume's scene, folder and files are the run's own
+            raise ToystarError(f"--resume {args.resume} takes no {given[0]}: it continues the run in that folder "
+                               f"with its own scene.toml")
         result = resume_run(args.resume, progress=progress)
     else:
-        result = run_scene(args.scene, outdir=args.output, progress=progress)
+        result = run_scene(args.scene, outdir=args.output, progress=progress, overwrite=args.overwrite)
     if not args.quiet:
         _print_summary(result.summary, result.outdir)
     return 0
@@ -122,13 +127,15 @@ def cmd_study(args):
     return 0
 
 
-def _positive_int(text):
+def _positive_int(text, most=10_000):
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    if value > most:  # (--fps 1e20 overflowed inside the movie writer)
+        raise argparse.ArgumentTypeError(f"must be at most {most}, got {value}")
     return value
 def cmd_bench(args):
     from toystar.tools.bench import run_bench
@@ -157,7 +164,11 @@ def build_parser():
     p.add_argument("scene", nargs="?", default="params.toml",
                    help="scene file or built-in scene name (default: params.toml)")
     p.add_argument("-o", "--output", help="output folder (default: the scene's [output] dir)")
-    p.add_argument("--resume", metavar="OUTDIR", help="continue the run in OUTDIR from its last snapshot")
+    p.add_argument("--resume", metavar="OUTDIR", help="continue the run in OUTDIR from its last snapshot "
+                   "(or complete its final outputs)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the run already in the output folder: its files (as its manifest.json lists "
+                        "them) are removed first; other files stay")
     add("scenes", "list the built-in scenes", cmd_scenes)
     p = add("plot", "redraw the radial density plot from a snapshot, or a run's figures from its folder",
             cmd_plot)
@@ -195,6 +206,11 @@ def build_parser():
     return parser
 
 
+def _one_line(message):
+    """A message as one line, whatever a library put in it."""
+    return " ".join(str(message).split())
+
+
 def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -212,18 +228,19 @@ def main(argv=None):
         handler.addFilter(lambda record: bool(str(record.getMessage()).strip()))
         root.addHandler(handler)
         root.setLevel(logging.WARNING)
+        logging.captureWarnings(True)  # a library's warning as one line too, without its source line
     log.setLevel(level)
     try:
         return args.func(args)
     except ToystarError as exc:
-        print(f"toystar: error: {exc}", file=sys.stderr)
+        print(f"toystar: error: {_one_line(exc)}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:  # before the time loop's own handler is installed, or after it
         print("toystar: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:  # the disk, not the input: a full disk, a folder removed mid-run
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"toystar: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        print(f"toystar: error: {where}{_one_line(exc.strerror or exc)}", file=sys.stderr)
         return 1
 
 

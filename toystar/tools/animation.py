@@ -99,6 +99,11 @@ class Movie:
 
 
 def _check_format(path):
+    from toystar.io.particles import not_a_regular_file
+
+    why = not_a_regular_file(path)
+    if why is not None:
+        raise InputError(f"{path}: {why}; give the name of a movie file to write")
     if path.suffix not in FORMATS:
         raise InputError(f"{path}: unknown movie format '{path.suffix}' (use .gif or .mp4)")
     if path.suffix == ".mp4" and not ffmpeg_available():
@@ -125,6 +130,8 @@ def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0):
     for path in paths:
         _check_format(path)
     snaps = folder.snapshots()
+    for path in paths:  # (refused here while a run writes into the folder)
+        folder.register(path)
     if len(snaps) < 2:
         raise InputError(f"{folder.path}: {len(snaps)} snapshot(s); a movie needs at least two "
                          "(set [output] snapshot_interval > 0)")

@@ -131,8 +131,8 @@ def production(workdir, repeats, baseline_steps, t_end=20.0):
     in the same process."""
     from toystar.simulation.driver import run_scene
     out = Path(workdir) / "production"
-    run_scene(_scene(outdir=out, t_end=t_end))  # compiles or loads every kernel
-    results = [run_scene(_scene(outdir=out, t_end=t_end)) for _ in range(repeats)]
+    run_scene(_scene(outdir=out, t_end=t_end), overwrite=True)  # compiles or loads every kernel
+    results = [run_scene(_scene(outdir=out, t_end=t_end), overwrite=True) for _ in range(repeats)]
     runs = [result.summary for result in results]
     fast = _stats([s["compute_seconds"] for s in runs])
     fast.update(steps=runs[0]["steps"], density_rms_error=runs[0]["density_rms_error"],
@@ -155,7 +155,7 @@ def adaptive_cost(workdir, repeats, t_end=20.0):
         for label, h in (("fixed", 0.2), ("adaptive", "adaptive")):
             scene = _scene(outdir=Path(workdir) / f"adaptive-cost-{label}", t_end=t_end)
             scene["effects"]["pressure"]["h"] = h
-            summary = run_scene(scene).summary
+            summary = run_scene(scene, overwrite=True).summary
             if k:
                 runs[label].append(summary)
     out = {label: {**_stats([s["compute_seconds"] for s in rs]), "density_rms_error": rs[0]["density_rms_error"],
@@ -241,7 +241,7 @@ def whole_process(workdir, repeats, cold=True):
     env = dict(os.environ, MPLBACKEND="Agg")
     if cold:
         env["NUMBA_CACHE_DIR"] = str(cache)
-    cmd = [sys.executable, "-m", "toystar", "run", "-q", "params.toml"]
+    cmd = [sys.executable, "-m", "toystar", "run", "-q", "--overwrite", "params.toml"]  # each run replaces the last
     cold = _run_process(cmd, folder, env)[0] if cold else None
     warm = [_run_process(cmd, folder, env)[0] for _ in range(repeats)]
     summary = json.loads((folder / "output" / "summary.json").read_text())
@@ -272,7 +272,7 @@ def long_run(workdir, n=100_000):
     """A full run to t = 20 at N = 1e5 (h scaled), snapshots every 1.0 included."""
     from toystar.simulation.driver import run_scene
     t0 = time.perf_counter()
-    summary = run_scene(_scene(n=n, h=scaled_h(n), outdir=Path(workdir) / "long")).summary
+    summary = run_scene(_scene(n=n, h=scaled_h(n), outdir=Path(workdir) / "long"), overwrite=True).summary
     return {"N": n, "wall": time.perf_counter() - t0, "compute_seconds": summary["compute_seconds"],
             "steps": summary["steps"], "neighbour_list_builds": summary["neighbour_list_builds"],
             "density_rms_error": summary["density_rms_error"], "time_split": summary["time_split"]}
@@ -296,7 +296,7 @@ def scene_cost(workdir, n=100_000, steps=20, repeats=3):
                "effects": effects}
         times = []
         for k in range(repeats):
-            result = run_scene(raw, outdir=Path(workdir) / f"scene-cost-{label}-{k}")
+            result = run_scene(raw, outdir=Path(workdir) / f"scene-cost-{label}-{k}", overwrite=True)
             times.append(result.summary["compute_seconds"] / result.summary["steps"])
         per_step[label] = _stats(times)
     return {"N": n, "steps": steps, "per_step": per_step,
@@ -355,7 +355,7 @@ def gravity_cost(sizes, steps=5, direct_max=20_000):
                    "output": {"snapshot_interval": 0.0, "plot": False, "diagnostics_every": 5},
                    "effects": {"pressure": {"h": scaled_h(n)}, **gravity, "damping": {"nu": 0.1}}}
             with tempfile.TemporaryDirectory(prefix="toystar-bench-") as work:
-                result = run_scene(raw, outdir=Path(work) / "out")
+                result = run_scene(raw, outdir=Path(work) / "out", overwrite=True)
             row[f"step_{label}_s"] = result.summary["compute_seconds"] / result.summary["steps"]
         out.append(row)
     return out
