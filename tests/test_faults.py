@@ -228,7 +228,9 @@ def test_a_full_disk_during_the_final_writes_names_the_file_and_resume_completes
         return lambda target, *a, **k: full() if name in str(target) else write(target, *a, **k)
     if writer == "final.dat":
         monkeypatch.setattr(np, "savetxt", only("final.dat", np.savetxt))
-    elif writer == "final.hdf5":  # h5py: errno only inside a message of several lines
+    elif writer == "final.hdf5":
+        # h5py (errno only inside a message of several lines) writes a layout's first
+        # file; the later ones are its image written as bytes (io/snapshots.py): both fail
         h5py_file = h5py.File
 
         def h5py_full(target, *a, **k):
@@ -237,6 +239,7 @@ def test_a_full_disk_during_the_final_writes_names_the_file_and_resume_completes
                                     ", errno = 28, error message = 'No space left on device')")
             return h5py_file(target, *a, **k)
         monkeypatch.setattr(snapshots.h5py, "File", h5py_full)
+        monkeypatch.setattr(Path, "write_bytes", only("final.hdf5", Path.write_bytes))
     elif writer == "summary.json":
         monkeypatch.setattr(Path, "write_text", only("summary.json", Path.write_text))
     else:
