@@ -201,7 +201,7 @@ def test_a_scene_without_self_gravity_loads_none_of_it(tmp_path):
                          cwd=str(tmp_path), env=env)
     assert out.stdout.strip() == "[]", out.stdout
     code = code.replace("scene(time={'t_end': 0.05})", "scene(time={'t_end': 0.05}, effects={'pressure': {}, "
-                        "'self_gravity': {}})")
+                        "'self_gravity': {}})").replace(str(tmp_path / "out"), str(tmp_path / "out-self"))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=str(tmp_path), env=env)
     assert out.stdout.strip() == "['toystar.physics.gravity', 'toystar.physics.gravity_tree']", out.stdout
