@@ -71,6 +71,7 @@ class Pressure(Effect):
         values = self.values
         # the compiled parts, imported only when a scene with pressure runs
         from toystar.neighbours import loops
+        from toystar.neighbours.smoothing import TOLERANCE
         from toystar.neighbours.verlet import VerletList
         from toystar.physics import reference
 
@@ -78,7 +79,7 @@ class Pressure(Effect):
         self.h = values["h"]
         self.adaptive = self.h == "adaptive"
         self.eta = values["eta"]
-        self.tolerance = 1e-4  # relative, of the adaptive H: neighbours/smoothing.py TOLERANCE
+        self.tolerance = TOLERANCE  # relative, of the adaptive H (a test tightens it)
         self._h_before = None  # the H solved at the step before (adaptive)
         self._same_state = False  # the next solve is at the state its H was solved for (resume)
         self.kernel = KERNELS[values["kernel"]]
