@@ -429,7 +429,7 @@ BODY = ("[time]\nt_end = 0.05\ndt = 0.01\n[output]\nsnapshot_interval = 0\nplot 
     ({"M": "1e300"}, 3, "the initial state already has a non-finite"),
     ({"offset": "[1e300, 0, 0]"}, 3, "the initial state's potential energy is inf"),
     ({"velocity": "[0, 1e300, 0]"}, 3, "the initial state's kinetic energy is inf"),
-    ({"gravity": "self_gravity", "g": "G = 1e300"}, 3, "E_kinetic = inf (every position"),
+    ({"gravity": "self_gravity", "g": "G = 1e300"}, 3, "overflowing value (x^2 or v^2 past the float range"),
     ({"gravity": "self_gravity", "g": "G = 1e-300"}, 0, None),
     ({"pressure": "skin = 1e300"}, 2, "[effects.pressure] skin must be in [0, 10], got 1e+300"),
     ({"pressure": "h = 1e-300\nkernel = \"wendland_c4\""}, 3, "the initial state's internal energy is inf"),
@@ -467,7 +467,8 @@ def test_a_fixed_dt_far_past_the_stability_limit_stops_with_exit_3(in_tmp, capsy
     (in_tmp / "s.toml").write_text(text)
     code, err = cli(capsys, "run", "s.toml", "-q", "-o", "out")
     assert code == 3
-    one_line_error(err, "non-finite value (NaN/Inf) at step", "last good state", "out/last_good.hdf5")
+    one_line_error(err, "overflowing value (x^2 or v^2 past the float range, so its energy) at step",
+                   "last good state", "out/last_good.hdf5")
     from toystar.io.snapshots import load_snapshot
     good = load_snapshot(in_tmp / "out" / "last_good.hdf5")
     assert np.all(np.isfinite(good["Coordinates"])) and good.time > 0

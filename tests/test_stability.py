@@ -377,8 +377,9 @@ def test_pairing_instability_of_the_cubic_spline_and_not_of_wendland_c2(in_tmp):
 # -- the watchdog ---------------------------------------------------------------------------
 
 def leapfrog_blow_up_step(x0, lam, dt):
-    """The step at which the leapfrog on x'' = -lam x first holds a NaN/Inf, and the
-    state one step before (replaying the integrator's arithmetic)."""
+    """The step at which the leapfrog on x'' = -lam x first holds a NaN/Inf or an x or v
+    whose square overflows (its energy would: the watchdog's check), and the state one
+    step before (replaying the integrator's arithmetic)."""
     x, v, a = np.float64(x0), np.float64(0.0), np.float64(-lam * x0)
     with np.errstate(all="ignore"):
         for step in range(1, 10000):
@@ -387,7 +388,7 @@ def leapfrog_blow_up_step(x0, lam, dt):
             x = x + dt * v
             a = 0.0 - lam * x
             v = v + 0.5 * dt * a
-            if not (np.isfinite(x) and np.isfinite(v) and np.isfinite(a)):
+            if not (np.isfinite(x * x) and np.isfinite(v * v) and np.isfinite(a)):
                 return step, previous
     raise AssertionError("no blow-up")
 
@@ -409,7 +410,7 @@ def test_watchdog_stops_a_real_blow_up_with_step_time_particle_and_last_good_sta
     assert any("exceeds the estimated stability limit 1.41 set by gravity" in r.getMessage()
                for r in caplog.records)
     assert "Traceback" not in "\n".join(err)
-    assert err[-1].startswith("toystar: error: non-finite value (NaN/Inf)")
+    assert err[-1].startswith("toystar: error: overflowing value (x^2 or v^2 past the float range")
     assert f"at step {step}, t = {step * dt:.6g}, particle id 2 " in err[-1]
     good = load_snapshot(in_tmp / "out" / "last_good.hdf5")
     assert good.step == step - 1 and good.time == pytest.approx((step - 1) * dt)
@@ -457,9 +458,9 @@ def test_watchdog_stops_an_energy_that_overflows_while_positions_stay_finite(in_
     """Explicit Euler at dt = 1 on a = -x grows every orbit by sqrt(2) a step: from
     v = 1e150 the kinetic energy m v^2/2 (v^2 doubling a step) overflows at step 28 while
     x, v and a are still finite (they would overflow only at step ~1050). The watchdog
-    stops the run there,
-    exit code 3, naming the energy, with the state one step before kept; without it the
-    run 'finished' with E = inf in its summary."""
+    stops the run there, in that step (the kick checks v^2), exit code 3, naming the
+    particle, with the state one step before kept; without it the run 'finished' with
+    E = inf in its summary."""
     s = from_particles(in_tmp, [[0.0, 0, 0]], np.array([[1e150, 0, 0]]), [1.0],
                        effects={"linear_gravity": {"lambda": 1.0}},
                        time={"t_end": 200.0, "dt": 1.0, "integrator": "euler"},
@@ -469,8 +470,10 @@ def test_watchdog_stops_an_energy_that_overflows_while_positions_stay_finite(in_
     assert main(["run", "s.toml"]) == 3
     err = capsys.readouterr().err.strip().splitlines()
     assert "Traceback" not in "\n".join(err)
-    assert err[-1].startswith("toystar: error: non-finite value (NaN/Inf) at step ")
-    assert "E_kinetic = inf (every position, velocity and acceleration finite)" in err[-1]
+    # the kick's check catches the square of v past the float range in the step itself
+    assert err[-1].startswith("toystar: error: overflowing value (x^2 or v^2 past the float range, so its "
+                              "energy) at step ")
+    assert "particle id 1" in err[-1]
     step = int(err[-1].split("at step ")[1].split(",")[0])
     assert step == 28
     good = load_snapshot(in_tmp / "out" / "last_good.hdf5")

@@ -50,13 +50,16 @@ def kick_drift(state, drift_before, decay, weight, drift_after, saved=None):
 
 @njit(cache=True)
 def _kick_rows(x, v, a, decay, weight, lo, hi):
-    """v <- decay v + weight a; the first row with a non-finite x, v or a, or -1."""
+    """v <- decay v + weight a; the first row with a non-finite x, v or a, or one whose
+    x^2 or v^2 overflows (its kinetic or potential energy would), or -1."""
     for i in range(lo, hi):
         s = 0.0
         for d in range(3):
             vi = decay * v[i, d] + weight * a[i, d]
             v[i, d] = vi
-            s += x[i, d] * 0.0 + vi * 0.0 + a[i, d] * 0.0  # NaN and Inf survive * 0
+            # NaN and Inf survive * 0, and so does a square past the float range: the
+            # step an energy overflows is caught, not the next diagnostics row
+            s += x[i, d] * x[i, d] * 0.0 + vi * vi * 0.0 + a[i, d] * 0.0
         if s != 0.0:
             return i
     return -1
@@ -77,7 +80,8 @@ def _kick_parallel(x, v, a, decay, weight):
 
 def kick(state, decay, weight):
     """v <- decay v + weight a, in one pass that also returns the first particle with a
-    non-finite x, v or a (-1 if none): the watchdog's check."""
+    non-finite x, v or a, or an overflowing x^2 or v^2 (-1 if none): the watchdog's
+    check."""
     if state.n >= PARALLEL_MIN_PARTICLES:
         return _kick_parallel(state.x, state.v, state.a, decay, weight)
     return _kick_rows(state.x, state.v, state.a, decay, weight, 0, state.n)

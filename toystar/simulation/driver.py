@@ -269,6 +269,9 @@ class Run:
         self.write_diagnostics()
         where = (f"particle id {state.ids[bad]} (position {state.x[bad].tolist()})" if what is None
                  else what)
+        if what is None and all(np.all(np.isfinite(q[bad])) for q in (state.x, state.v, state.a)):
+            # the kick's check found a square past the float range: its energy overflowed
+            kind = "overflowing value (x^2 or v^2 past the float range, so its energy)"
         raise NumericalError(
             f"{kind} at step {state.step}, t = {state.t:.6g}, {where}; last good state "
             f"(t = {backup.t:.6g}, step {backup.step}) saved to {self.outdir / 'last_good.hdf5'}")
