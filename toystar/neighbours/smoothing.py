@@ -22,7 +22,6 @@ GROW; the caller rebuilds the list for the new guesses and solves again.
 
 from math import sqrt
 
-import numpy as np
 from numba import njit, prange
 
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
@@ -123,8 +122,3 @@ def solve_smoothing_lengths(P, nl, h, limit, eta, omega, status, tolerance=TOLER
     else:
         _solve_rows(0, h.shape[0], *args)
     return status
-
-
-def neighbour_number(eta):
-    """The neighbours within H that eta implies at uniform density: (4 pi / 3) eta^3."""
-    return 4.0 * np.pi / 3.0 * eta ** 3
