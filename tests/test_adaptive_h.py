@@ -78,8 +78,10 @@ def test_energy_is_conserved_at_the_integrators_order(in_tmp):
         run_scene(s)
         E = read_columns(Path(f"out-{dt}") / "diagnostics.csv")["E_total"]
         drift.append(np.max(np.abs(E - E[0])) / abs(E[0]))
-    assert drift[1] < 5e-5  # measured 2.1e-5 (a fixed h = 0.25: 5.6e-6)
-    assert 3.0 < drift[0] / drift[1] < 5.5  # measured 4.05
+    assert drift[1] < 5e-5  # measured 1.3e-5 (a fixed h = 0.25: 5.6e-6)
+    # measured 6.0: second order, and a little more, as the solve's share falls with dt
+    # too (the extrapolated first guess is nearer; a fixed h: 3.9)
+    assert 3.0 < drift[0] / drift[1] < 8.0
 
 
 @pytest.mark.parametrize("pressure, message", [

@@ -82,6 +82,7 @@ class Pressure(Effect):
         self.tolerance = TOLERANCE  # relative, of the adaptive H (a test tightens it)
         self._h_before = None  # the H solved at the step before (adaptive)
         self._same_state = False  # the next solve is at the state its H was solved for (resume)
+        self._saved_solution = None  # (rho, Omega) of that state, saved with it
         self.kernel = KERNELS[values["kernel"]]
         if self.adaptive:
             from toystar.physics.kernels import KERNEL_NORM
@@ -141,10 +142,13 @@ class Pressure(Effect):
             return self._accelerate_all_pairs(state, a)
         nl, P, loops = self.verlet, self._sorted, self._loops
         t0 = perf_counter()
+        resumed = self.adaptive and self._same_state
+        if self.adaptive and not resumed:
+            self._first_guess(state)  # before the list's check, which then keeps room for it
         P = self._update_list(state)
         t1 = perf_counter()
         if self.adaptive:
-            P = self._solve_adaptive(state)
+            P = self._solve_adaptive(state, resumed)
             t1 += self._rebuild_seconds
             force = loops.pressure_force_grad_h_pass
         else:
@@ -176,23 +180,33 @@ class Pressure(Effect):
             P = self._sorted = P._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
         return P
 
-    def _solve_adaptive(self, state):
-        """H_i and rho_i together (neighbours/smoothing.py), the list rebuilt for the
-        particles whose H outgrew it; state.h and self.omega take the solution."""
+    def _first_guess(self, state):
+        """state.h becomes the solve's first guess: the last two steps' H extrapolated
+        (within 10 %). Off by O(dt^2), it is most often within one Newton step of the
+        solution (neighbours/smoothing.py)."""
+        solved = state.h.copy()
+        if self._h_before is not None and self._h_before.shape == solved.shape:
+            np.clip(2.0 * solved - self._h_before, 0.9 * solved, 1.1 * solved, out=state.h)
+        self._h_before = solved
+
+    def _solve_adaptive(self, state, resumed=False):
+        """H_i and rho_i together (neighbours/smoothing.py) from the guesses state.h,
+        the list rebuilt for the particles whose H outgrew it; state.h and self.omega
+        take the solution. `resumed`: the state a resumed run's snapshot saved, whose
+        solution it saved too."""
         from toystar.errors import NumericalError
-        from toystar.neighbours.smoothing import CONVERGED, FAILED, GROW, solve_smoothing_lengths
+        from toystar.neighbours.smoothing import CONVERGED, FAILED, GROW, solve_smoothing_lengths, take_solution
 
         nl, P = self.verlet, self._sorted
         self._rebuild_seconds = 0.0
-        # the first guess extrapolates the last two steps' H (within 10 %): off by
-        # O(dt^2), it is most often the solution already, and one evaluation confirms it
-        solved = state.h.copy()
-        if self._same_state:  # a resumed run's state again: its own H, which the solve keeps
+        if resumed:
             self._same_state = False
-        else:
-            if self._h_before is not None and self._h_before.shape == solved.shape:
-                np.clip(2.0 * solved - self._h_before, 0.9 * solved, 1.1 * solved, out=state.h)
-            self._h_before = solved
+            if self._saved_solution is not None:
+                take_solution(nl.perm, *self._saved_solution, P.rho, P.p, P.c, P.pressure_factor,
+                              self._omega_sorted, self.K, self.gamma)
+                self.omega[nl.perm] = self._omega_sorted
+                self._saved_solution = None
+                return P
         for _ in range(MOST_REBUILD_ROUNDS):
             perm = nl.perm
             np.take(state.h, perm, out=self._h_sorted)
@@ -284,6 +298,10 @@ class Pressure(Effect):
         data = {f"neighbour_{k}": v for k, v in self.verlet.state().items()}
         if self._h_before is not None:  # the adaptive H's first guess needs the step before's
             data["smoothing_lengths_before"] = self._h_before
+        if self.adaptive and self.rho is not None:
+            # the solution at this state: a solve again from its H need not stop there (a
+            # one-step Newton solution, neighbours/smoothing.py, is not evaluated at its H)
+            data["solved_density"], data["solved_omega"] = self.rho, self.omega
         return data
 
     def restore(self, data, state):
@@ -291,9 +309,13 @@ class Pressure(Effect):
         self.prepare(state)
         if self.adaptive and "smoothing_lengths_before" in data:
             self._h_before = np.array(data["smoothing_lengths_before"], dtype=np.float64)
-            # the snapshot's H were solved at its positions: the resumed run's first solve
-            # there starts from them and stops at once (its Newton step is below the
-            # tolerance again), as the uninterrupted run's next step expects
+            # the snapshot's H, rho and Omega were solved at its positions: the resumed run's
+            # first force takes them, as the uninterrupted run's next step does (a file
+            # without the solution solves again from its H)
             self._same_state = True
+            if "solved_density" in data and "solved_omega" in data:
+                solution = tuple(np.array(data[k], dtype=np.float64) for k in ("solved_density", "solved_omega"))
+                if all(a.shape == (state.n,) for a in solution):
+                    self._saved_solution = solution
         if self.verlet is not None and "reference_positions" in saved:
             self.verlet.restore(saved, state.h)

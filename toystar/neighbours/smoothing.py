@@ -14,6 +14,16 @@ H it was evaluated at, so rho_i and H_i agree exactly, and
 Omega_i = 1 + H_i/(3 rho_i) sum_j m_j dW/dH (r_ij, H_i), the grad-h factor of the
 force (physics/sph.py, pressure_term_grad_h).
 
+A Newton step dH below 10 tolerances (of H; at most sqrt(tolerance)/10) is taken
+without another evaluation. Newton's method converges quadratically, so H + dH is then
+within about (dH/H)^2 H of the root, far inside the tolerance; rho is the
+evaluation's continued to first order, rho + dH drho/dH, exact to the same
+O((dH/H)^2); Omega is the evaluation's, off by O(dH/H) of its (Omega - 1), the order of
+the tolerance. (Continuing Omega as well needs the sum of d^2W/dH^2, which made each
+evaluation half as dear again: measured, it costs more than it saves.) The
+extrapolated first guess of a step is most often that close (99 % of the production
+scene's particles), so a solve takes one pass over the list instead of about 1.6.
+
 The list covers the pairs within max(H_i, H_j) while no H_i grows past the particle's
 `limit` (its H at the build plus what the skin has left, VerletList.headroom). A
 particle whose root lies beyond its limit stops with a larger guess and status
@@ -53,6 +63,7 @@ def _row_density(k, inv_h, X, Y, Z, m, start, end, index, kernel):
 @njit(cache=True)
 def _solve_rows(first, last, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index,
                 h, limit, eta3, tolerance, omega, status):
+    one_step = min(10.0 * tolerance, 0.1 * sqrt(tolerance))  # taken without another evaluation
     for k in range(first, last):
         hk = min(h[k], limit[k])
         lo, hi = 0.0, limit[k]  # f(lo) < 0 <= f(hi) once hi has been evaluated
@@ -70,9 +81,16 @@ def _solve_rows(first, last, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kern
             newton = hk - f / fp if fp > 0.0 else -1.0
             # converged: Newton's step (a root a hair past the limit too), or the bracket
             if abs(newton - hk) <= tolerance * hk or (hi_known and hi - lo <= tolerance * hk):
-                h[k] = hk
-                inv_h[k] = 1.0 / hk
-                om = 1.0 + hk / (3.0 * rho_k) * drho
+                new = hk  # rho and Omega are this evaluation's
+            elif abs(newton - hk) <= one_step * hk and newton <= limit[k]:
+                new = newton  # quadratic convergence: the root is within (dH/H)^2 H of it
+                rho_k += (newton - hk) * drho  # continued to H + dH (Omega: module docstring)
+            else:
+                new = -1.0
+            if new > 0.0:
+                h[k] = new
+                inv_h[k] = 1.0 / new
+                om = 1.0 + new / (3.0 * rho_k) * drho
                 pk, ck = polytrope(rho_k, K, gamma)
                 rho[k], p[k], c[k] = rho_k, pk, ck
                 omega[k] = om
@@ -122,3 +140,15 @@ def solve_smoothing_lengths(P, nl, h, limit, eta, omega, status, tolerance=TOLER
     else:
         _solve_rows(0, h.shape[0], *args)
     return status
+
+
+@njit(cache=True)
+def take_solution(perm, rho_saved, omega_saved, rho, p, c, pressure_factor, omega, K, gamma):
+    """A solution saved at the same positions and H (a snapshot's, on resume), in cell
+    order, with the solve's own arithmetic: the resumed run goes on bit for bit."""
+    for k in range(perm.shape[0]):
+        rho_k, om = rho_saved[perm[k]], omega_saved[perm[k]]
+        pk, ck = polytrope(rho_k, K, gamma)
+        rho[k], p[k], c[k] = rho_k, pk, ck
+        omega[k] = om
+        pressure_factor[k] = pk / (om * rho_k * rho_k)
