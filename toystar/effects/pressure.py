@@ -184,10 +184,12 @@ class Pressure(Effect):
         """state.h becomes the solve's first guess: the last two steps' H extrapolated
         (within 10 %). Off by O(dt^2), it is most often within one Newton step of the
         solution (neighbours/smoothing.py)."""
-        solved = state.h.copy()
-        if self._h_before is not None and self._h_before.shape == solved.shape:
-            np.clip(2.0 * solved - self._h_before, 0.9 * solved, 1.1 * solved, out=state.h)
-        self._h_before = solved
+        from toystar.neighbours.smoothing import extrapolate
+
+        if self._h_before is not None and self._h_before.shape == state.h.shape:
+            extrapolate(state.h, self._h_before)
+        else:
+            self._h_before = state.h.copy()
 
     def _solve_adaptive(self, state, resumed=False):
         """H_i and rho_i together (neighbours/smoothing.py) from the guesses state.h,
@@ -209,13 +211,8 @@ class Pressure(Effect):
                 return P
         for _ in range(MOST_REBUILD_ROUNDS):
             perm = nl.perm
-            np.take(state.h, perm, out=self._h_sorted)
-            np.take(nl.h_ref, perm, out=self._limit)
-            self._limit += nl.headroom()
-            status = solve_smoothing_lengths(P, nl, self._h_sorted, self._limit, self.eta, self._omega_sorted,
-                                             self._status, self.tolerance)
-            state.h[perm] = self._h_sorted
-            self.omega[perm] = self._omega_sorted
+            status = solve_smoothing_lengths(P, nl, state.h, self.omega, self.eta, self._h_sorted, self._limit,
+                                             self._omega_sorted, self._status, self.tolerance)
             worst = int(status.max()) if status.shape[0] else CONVERGED
             if worst == CONVERGED:
                 return P

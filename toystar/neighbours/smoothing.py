@@ -60,78 +60,95 @@ def _row_density(k, inv_h, X, Y, Z, m, start, end, index, kernel):
     return rho, drho
 
 
+@njit(cache=True, inline="always")
+def _solve_one(k, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, h, limit,
+               eta3, tolerance, one_step, omega, status):
+    """Newton's method for particle k, inside its bracket (the module docstring)."""
+    hk = min(h[k], limit[k])
+    lo, hi = 0.0, limit[k]  # f(lo) < 0 <= f(hi) once hi has been evaluated
+    hi_known = False
+    status[k] = FAILED
+    for _ in range(MAX_ITERATIONS):
+        rho_k, drho = _row_density(k, 1.0 / hk, X, Y, Z, m, start, end, index, kernel)
+        target = m[k] * eta3 / (hk * hk * hk)
+        f = rho_k - target
+        if f < 0.0:
+            lo = hk
+        else:
+            hi, hi_known = hk, True
+        fp = drho + 3.0 * target / hk
+        newton = hk - f / fp if fp > 0.0 else -1.0
+        # converged: Newton's step (a root a hair past the limit too), or the bracket
+        if abs(newton - hk) <= tolerance * hk or (hi_known and hi - lo <= tolerance * hk):
+            new = hk  # rho and Omega are this evaluation's
+        elif abs(newton - hk) <= one_step * hk and newton <= limit[k]:
+            new = newton  # quadratic convergence: the root is within (dH/H)^2 H of it
+            rho_k += (newton - hk) * drho  # continued to H + dH (Omega: module docstring)
+        else:
+            new = -1.0
+        if new > 0.0:
+            h[k] = new
+            inv_h[k] = 1.0 / new
+            om = 1.0 + new / (3.0 * rho_k) * drho
+            pk, ck = polytrope(rho_k, K, gamma)
+            rho[k], p[k], c[k] = rho_k, pk, ck
+            omega[k] = om
+            pressure_factor[k] = pk / (om * rho_k * rho_k)
+            status[k] = CONVERGED
+            break
+        if f < 0.0 and hk >= limit[k]:  # the root lies beyond the list's reach
+            h[k] = min(max(newton, 1.1 * hk), 2.0 * hk)
+            status[k] = GROW
+            break
+        new = newton
+        if not (lo < new < hi):  # Newton leaves the bracket: bisect it, or try its top
+            if not hi_known:  # (the limit, not yet evaluated)
+                hk = hi
+                continue
+            new = 0.5 * (lo + hi)
+        hk = new
+
+
 @njit(cache=True)
 def _solve_rows(first, last, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index,
-                h, limit, eta3, tolerance, omega, status):
+                perm, h_state, h_ref, headroom, omega_state, h, limit, eta3, tolerance, omega, status):
     one_step = min(10.0 * tolerance, 0.1 * sqrt(tolerance))  # taken without another evaluation
     for k in range(first, last):
-        hk = min(h[k], limit[k])
-        lo, hi = 0.0, limit[k]  # f(lo) < 0 <= f(hi) once hi has been evaluated
-        hi_known = False
-        status[k] = FAILED
-        for _ in range(MAX_ITERATIONS):
-            rho_k, drho = _row_density(k, 1.0 / hk, X, Y, Z, m, start, end, index, kernel)
-            target = m[k] * eta3 / (hk * hk * hk)
-            f = rho_k - target
-            if f < 0.0:
-                lo = hk
-            else:
-                hi, hi_known = hk, True
-            fp = drho + 3.0 * target / hk
-            newton = hk - f / fp if fp > 0.0 else -1.0
-            # converged: Newton's step (a root a hair past the limit too), or the bracket
-            if abs(newton - hk) <= tolerance * hk or (hi_known and hi - lo <= tolerance * hk):
-                new = hk  # rho and Omega are this evaluation's
-            elif abs(newton - hk) <= one_step * hk and newton <= limit[k]:
-                new = newton  # quadratic convergence: the root is within (dH/H)^2 H of it
-                rho_k += (newton - hk) * drho  # continued to H + dH (Omega: module docstring)
-            else:
-                new = -1.0
-            if new > 0.0:
-                h[k] = new
-                inv_h[k] = 1.0 / new
-                om = 1.0 + new / (3.0 * rho_k) * drho
-                pk, ck = polytrope(rho_k, K, gamma)
-                rho[k], p[k], c[k] = rho_k, pk, ck
-                omega[k] = om
-                pressure_factor[k] = pk / (om * rho_k * rho_k)
-                status[k] = CONVERGED
-                break
-            if f < 0.0 and hk >= limit[k]:  # the root lies beyond the list's reach
-                h[k] = min(max(newton, 1.1 * hk), 2.0 * hk)
-                status[k] = GROW
-                break
-            new = newton
-            if not (lo < new < hi):  # Newton leaves the bracket: bisect it, or try its top
-                if not hi_known:  # (the limit, not yet evaluated)
-                    hk = hi
-                    continue
-                new = 0.5 * (lo + hi)
-            hk = new
+        i = perm[k]  # the particle in the caller's order
+        h[k] = h_state[i]
+        limit[k] = h_ref[i] + headroom
+        _solve_one(k, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, h, limit,
+                   eta3, tolerance, one_step, omega, status)
+        h_state[i] = h[k]
+        omega_state[i] = omega[k]
 
 
 @njit(parallel=True, cache=True)
-def _solve_parallel(X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, h, limit,
-                    eta3, tolerance, omega, status):
+def _solve_parallel(X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, perm,
+                    h_state, h_ref, headroom, omega_state, h, limit, eta3, tolerance, omega, status):
     n = X.shape[0]
     for q in prange((n + _CHUNK - 1) // _CHUNK):
         _solve_rows(q * _CHUNK, min(n, (q + 1) * _CHUNK), X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel,
-                    K, gamma, start, end, index, h, limit, eta3, tolerance, omega, status)
+                    K, gamma, start, end, index, perm, h_state, h_ref, headroom, omega_state, h, limit, eta3,
+                    tolerance, omega, status)
 
 
 _rows_loaded = [False]
 
 
-def solve_smoothing_lengths(P, nl, h, limit, eta, omega, status, tolerance=TOLERANCE):
-    """Solve H and rho of every particle in cell order: P the particles (P.inv_h, P.rho,
-    P.p, P.c and P.pressure_factor are written), nl the VerletList, h (N,) the
-    starting guesses (the solved H on return; for status GROW the next guess), limit
-    (N,) how far each H may grow on this list, omega (N,) and status (N,) (CONVERGED,
-    GROW or FAILED) written. In parallel chunks from PARALLEL_SUMS_MIN_PARTICLES on
-    (each chunk writes only its own particles)."""
+def solve_smoothing_lengths(P, nl, h_state, omega_state, eta, h, limit, omega, status, tolerance=TOLERANCE):
+    """Solve H and rho of every particle: P the particles in the list's cell order
+    (P.inv_h, P.rho, P.p, P.c and P.pressure_factor are written), nl the VerletList,
+    h_state (N,) the starting guesses in the caller's order (the solved H on return;
+    for status GROW the next guess), omega_state (N,) the caller's Omega (written).
+    h, limit, omega and status (N,) are written in cell order: H, how far each H may
+    grow on this list (its H at the build plus the list's headroom), Omega, and
+    CONVERGED, GROW or FAILED. In parallel chunks from PARALLEL_SUMS_MIN_PARTICLES on
+    (each chunk writes only its own particles, in either order: perm is one-to-one)."""
     # the fields the solve reads and writes, by name (Particles may carry more)
     args = (P.x, P.y, P.z, P.m, P.inv_h, P.rho, P.p, P.c, P.pressure_factor, P.kernel, P.K, P.gamma,
-            nl.start, nl.end, nl.index, h, limit, float(eta) ** 3, tolerance, omega, status)
+            nl.start, nl.end, nl.index, nl.perm, h_state, nl.h_ref, float(nl.headroom()), omega_state, h, limit,
+            float(eta) ** 3, tolerance, omega, status)
     if h.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
         if not _rows_loaded[0]:  # the row loop first, as the pair loops (neighbours/loops.py)
             _solve_rows(0, 0, *args)
@@ -140,6 +157,16 @@ def solve_smoothing_lengths(P, nl, h, limit, eta, omega, status, tolerance=TOLER
     else:
         _solve_rows(0, h.shape[0], *args)
     return status
+
+
+@njit(cache=True)
+def extrapolate(h, h_before):
+    """h becomes 2 h - h_before within [0.9 h, 1.1 h], and h_before the h it was (one
+    pass: the numpy form costs more than the solve's Python around it at N = 1000)."""
+    for i in range(h.shape[0]):
+        now = h[i]
+        h[i] = min(max(2.0 * now - h_before[i], 0.9 * now), 1.1 * now)
+        h_before[i] = now
 
 
 @njit(cache=True)
