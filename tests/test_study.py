@@ -1,5 +1,6 @@
 """The accuracy-cost study: its quick sweep recovers the integrators' orders of
-accuracy and the stability limit, and a bad study file is a one-line error."""
+accuracy and the stability limit, follows the breathing mode, and a bad study file is
+a one-line error."""
 
 import json
 import subprocess
@@ -62,6 +63,34 @@ def test_relaxed_star_beats_the_ringing_table_1_run(quick_study):
     assert table1["dominated_by"] >= 1
 
 
+def _breathing(rows, **values):
+    sel = [r for r in rows if r["kind"] == "breathing" and all(r[k] == v for k, v in values.items())]
+    assert len(sel) == 1, sel
+    return sel[0]
+
+
+@pytest.mark.slow
+def test_quick_study_follows_the_breathing_mode(quick_study):
+    """The quick breathing runs (N = 500, four periods of the 15 % breathing mode): each
+    follows the exact R(t)/R0 to within a few per cent of R0 (the star contracts to
+    about 0.85 R0 and back), conserves energy, and the lattice start with adaptive h
+    follows it more than 3x better than the same run from a random sample, whose noise
+    heats the star (at N = 4000: 0.63 % against 9.3 %). The front is drawn."""
+    rows = quick_study.rows
+    fixed = _breathing(rows, N=500, smoothing="fixed", distribution="profile")
+    sample = _breathing(rows, N=500, smoothing="adaptive", distribution="profile")
+    lattice = _breathing(rows, N=500, smoothing="adaptive", distribution="lattice")
+    for r in (fixed, sample, lattice):
+        assert r["status"] == "ok" and 0.0 < r["breathing_error"] < 0.12
+        assert r["energy_error"] < 1e-3 and r["time_s"] > 0
+    assert 0.8 < lattice["breathing_min"] < 0.9  # the ODE's first contraction: 0.85
+    assert lattice["breathing_error"] < 0.3 * sample["breathing_error"]
+    front = quick_study.findings["breathing_pareto"]
+    assert front and front[-1]["breathing_error"] == min(r["breathing_error"] for r in (fixed, sample, lattice))
+    assert (quick_study.out / "breathing.png").stat().st_size > 10000
+    assert "Breathing mode" in (quick_study.out / "findings.md").read_text()
+
+
 def test_bad_study_file_is_a_one_line_error(tmp_path):
     study = tmp_path / "study.toml"
     study.write_text('[[density]]\nname = "typo"\nN = [1000]\nkernal = "wendland_c2"\n')
@@ -70,6 +99,23 @@ def test_bad_study_file_is_a_one_line_error(tmp_path):
                           check=False)
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "kernal" in done.stderr and str(study) in done.stderr
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("line, words", [
+    ('nu = 0.1', "breathing runs are undamped"),
+    ('gravity = "self"', "breathing runs are under linear gravity"),
+    ('distribution = "cube"', "distribution"),
+    ('distribution = 3', "distribution"),
+    ('stretch = 1.2', "unknown key 'stretch'"),
+])
+def test_bad_breathing_series_is_a_one_line_error(tmp_path, line, words):
+    study = tmp_path / "study.toml"
+    study.write_text(f'[[breathing]]\nname = "bad"\nN = [500]\n{line}\n')
+    done = subprocess.run([sys.executable, "-m", "toystar", "study", str(study), "-o", str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert words in done.stderr and "[[breathing]] 'bad'" in done.stderr and str(study) in done.stderr
     assert not (tmp_path / "out").exists()
 
 

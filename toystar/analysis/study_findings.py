@@ -1,6 +1,7 @@
 """The findings of a study, computed from its results table: the fitted convergence
 orders, the stability limits, the cheapest runs that reach given errors, the Pareto
-front of density error against run time, and where Table 1's run sits on it.
+fronts of density error and of breathing error against run time, and where Table 1's
+run sits on the first.
 A run's time (time_s) is its time loop's CPU or wall-clock time, as the study's
 [study] clock says.
 
@@ -32,8 +33,11 @@ def _in_series(rows, name):
     return [r for r in rows if name in r["series"].split(" | ")]
 
 
+METRICS = {"density": "density_rms", "energy": "energy_error", "breathing": "breathing_error"}
+
+
 def _metric(kind):
-    return "density_rms" if kind == "density" else "energy_error"
+    return METRICS[kind]
 
 
 def series_fits(rows, study, quick=False):
@@ -78,8 +82,8 @@ def stability(rows):
         entry["stable" if r["status"] == "ok" else "failed"].append(r["dt"])
     out = []
     for (kind, integ, kernel, N, h, nu, _t_end), e in sorted(table.items(), key=lambda kv: str(kv[0])):
-        if len(e["stable"]) + len(e["failed"]) < 3:
-            continue  # not a time-step series
+        if len(set(e["stable"] + e["failed"])) < 3:
+            continue  # not a time-step series (several runs of one dt differ in something else)
         out.append({"kind": kind, "integrator": integ, "kernel": kernel, "N": N, "h": h, "nu": nu,
                     "largest_ok_dt": max(e["stable"], default=None),
                     "smallest_failed_dt": min(e["failed"], default=None)})
@@ -137,6 +141,7 @@ def integrator_costs(energy_ok, targets):
 def compute_findings(rows, study, quick=False):
     density_ok = _ok(rows, "density")
     energy_ok = _ok(rows, "energy")
+    breathing_ok = _ok(rows, "breathing")
     refs = [r for r in rows if r["kind"] == "density" and r["reference"]]
     front = pareto_front([(r["time_s"], r["density_rms"]) for r in density_ok])
     return {
@@ -156,6 +161,11 @@ def compute_findings(rows, study, quick=False):
         "pareto": [density_ok[k] for k in front],
         "table1": table1_position(density_ok, refs[0] if refs else None),
         "integrators": integrator_costs(energy_ok, study.findings["energy_targets"]),
+        "breathing_runs": len(breathing_ok),
+        "breathing_cheapest": [{"target": t, "run": cheapest(breathing_ok, "breathing_error", t)}
+                               for t in study.findings["breathing_targets"]],
+        "breathing_pareto": [breathing_ok[k] for k in
+                             pareto_front([(r["time_s"], r["breathing_error"]) for r in breathing_ok])],
         "relax": {k: study.relax[k] for k in ("nu", "t_end", "dt", "courant", "settled_kinetic")},
         "energy_time": study.undamped["t_end"],
         "unstable_error": study.undamped["unstable_error"],
@@ -177,6 +187,8 @@ def describe_config(row):
         text += f", viscosity alpha {row['viscosity']:g}"
     if row.get("smoothing") == "adaptive":
         text = text.replace(f"h {row['h']:.3g} (eta {row['eta']:.3g})", f"adaptive h (eta {row['adaptive_eta']:g})")
+    if row.get("distribution", "ball") != "ball":
+        text += ", random profile sample" if row["distribution"] == "profile" else ", lattice start"
     if row["kind"] == "density":
         text += f", nu {row['nu']:g} to t {row['t_end']:g}"
     return text
@@ -216,7 +228,7 @@ def findings_markdown(findings, study, quick=False):
               f"stopped the run or |dE/E| ≥ {findings['unstable_error']:g}."), ""]
     lines += ["## Convergence orders (fitted slopes)", ""]
     for f in findings["fits"]:
-        what = "energy error" if f["kind"] == "energy" else "rms density error"
+        what = {"energy": "energy error", "breathing": "breathing error"}.get(f["kind"], "rms density error")
         group = _group_text(f["group"])
         order = "no fit (fewer than two ok points)" if f["order"] is None else f"order {f['order']:.2f}"
         lines.append(f"- {what} in {f['axis']}, series '{f['series']}'{' (' + group + ')' if group else ''}: "
@@ -226,7 +238,7 @@ def findings_markdown(findings, study, quick=False):
     if findings["stability"]:
         lines += ["", "## Largest stable fixed time step", ""]
         for s in findings["stability"]:
-            what = "undamped" if s["kind"] == "energy" else f"relaxation, nu {s['nu']:g}"
+            what = {"energy": "undamped", "breathing": "breathing mode"}.get(s["kind"], f"relaxation, nu {s['nu']:g}")
             ok = ("no dt ran ok" if s["largest_ok_dt"] is None
                   else f"ok up to dt = {s['largest_ok_dt']:g}")
             bad = ("none of the steps tried fails" if s["smallest_failed_dt"] is None
@@ -264,6 +276,7 @@ def findings_markdown(findings, study, quick=False):
                  + (f"C {r['courant']:g}" if r["dt"] == "auto" else f"dt {r['dt']:g}") + ")"
                  for name, r in sorted(entry["cheapest"].items(), key=lambda kv: kv[1]["time_s"])]
         lines.append(f"- |dE/E| ≤ {entry['target']:g}: {'; '.join(parts)} → {entry['winner']}")
+    lines += breathing_markdown(findings)
     wins = [f"{e['target']:g}" for e in findings["integrators"] if e["winner"] == "yoshida4"]
     if any("yoshida4" in e["cheapest"] for e in findings["integrators"]):
         verdict = (f"earns its place: it is the cheapest integrator for |dE/E| ≤ {', '.join(wins)}"
@@ -271,3 +284,25 @@ def findings_markdown(findings, study, quick=False):
                    "for every energy target")
         lines += ["", f"yoshida4 {verdict}."]
     return "\n".join(lines) + "\n"
+
+
+def breathing_markdown(findings):
+    """The breathing runs' section: the cheapest run to each error and the Pareto front
+    of max |R/R0 - ODE| against time (no lines when the study has no breathing runs)."""
+    if not findings.get("breathing_runs"):
+        return []
+    lines = ["", "## Breathing mode: dynamic error against time", "",
+             (f"{findings['breathing_runs']} breathing runs (the built-in breathing scene: the analytic "
+              "profile stretched by 1.15, at rest, nu = 0, four periods), scored by max |R(t)/R0 − ODE| "
+              "over the run."), "",
+             "| max \\|R/R0 − ODE\\| ≤ | cheapest run | time s | error % |", "| --- | --- | --- | --- |"]
+    for entry in findings["breathing_cheapest"]:
+        r = entry["run"]
+        lines.append(f"| {100 * entry['target']:g} % | none of the runs | | |" if r is None else
+                     f"| {100 * entry['target']:g} % | {describe_config(r)} | {r['time_s']:.3g} | "
+                     f"{100 * r['breathing_error']:.2f} |")
+    lines += ["", "Pareto front:", "", "| time s | max \\|R/R0 − ODE\\| % | \\|dE/E\\| | run |",
+              "| --- | --- | --- | --- |"]
+    lines += [f"| {r['time_s']:.3g} | {100 * r['breathing_error']:.2f} | {r['energy_error']:.2e} | "
+              f"{describe_config(r)} |" for r in findings["breathing_pareto"]]
+    return lines

@@ -1,6 +1,9 @@
 """Figures of a study: the Pareto plot (density error against run time, Table 1
-marked), the integrators' energy error against time step and run time, and the
-density error's convergence in h and N."""
+marked), the integrators' energy error against time step and run time, the
+density error's convergence in h and N, and the breathing mode's error against run
+time and N."""
+
+import itertools
 
 import matplotlib
 
@@ -218,4 +221,76 @@ def convergence_plot(path, rows, findings):
         ax.legend(fontsize=7, frameon=False)
     left.set_title("Density error against h", fontsize=11)
     right.set_title("… and against N", fontsize=11)
+    _save(fig, path)
+
+
+def breathing_plot(path, rows, findings):
+    """Left: max |R/R0 - ODE| of every breathing run against its time (colour: its
+    series, marker: its kernel), with the Pareto front and the targets. Right: the same
+    error against N, one line per series (and kernel, smoothing, start)."""
+    runs = [r for r in rows if r["kind"] == "breathing" and r.get("time_s") is not None]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 4.6), dpi=100)
+    if not runs:
+        for ax in (left, right):
+            ax.text(0.5, 0.5, "no breathing runs", ha="center", transform=ax.transAxes)
+        _save(fig, path)
+        return
+    ok = [r for r in runs if r["status"] == "ok"]
+    names = list(dict.fromkeys(_first_series(r) for r in runs))
+    colours = {n: plt.cm.tab10(k % 10) for k, n in enumerate(names)}
+    for name in names:
+        for (kernel, marker), lattice in itertools.product(KERNEL_MARKERS.items(), (False, True)):
+            sel = [r for r in ok if _first_series(r) == name and r["kernel"] == kernel
+                   and (r["distribution"] == "lattice") == lattice]
+            if sel:
+                left.plot([r["time_s"] for r in sel], [100 * r["breathing_error"] for r in sel], marker, ls="none",
+                          ms=5.5, color=colours[name], mfc="white" if lattice else colours[name], mew=1.2)
+                for r in sel:
+                    left.annotate(f"{r['N']}", (r["time_s"], 100 * r["breathing_error"]), xytext=(3, 3),
+                                  textcoords="offset points", fontsize=6.5, color="0.35")
+        left.scatter([], [], s=30, color=colours[name], label=name)
+    bad = [r for r in runs if r["status"] != "ok"]
+    if bad:
+        left.scatter([r["time_s"] for r in bad], [1.0] * len(bad), marker="x", color="0.5",
+                     label="unstable (no finite error)")
+    x_max = max(r["time_s"] for r in runs) * 1.5
+    front = findings["breathing_pareto"]
+    if front:
+        xs = [r["time_s"] for r in front]
+        ys = [100 * r["breathing_error"] for r in front]
+        left.step(xs + [x_max], ys + [ys[-1]], where="post", color="k", lw=1.2, label="Pareto front")
+    for target in findings["breathing_cheapest"]:
+        left.axhline(100 * target["target"], color="0.7", lw=0.8, ls=":", zorder=0)
+        left.text(x_max, 100 * target["target"], f"{100 * target['target']:g} % ", fontsize=7,
+                  ha="right", va="bottom", color="0.45")
+    for kernel, marker in KERNEL_MARKERS.items():
+        if any(r["kernel"] == kernel for r in runs):
+            left.scatter([], [], marker=marker, color="0.3", s=30, label=kernel.replace("_", " "))
+    if any(r["distribution"] == "lattice" for r in runs):
+        left.plot([], [], "o", ls="none", color="0.3", mfc="white", mew=1.2, label="open: lattice start")
+    lines = {}
+    for r in ok:
+        key = (_first_series(r), r["kernel"], r["smoothing"], r["distribution"], r["dt"], r["integrator"])
+        lines.setdefault(key, []).append(r)
+    for (name, kernel, smoothing, distribution, _, _), sel in lines.items():
+        sel.sort(key=lambda r: r["N"])
+        label = f"{name}: {'adaptive' if smoothing == 'adaptive' else 'fixed'} h, {distribution}"
+        if kernel != "cubic_spline":
+            label += f", {kernel.replace('_', ' ')}"
+        right.plot([r["N"] for r in sel], [100 * r["breathing_error"] for r in sel], KERNEL_MARKERS[kernel],
+                   ls="-" if smoothing == "adaptive" else "--", color=colours[name], ms=5, lw=1.2, mew=1.2,
+                   mfc="white" if distribution == "lattice" else colours[name], label=label)
+    _log_axes(left)
+    left.set_xlim(right=x_max)
+    left.set_xlabel(findings["time_label"])
+    left.set_ylabel("max |R(t)/R0 − ODE| over four periods [% of R0]")
+    left.set_title("Breathing mode (stretch 1.15, ν = 0): error against run time\n(numbers: N)", fontsize=10)
+    left.grid(True, which="major", color="0.92", lw=0.6)
+    left.legend(fontsize=7, frameon=False)
+    _log_axes(right)
+    right.set_xlabel("number of particles N")
+    right.set_ylabel("max |R(t)/R0 − ODE| [% of R0]")
+    right.set_title("… and against N\n(dashed: fixed h, solid: adaptive h, open: lattice start)", fontsize=10)
+    right.grid(True, which="major", color="0.92", lw=0.6)
+    right.legend(fontsize=7, frameon=False)
     _save(fig, path)

@@ -3,13 +3,18 @@ each run timed and scored, so that a user sees what each step toward the analyti
 star costs (``toystar study``).
 
 A study file (``toystar/studies/default.toml`` is the built-in one) lists series of
-runs. Two kinds of run answer two questions:
+runs. Three kinds of run answer three questions:
 
 - ``[[density]]``: how close does the relaxed star get to the analytic profile?
   Table 1's star, relaxed with the stronger damping of ``[relax]``; scored by the
   rms and max of (rho_i - rho(r_i)) / rho(0) over r < 0.8 R.
 - ``[[energy]]``: how well does the integrator follow the dynamics? Table 1's
   star without damping (nu = 0), scored by |E(t_end) - E(0)| / |E(0)|.
+- ``[[breathing]]``: how well does the star follow an exact nonlinear solution? The
+  built-in ``breathing`` scene (the analytic n = 1 profile stretched by 1.15, at rest,
+  nu = 0, four periods), scored by max |R(t)/R0 - ODE| over the run
+  (:func:`toystar.analysis.breathing.compare_breathing` on the rms radius of
+  diagnostics.csv).
 
 Every run is an ordinary toystar run (:func:`toystar.simulation.driver.run_scene`), made in a
 process pool; a run the watchdog stops, or whose energy error reaches
@@ -38,7 +43,7 @@ from toystar.integrators import INTEGRATORS
 from toystar.io.particles import atomic_write
 from toystar.physics import KERNELS
 from toystar.schema import Param, non_negative, one_of, positive, read_table
-from toystar.simulation.scene import dump_toml, parse_scene, read_toml, table_1
+from toystar.simulation.scene import dump_toml, load_scene, parse_scene, read_toml, table_1
 
 log = logging.getLogger("toystar")
 
@@ -49,7 +54,12 @@ TABLE_1 = {"N": _T1["initial"]["N"], "h": _T1["effects"]["pressure"]["h"],
            "kernel": _T1["effects"]["pressure"]["kernel"], "integrator": _T1["time"]["integrator"],
            "dt": _T1["time"]["dt"], "courant": _T1["time"]["courant"], "nu": _T1["effects"]["damping"]["nu"],
            "t_end": _T1["time"]["t_end"], "gravity": "linear", "smoothing": "fixed",
-           "viscosity": 0.0, "adaptive_eta": 2.2}
+           "viscosity": 0.0, "adaptive_eta": 2.2, "distribution": "ball"}
+# The built-in breathing scene: the [[breathing]] runs' start, duration and step.
+_BREATHING = load_scene("breathing").raw
+BREATHING = {"t_end": _BREATHING["time"]["t_end"], "dt": _BREATHING["time"]["dt"],
+             "distribution": _BREATHING["initial"]["distribution"], "stretch": _BREATHING["initial"]["stretch"]}
+assert _BREATHING["star"] == TABLE_1_STAR, "the breathing scene's star is Table 1's"
 
 STUDY = {
     "seed": Param("int", 42, "random seed of the initial ball", non_negative),
@@ -79,6 +89,7 @@ UNDAMPED = {
 FINDINGS = {  # lists of positive numbers: key -> default
     "density_targets": [0.05, 0.02, 0.01],   # rms density errors to reach
     "energy_targets": [1e-3, 1e-5, 1e-7],    # energy errors to reach
+    "breathing_targets": [0.05, 0.02, 0.01],  # breathing errors (max |R/R0 - ODE|) to reach
 }
 # The axes a series may vary; a value not given is Table 1's (or [relax]'s).
 AXES = {
@@ -99,16 +110,20 @@ AXES = {
                           positive),
     "viscosity": Param("float", None, "alpha of the artificial viscosity (Monaghan 1997, beta = 2 alpha); 0: none, "
                        "the sheet's", non_negative),
+    "distribution": Param("str", None, 'the initial particles: "ball" (uniform in the ball, the sheet\'s), "profile" '
+                          '(a random sample of the analytic profile, the breathing scene\'s) or "lattice" (a '
+                          'stretch-mapped fcc lattice on it)', one_of("ball", "profile", "lattice")),
 }
 SERIES_KEYS = {"name", "fit", "fit_range", "quick", "reference"}
-KINDS = ("density", "energy")
+KINDS = ("density", "energy", "breathing")
 TOP = {"title", "study", "output", "relax", "undamped", "findings", *KINDS}
 
 ROW_FIELDS = ["kind", "name", "series", "status", "N", "h", "eta", "kernel", "integrator", "dt",
               "courant", "nu", "t_end", "gravity", "smoothing", "adaptive_eta", "viscosity", "steps", "mean_dt",
               "force_passes", "time_s", "wall_s", "cpu_s", "pairs",
               "neighbours", "threads", "density_rms", "density_max", "density_bias", "kinetic_fraction",
-              "energy_error", "energy_error_max", "reference", "note"]
+              "energy_error", "energy_error_max", "distribution", "breathing_error", "breathing_min",
+              "reference", "note"]
 
 
 @dataclass
@@ -151,7 +166,8 @@ class RunSpec:
         return (f"{self.kind}-N{v['N']}-h{v['h']:.4g}-{v['kernel']}-{v['integrator']}-{dt}"
                 f"-nu{v['nu']:g}-t{v['t_end']:g}" + ("-selfgravity" if v["gravity"] == "self" else "")
                 + (f"-adaptive{v['adaptive_eta']:g}" if v["smoothing"] == "adaptive" else "")
-                + (f"-visc{v['viscosity']:g}" if v["viscosity"] > 0 else ""))
+                + (f"-visc{v['viscosity']:g}" if v["viscosity"] > 0 else "")
+                + (f"-{v['distribution']}" if v["distribution"] != "ball" else ""))
 
     def scene(self, seed):
         """The scene dict of this run: Table 1 with this run's values."""
@@ -167,8 +183,12 @@ class RunSpec:
             effects["damping"] = {"nu": v["nu"]}
         if v["viscosity"] > 0:
             effects["viscosity"] = {"alpha": v["viscosity"], "beta": 2.0 * v["viscosity"]}
-        return {"title": self.name, "star": dict(TABLE_1_STAR),
-                "initial": {"N": v["N"], "seed": seed},
+        initial = {"N": v["N"], "seed": seed}
+        if v["distribution"] != "ball":
+            initial["distribution"] = v["distribution"]
+        if self.kind == "breathing":
+            initial["stretch"] = BREATHING["stretch"]
+        return {"title": self.name, "star": dict(TABLE_1_STAR), "initial": initial,
                 "time": {"t_end": v["t_end"], "dt": v["dt"], "courant": v["courant"],
                          "integrator": v["integrator"]},
                 "output": {"dir": "output", "snapshot_interval": 0.0, "plot": False},
@@ -227,8 +247,11 @@ def _read_series(kind, k, raw, source):
     if unknown:
         raise ConfigError(f"{source}: {where} unknown key '{unknown[0]}' "
                           f"(valid: {', '.join(list(AXES) + sorted(SERIES_KEYS))})")
-    if kind == "energy" and "nu" in raw:
-        raise ConfigError(f"{source}: {where} nu: energy runs are undamped (nu = 0)")
+    if kind in ("energy", "breathing") and "nu" in raw:
+        raise ConfigError(f"{source}: {where} nu: {kind} runs are undamped (nu = 0)")
+    if kind == "breathing" and "gravity" in raw:
+        raise ConfigError(f"{source}: {where} gravity: breathing runs are under linear gravity "
+                          "(the breathing ODE's)")
     axes = _read_axes({key: v for key, v in raw.items() if key in AXES}, where, source)
     if "eta" in axes and axes.get("h", ["scaled"]) != ["scaled"]:
         raise ConfigError(f"{source}: {where} eta needs h = \"scaled\"")
@@ -284,7 +307,7 @@ def load_study(path=None):
             raise ConfigError(f"{source}: [[{kind}]] must be an array of tables")
         series += [_read_series(kind, k, r, source) for k, r in enumerate(raws)]
     if not series:
-        raise ConfigError(f"{source}: no [[density]] or [[energy]] series")
+        raise ConfigError(f"{source}: no [[density]], [[energy]] or [[breathing]] series")
     names = [(s.kind, s.name) for s in series]
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup:
@@ -304,6 +327,8 @@ def _defaults(study, kind):
     if kind == "density":
         base.update(nu=study.relax["nu"], t_end=study.relax["t_end"], dt=study.relax["dt"],
                     courant=study.relax["courant"])
+    elif kind == "breathing":
+        base.update(nu=0.0, t_end=BREATHING["t_end"], dt=BREATHING["dt"], distribution=BREATHING["distribution"])
     else:
         base.update(nu=0.0, t_end=study.undamped["t_end"])
     return base
@@ -396,6 +421,14 @@ def _energy_errors(outdir, final_total):
     return abs(final_total - e0) / abs(e0), max(abs(e - e0) for e in totals) / abs(e0)
 
 
+def _breathing_error(outdir, lam):
+    """max |R(t)/R0 - ODE| of a breathing run (analysis.breathing, on diagnostics.csv's
+    r_rms), and its smallest R/R0 (the depth of its first contraction)."""
+    from toystar.analysis.breathing import compare_breathing, rms_radius_history
+    c = compare_breathing(*rms_radius_history(outdir), TABLE_1_STAR["R"], lam, TABLE_1_STAR["n"])
+    return c.max_error, float(c.measured.min())
+
+
 def execute(spec, outroot, seed, clock, repeats, repeat_below, settled_kinetic, unstable_error):
     """Run spec into outroot/runs/NAME (a temporary folder where outroot is None: a run on
     a cluster's worker) and score it. Its time (time_s) is the time loop's CPU or
@@ -435,7 +468,14 @@ def execute(spec, outroot, seed, clock, repeats, repeat_below, settled_kinetic, 
                density_rms=s["density_rms_error"], density_max=s["density_max_error"],
                density_bias=_density_bias(best.state, best.summary),
                kinetic_fraction=e["kinetic"] / abs(e["total"]))
-    if spec.kind == "energy":
+    if spec.kind == "breathing":
+        row["energy_error"], row["energy_error_max"] = _energy_errors(outdir, e["total"])
+        row["breathing_error"], row["breathing_min"] = _breathing_error(outdir, s["lambda"])
+        unstable = not math.isfinite(row["breathing_error"])
+        row["status"] = "unstable" if unstable else "ok"
+        if unstable:
+            row["note"] = "no finite breathing error"
+    elif spec.kind == "energy":
         row["energy_error"], row["energy_error_max"] = _energy_errors(outdir, e["total"])
         unstable = not math.isfinite(row["energy_error"]) or row["energy_error"] >= unstable_error
         row["status"] = "unstable" if unstable else "ok"
@@ -508,7 +548,7 @@ def run_study(study, outdir=None, quick=False, jobs=None, scheduler=None, fresh=
     study cut short by Ctrl-C or a lost scheduler goes on where it stopped; `fresh`
     runs everything again."""
     from toystar.analysis.study_findings import compute_findings, findings_markdown
-    from toystar.figures.study_plots import convergence_plot, energy_plot, pareto_plot
+    from toystar.figures.study_plots import breathing_plot, convergence_plot, energy_plot, pareto_plot
     from toystar.simulation.folder import prepare_outdir
 
     specs = sorted(expand(study, quick), key=RunSpec.cost_estimate, reverse=True)
@@ -552,6 +592,7 @@ def run_study(study, outdir=None, quick=False, jobs=None, scheduler=None, fresh=
     pareto_plot(outdir / "pareto.png", rows, findings)
     energy_plot(outdir / "energy.png", rows, findings)
     convergence_plot(outdir / "convergence.png", rows, findings)
+    breathing_plot(outdir / "breathing.png", rows, findings)
     return StudyResult(rows, findings, outdir, text)
 
 
@@ -668,6 +709,8 @@ def _describe(row):
     text = f"{row['time_s']:.3g} s (wall {row['wall_s']:.3g} s), {row['status']}"
     if row["kind"] == "density":
         return text + f", rms {100 * row['density_rms']:.2f} %"
+    if row["kind"] == "breathing":
+        return text + f", max |R/R0 - ODE| {100 * row['breathing_error']:.2f} %"
     return text + f", |dE/E| {row['energy_error']:.2e}"
 
 
@@ -689,7 +732,7 @@ def _fmt(value, spec):
 
 
 def results_markdown(rows):
-    """Every run as a Markdown table, density runs first."""
+    """Every run as a Markdown table, density runs first, then energy and breathing runs."""
     lines = []
     for kind, title, cols in (
             ("density", "Density error of the relaxed star (r < 0.8 R)",
@@ -697,11 +740,14 @@ def results_markdown(rows):
               "pairs | rms % | max % | bias % | status | series |")),
             ("energy", "Energy error of the undamped scene",
              ("| N | h | kernel | integrator | dt | t_end | steps | time s | wall s | pairs | |dE/E| | "
-              "max |dE/E| | status | series |"))):
+              "max |dE/E| | status | series |")),
+            ("breathing", "Breathing mode: largest distance of R(t)/R0 from the ODE's",
+             ("| N | h | kernel | smoothing | distribution | integrator | dt | t_end | steps | time s | wall s | "
+              "pairs | max \\|R/R0 − ODE\\| % | smallest R/R0 | \\|dE/E\\| | status | series |"))):
         sel = [r for r in rows if r["kind"] == kind]
         if not sel:
             continue
-        lines += [f"## {title}", "", cols, "|" + " --- |" * (cols.count("|") - 1)]
+        lines += [f"## {title}", "", cols, "|" + " --- |" * (cols.count("|") - cols.count("\\|") - 1)]
         for r in sel:
             dt = f"auto C={r['courant']:g}" if r["dt"] == "auto" else f"{r['dt']:g}"
             common = [f"{r['N']}", f"{r['h']:.4g}"]
@@ -715,6 +761,14 @@ def results_markdown(rows):
                     _fmt(r.get("density_rms") and 100 * r["density_rms"], ".3g"),
                     _fmt(r.get("density_max") and 100 * r["density_max"], ".3g"),
                     _fmt(r.get("density_bias") and 100 * r["density_bias"], "+.3g")]
+            elif kind == "breathing":
+                smoothing = r.get("smoothing") or "fixed"
+                if smoothing == "adaptive":
+                    smoothing = f"adaptive (eta {r['adaptive_eta']:g})"
+                cells = common + [r["kernel"], smoothing, r.get("distribution") or "ball", r["integrator"], dt,
+                                  f"{r['t_end']:g}"] + cost + [
+                    _fmt(r.get("breathing_error") and 100 * r["breathing_error"], ".3g"),
+                    _fmt(r.get("breathing_min"), ".4f"), _fmt(r.get("energy_error"), ".2e")]
             else:
                 cells = common + [r["kernel"], r["integrator"], dt, f"{r['t_end']:g}"] + cost + [
                     _fmt(r.get("energy_error"), ".2e"), _fmt(r.get("energy_error_max"), ".2e")]
