@@ -276,13 +276,13 @@ def findings_markdown(findings, study, quick=False):
                  + (f"C {r['courant']:g}" if r["dt"] == "auto" else f"dt {r['dt']:g}") + ")"
                  for name, r in sorted(entry["cheapest"].items(), key=lambda kv: kv[1]["time_s"])]
         lines.append(f"- |dE/E| ≤ {entry['target']:g}: {'; '.join(parts)} → {entry['winner']}")
-    lines += breathing_markdown(findings)
     wins = [f"{e['target']:g}" for e in findings["integrators"] if e["winner"] == "yoshida4"]
     if any("yoshida4" in e["cheapest"] for e in findings["integrators"]):
         verdict = (f"earns its place: it is the cheapest integrator for |dE/E| ≤ {', '.join(wins)}"
                    if wins else "does not earn its place here: another integrator is cheaper "
                    "for every energy target")
         lines += ["", f"yoshida4 {verdict}."]
+    lines += breathing_markdown(findings)
     return "\n".join(lines) + "\n"
 
 
