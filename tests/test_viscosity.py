@@ -197,15 +197,14 @@ def test_a_scene_without_viscosity_pays_nothing(in_tmp):
             "from toystar.neighbours import loops\n"
             "s = scene(time={'t_end': 0.05}, output={'dir': 'out'})\n"
             "result = run_scene(s)\n"
-            "print(json.dumps({'fused': len(loops.pressure_viscosity_force_pass.rows.signatures)\n"
-            "                  + len(loops.pressure_viscosity_force_pass.parallel.signatures),\n"
-            "                  'plain': len(loops.pressure_force_equal_h_pass.rows.signatures),\n"
+            "print(json.dumps({'fused': loops.pressure_viscosity_force_pass.compiled(),\n"
+            "                  'plain': loops.pressure_force_equal_h_pass.compiled(),\n"
             "                  'velocities': 'toystar.neighbours.velocities' in sys.modules}))\n")
     root = Path(__file__).resolve().parents[1]
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                           env={**os.environ, "PYTHONPATH": f"{root / 'tests'}{os.pathsep}{root}"})
     seen = json.loads(done.stdout.strip().splitlines()[-1])
-    assert seen == {"fused": 0, "plain": 1, "velocities": False}
+    assert seen == {"fused": 0, "plain": 2, "velocities": False}  # plain: its row and parallel loops
 
 
 @pytest.fixture

@@ -34,6 +34,7 @@ from math import sqrt
 
 from numba import njit, prange
 
+from toystar.neighbours.loops import _specialise
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
 from toystar.physics import SIMD_FASTMATH
 from toystar.physics.eos import polytrope
@@ -45,19 +46,24 @@ CONVERGED, GROW, FAILED = 0, 1, 2
 _CHUNK = 512
 
 
-@njit(fastmath=SIMD_FASTMATH, cache=True)
-def _row_density(k, inv_h, X, Y, Z, m, start, end, index, kernel):
-    """(rho_k, sum_j m_j dW/dH) at the trial support 1/inv_h, over row k and k itself."""
-    rho, drho = density_and_dh_term(0.0, inv_h, m[k], kernel)
+def _row_density(k, inv_h, X, Y, Z, m, start, end, index):
+    """(rho_k, sum_j m_j dW/dH) at the trial support 1/inv_h, over row k and k itself.
+    A template: KERNEL is bound per kernel (below), a constant, so that the kernel's
+    branches are compiled away (as in the pair loops, neighbours/loops.py)."""
+    rho, drho = density_and_dh_term(0.0, inv_h, m[k], KERNEL)  # noqa: F821
     for t in range(start[k], end[k]):
         j = index[t]
         dx = X[k] - X[j]
         dy = Y[k] - Y[j]
         dz = Z[k] - Z[j]
-        a, b = density_and_dh_term(sqrt(dx * dx + dy * dy + dz * dz), inv_h, m[j], kernel)
+        a, b = density_and_dh_term(sqrt(dx * dx + dy * dy + dz * dz), inv_h, m[j], KERNEL)  # noqa: F821
         rho += a
         drho += b
     return rho, drho
+
+
+_ROW_DENSITY_0, _ROW_DENSITY_1, _ROW_DENSITY_2 = (
+    _specialise(_row_density, f"row_density_k{kernel}", fastmath=SIMD_FASTMATH, KERNEL=kernel) for kernel in range(3))
 
 
 @njit(cache=True, inline="always")
@@ -69,7 +75,12 @@ def _solve_one(k, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamm
     hi_known = False
     status[k] = FAILED
     for _ in range(MAX_ITERATIONS):
-        rho_k, drho = _row_density(k, 1.0 / hk, X, Y, Z, m, start, end, index, kernel)
+        if kernel == 0:  # (KERNELS: cubic spline, Wendland C2, Wendland C4)
+            rho_k, drho = _ROW_DENSITY_0(k, 1.0 / hk, X, Y, Z, m, start, end, index)
+        elif kernel == 1:
+            rho_k, drho = _ROW_DENSITY_1(k, 1.0 / hk, X, Y, Z, m, start, end, index)
+        else:
+            rho_k, drho = _ROW_DENSITY_2(k, 1.0 / hk, X, Y, Z, m, start, end, index)
         target = m[k] * eta3 / (hk * hk * hk)
         f = rho_k - target
         if f < 0.0:

@@ -377,11 +377,11 @@ def speed_check(repeats=300):
     nl.update(x, np.full(1000, 0.2), m)
     P = empty_particles(1000, 0, 0.1, 2.0)._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
     args = (0, 1000, *P, nl.start, nl.end, nl.index, None)
-    density_pass.rows(*args)
+    density_pass.rows_for(0)(*args)
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
-        density_pass.rows(*args)
+        density_pass.rows_for(0)(*args)
         best = min(best, time.perf_counter() - t0)
     return best * 1e6
 
