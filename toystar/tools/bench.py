@@ -148,7 +148,10 @@ def production(workdir, repeats, baseline_steps, t_end=20.0):
 def adaptive_cost(workdir, repeats, t_end=20.0):
     """What adaptive smoothing lengths cost (issue 13): the production run with h = 0.2
     and with h = "adaptive" (eta = 2.2), alternating in this process, warm; the time
-    loops' medians and bests, their ratio, and the interior density errors."""
+    loops' medians and bests, the interior density errors, and the ratio: the median
+    of each round's adaptive/fixed pair (the two runs of a round are seconds apart,
+    so the VM's drift, which moved the fixed run's time by up to 1.8x within a minute
+    here, cancels in it)."""
     from toystar.simulation.driver import run_scene
     runs = {"fixed": [], "adaptive": []}
     for k in range(repeats + 1):  # the first round compiles or loads the loops
@@ -160,7 +163,10 @@ def adaptive_cost(workdir, repeats, t_end=20.0):
                 runs[label].append(summary)
     out = {label: {**_stats([s["compute_seconds"] for s in rs]), "density_rms_error": rs[0]["density_rms_error"],
                    "time_split": _median_split([s["time_split"] for s in rs])} for label, rs in runs.items()}
-    out["ratio"] = out["adaptive"]["median"] / out["fixed"]["median"]
+    import numpy as np
+    pairs = [a / f for a, f in zip(out["adaptive"]["all"], out["fixed"]["all"])]
+    out["ratio"] = float(np.median(pairs))
+    out["ratio_of_medians"] = out["adaptive"]["median"] / out["fixed"]["median"]
     return out
 
 
@@ -491,7 +497,8 @@ def report(results):
             f"{100 * f['density_rms_error']:.2f} %")
         add(f"  h = \"adaptive\"         {_fmt_s(a['median'])} ({_fmt_s(a['best'])}), interior density error "
             f"{100 * a['density_rms_error']:.2f} %")
-        add(f"  ratio                  {ad['ratio']:.2f}x   (target <= {TARGETS['adaptive_ratio']:g}x)")
+        add(f"  ratio                  {ad['ratio']:.2f}x, median of the rounds' ratios (of the medians: "
+            f"{ad.get('ratio_of_medians', ad['ratio']):.2f}x)   (target <= {TARGETS['adaptive_ratio']:g}x)")
         add(f"  where the adaptive run's time goes: {_split_line(a['time_split'])}")
     if "process" in results:
         q = results["process"]
@@ -573,7 +580,7 @@ def run_bench(args):
         say(f"cost of a scene without pressure, N = {n_cost} ...")
         results["scene_cost"] = scene_cost(work, n_cost, 5 if args.quick else 20, 1 if args.quick else 3)
         say("adaptive smoothing lengths against fixed h ...")
-        results["adaptive_cost"] = adaptive_cost(work, 1 if args.quick else 3, t_end=2.0 if args.quick else 20.0)
+        results["adaptive_cost"] = adaptive_cost(work, 1 if args.quick else 7, t_end=2.0 if args.quick else 20.0)
         say("self-gravity against linear gravity ...")
         results["gravity_cost"] = gravity_cost([1000, 10_000] if args.quick else [1000, 10_000, 100_000],
                                                2 if args.quick else 5)
