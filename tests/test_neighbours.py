@@ -87,8 +87,9 @@ def test_lists_of_unequal_smoothing_lengths_hold_the_pairs_within_either(spread)
 
 
 def test_list_stays_valid_while_smoothing_lengths_grow_within_the_skin():
-    """2 (largest move) + (largest growth of an H) <= skin keeps the list; past it, it
-    rebuilds, and the rebuilt list holds the pairs of the grown radii."""
+    """(largest move) + max_i (d_i + growth of H_i) <= skin keeps the list, and the kept
+    list still holds every pair within max(H_i, H_j); past it, it rebuilds, and the
+    rebuilt list holds the pairs of the grown radii."""
     x, _, m = sample_ball(500, 0.75, 2.0, seed=4)
     H = np.full(len(m), 0.2)
     nl = VerletList(skin_fraction=0.25)  # skin 0.05
@@ -96,12 +97,20 @@ def test_list_stays_valid_while_smoothing_lengths_grow_within_the_skin():
     moved = x.copy()
     moved[3] += [0.01, 0, 0]
     grown = H.copy()
-    grown[5] += 0.029  # 2 x 0.01 + 0.029 < 0.05
+    grown[5] += 0.039  # 0.01 + (0 + 0.039) < 0.05: the grower is not the mover
     assert not nl.update(moved, grown, m)
-    grown[5] += 0.002  # 0.051 > 0.05
+    assert pair_set(nl.perm, nl.start, nl.end, nl.index) >= reference_pairs(moved, grown)
+    moved[5] += [0.0, 0.005, 0]  # 0.01 + (0.005 + 0.039) > 0.05
     assert nl.update(moved, grown, m)
-    assert pair_set(nl.perm, nl.start, nl.end, nl.index) >= set(
-        (i, j) for i, j in reference_pairs(moved, grown))
+    assert pair_set(nl.perm, nl.start, nl.end, nl.index) >= reference_pairs(moved, grown)
+    again = moved.copy()
+    again[7] += [0.0, 0.0, 0.01]
+    longer = grown.copy()
+    longer[7] += 0.029  # 0.01 + (0.01 + 0.029) < 0.05: one particle moves and grows
+    assert not nl.update(again, longer, m)
+    assert pair_set(nl.perm, nl.start, nl.end, nl.index) >= reference_pairs(again, longer)
+    longer[7] += 0.002
+    assert nl.update(again, longer, m)
 
 
 def test_list_is_a_function_of_the_positions_alone(rng):

@@ -221,16 +221,24 @@ def _gather_parallel(x, x_ref, perm, X, Y, Z, copy):
 
 
 @njit(cache=True)
-def _growth(h, h_ref):
-    """The largest h - h_ref, and whether any h differs from its h_ref (one pass over
-    both in their own order)."""
-    grown = 0.0
-    shrunk = 0.0
+def _growth(x, x_ref, h, h_ref, moved):
+    """The growth the list must allow for, max_i (d_i + (h_i - h_ref_i)+) - moved (d_i
+    the distance particle i moved, `moved` the largest), and whether any h differs
+    from its h_ref (one pass in the particles' own order).
+
+    A pair (i, j) the list left out stays out of reach while d_i + d_j +
+    max(g_i, g_j)+ <= skin, which max_k d_k + max_k (d_k + g_k+) bounds: with this
+    growth g, the list's test 2 moved + g <= skin. It is at most the largest g_i: a
+    particle whose H grows need not be the one that moves."""
+    reach = moved
+    changed = False
     for i in range(h.shape[0]):
-        d = h[i] - h_ref[i]
-        grown = max(grown, d)
-        shrunk = min(shrunk, d)
-    return grown, grown != 0.0 or shrunk != 0.0
+        g = h[i] - h_ref[i]
+        changed = changed or g != 0.0
+        if g > 0.0:
+            d = sqrt((x[i, 0] - x_ref[i, 0]) ** 2 + (x[i, 1] - x_ref[i, 1]) ** 2 + (x[i, 2] - x_ref[i, 2]) ** 2)
+            reach = max(reach, d + g)
+    return reach - moved, changed
 
 
 @njit(cache=True)
@@ -242,7 +250,8 @@ def _inverse_sorted(h, perm, inv_h):
 def gather_sorted(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h):
     """Copy the positions and 1/h into cell order (X[k] = x[perm[k], 0], ...,
     inv_h[k] = 1/h[perm[k]]; no copy when X is None) and return (the largest squared
-    distance any particle has moved from x_ref, the largest h - h_ref). The maxima are
+    distance any particle has moved from x_ref, the growth of the H the list must
+    allow for, at most the largest h - h_ref: _growth). The maxima are
     exact in any order. inv_h is left alone while every h equals its h_ref (the build
     wrote 1/h_ref); h None says the radii never change, and they are not read."""
     copy = X is not None
@@ -253,7 +262,7 @@ def gather_sorted(x, x_ref, h, h_ref, perm, X, Y, Z, inv_h):
         moved2 = _gather_rows(*args, 0, x.shape[0])
     if h is None:  # the support radii never change (VerletList's fixed_h)
         return moved2, 0.0
-    grown, changed = _growth(h, h_ref)
+    grown, changed = _growth(x, x_ref, h, h_ref, sqrt(moved2))
     if copy and changed:
         _inverse_sorted(h, perm, inv_h)
     return moved2, grown

@@ -25,7 +25,8 @@ extrapolated first guess of a step is most often that close (99 % of the product
 scene's particles), so a solve takes one pass over the list instead of about 1.6.
 
 The list covers the pairs within max(H_i, H_j) while no H_i grows past the particle's
-`limit` (its H at the build plus what the skin has left, VerletList.headroom). A
+`limit` (its H at the build plus what the skin leaves it: skin - d_i - the largest
+distance moved, verlet.py). A
 particle whose root lies beyond its limit stops with a larger guess and status
 GROW; the caller rebuilds the list for the new guesses and solves again.
 """
@@ -122,12 +123,15 @@ def _solve_one(k, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamm
 
 @njit(cache=True)
 def _solve_rows(first, last, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index,
-                perm, h_state, h_ref, headroom, omega_state, h, limit, eta3, tolerance, omega, status):
+                perm, h_state, h_ref, x_ref, skin, moved, omega_state, h, limit, eta3, tolerance, omega, status):
     one_step = min(10.0 * tolerance, 0.1 * sqrt(tolerance))  # taken without another evaluation
     for k in range(first, last):
         i = perm[k]  # the particle in the caller's order
         h[k] = h_state[i]
-        limit[k] = h_ref[i] + headroom
+        # how far H_k may grow on this list: d_k + (H_k - H_ref,k) + (the largest move) <=
+        # skin keeps every pair of k's within reach (verlet.py)
+        d = sqrt((X[k] - x_ref[i, 0]) ** 2 + (Y[k] - x_ref[i, 1]) ** 2 + (Z[k] - x_ref[i, 2]) ** 2)
+        limit[k] = h_ref[i] + max(0.0, skin - moved - d)
         _solve_one(k, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, h, limit,
                    eta3, tolerance, one_step, omega, status)
         h_state[i] = h[k]
@@ -136,11 +140,12 @@ def _solve_rows(first, last, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kern
 
 @njit(parallel=True, cache=True)
 def _solve_parallel(X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, perm,
-                    h_state, h_ref, headroom, omega_state, h, limit, eta3, tolerance, omega, status):
+                    h_state, h_ref, x_ref, skin, moved, omega_state, h, limit, eta3, tolerance, omega, status):
     n = X.shape[0]
     for q in prange((n + _CHUNK - 1) // _CHUNK):
         _solve_rows(q * _CHUNK, min(n, (q + 1) * _CHUNK), X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel,
-                    K, gamma, start, end, index, perm, h_state, h_ref, headroom, omega_state, h, limit, eta3,
+                    K, gamma, start, end, index, perm, h_state, h_ref, x_ref, skin, moved, omega_state, h, limit,
+                    eta3,
                     tolerance, omega, status)
 
 
@@ -153,12 +158,13 @@ def solve_smoothing_lengths(P, nl, h_state, omega_state, eta, h, limit, omega, s
     h_state (N,) the starting guesses in the caller's order (the solved H on return;
     for status GROW the next guess), omega_state (N,) the caller's Omega (written).
     h, limit, omega and status (N,) are written in cell order: H, how far each H may
-    grow on this list (its H at the build plus the list's headroom), Omega, and
+    grow on this list (its H at the build plus what the skin leaves it), Omega, and
     CONVERGED, GROW or FAILED. In parallel chunks from PARALLEL_SUMS_MIN_PARTICLES on
     (each chunk writes only its own particles, in either order: perm is one-to-one)."""
     # the fields the solve reads and writes, by name (Particles may carry more)
     args = (P.x, P.y, P.z, P.m, P.inv_h, P.rho, P.p, P.c, P.pressure_factor, P.kernel, P.K, P.gamma,
-            nl.start, nl.end, nl.index, nl.perm, h_state, nl.h_ref, float(nl.headroom()), omega_state, h, limit,
+            nl.start, nl.end, nl.index, nl.perm, h_state, nl.h_ref, nl.x_ref, float(nl.skin), float(nl.moved),
+            omega_state, h, limit,
             float(eta) ** 3, tolerance, omega, status)
     if h.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
         if not _rows_loaded[0]:  # the row loop first, as the pair loops (neighbours/loops.py)

@@ -14,9 +14,10 @@ each chunk of 256 particles owns, sized from the previous build (so the rows nee
 room, counts the neighbours first.
 
 The list stays valid while 2 d + g <= skin, with d the largest distance a particle has
-moved since the build (``x_ref``) and g the largest growth of any H_i since then
-(``h_ref``): a pair further apart than max(H_i, H_j) + skin at the build can then not
-have come within max(H_i, H_j) of each other.
+moved since the build (``x_ref``) and g the growth of the H since then (``h_ref``):
+max_i (d_i + (H_i - H_ref,i)+) - d, at most the largest growth of any H_i
+(loops._growth): a pair further apart than max(H_i, H_j) + skin at the build can
+then not have come within max(H_i, H_j) of each other.
 
 Everything here is a deterministic function of ``x_ref`` and ``h_ref``: a run resumed
 from a snapshot that stores them rebuilds exactly the same order and list and
@@ -505,11 +506,6 @@ class VerletList:
         if self.m is None:  # the masses never change: sorted once per list
             self.m = np.ascontiguousarray(m, dtype=np.float64)[self.perm]
         return rebuilt
-
-    def headroom(self):
-        """How far past its h_ref every H may still grow with the list staying valid:
-        skin - 2 d, d the largest distance moved since the build."""
-        return max(0.0, self.skin - 2.0 * self.moved)
 
     def rows(self):
         """The list as one row per sorted particle (for tests and inspection)."""
