@@ -19,6 +19,19 @@ INTEGRATOR_COLOURS = {"euler": "tab:red", "leapfrog": "tab:blue", "yoshida4": "t
 KERNEL_STYLES = {"cubic_spline": "-", "wendland_c2": "--", "wendland_c4": ":"}
 
 
+
+def _front_and_targets(ax, front, error_key, targets, x_max):
+    """The Pareto front (error `error_key` against time) as a step line out to x_max,
+    and each target error as a dotted line labelled at the right."""
+    if front:
+        xs = [r["time_s"] for r in front]
+        ys = [100 * r[error_key] for r in front]
+        ax.step(xs + [x_max], ys + [ys[-1]], where="post", color="k", lw=1.2, label="Pareto front")
+    for target in targets:
+        ax.axhline(100 * target["target"], color="0.7", lw=0.8, ls=":", zorder=0)
+        ax.text(x_max, 100 * target["target"], f"{100 * target['target']:g} % ", fontsize=7,
+                ha="right", va="bottom", color="0.45")
+
 def _save(fig, path):
     fig.tight_layout()
     with atomic_write(path) as tmp:
@@ -67,15 +80,7 @@ def pareto_plot(path, rows, findings):
         ax.scatter([r["time_s"] for r in bad], [100 * r["density_rms"] for r in bad], s=24,
                    marker="x", color="0.6", lw=1, label="not settled (still moving)")
     x_max = max(r["time_s"] for r in density) * 1.5
-    front = findings["pareto"]
-    if front:
-        xs = [r["time_s"] for r in front]
-        ys = [100 * r["density_rms"] for r in front]
-        ax.step(xs + [x_max], ys + [ys[-1]], where="post", color="k", lw=1.2, label="Pareto front")
-    for target in findings["density_cheapest"]:
-        ax.axhline(100 * target["target"], color="0.7", lw=0.8, ls=":", zorder=0)
-        ax.text(x_max, 100 * target["target"], f"{100 * target['target']:g} % ", fontsize=7,
-                ha="right", va="bottom", color="0.45")
+    _front_and_targets(ax, findings["pareto"], "density_rms", findings["density_cheapest"], x_max)
     t1 = findings["table1"]
     if t1 is not None:
         r = t1["reference"]
@@ -254,15 +259,7 @@ def breathing_plot(path, rows, findings):
         left.scatter([r["time_s"] for r in bad], [1.0] * len(bad), marker="x", color="0.5",
                      label="unstable (no finite error)")
     x_max = max(r["time_s"] for r in runs) * 1.5
-    front = findings["breathing_pareto"]
-    if front:
-        xs = [r["time_s"] for r in front]
-        ys = [100 * r["breathing_error"] for r in front]
-        left.step(xs + [x_max], ys + [ys[-1]], where="post", color="k", lw=1.2, label="Pareto front")
-    for target in findings["breathing_cheapest"]:
-        left.axhline(100 * target["target"], color="0.7", lw=0.8, ls=":", zorder=0)
-        left.text(x_max, 100 * target["target"], f"{100 * target['target']:g} % ", fontsize=7,
-                  ha="right", va="bottom", color="0.45")
+    _front_and_targets(left, findings["breathing_pareto"], "breathing_error", findings["breathing_cheapest"], x_max)
     for kernel, marker in KERNEL_MARKERS.items():
         if any(r["kernel"] == kernel for r in runs):
             left.scatter([], [], marker=marker, color="0.3", s=30, label=kernel.replace("_", " "))
