@@ -130,7 +130,7 @@ def _physics_digest():
 _DIGEST = _physics_digest()
 
 
-def _specialise(template, name, fastmath=False, parallel=False, **bound):
+def specialise(template, name, fastmath=False, parallel=False, **bound):
     """A compiled copy of `template` whose globals `bound` are the given functions."""
     code = template.__code__
     copy = types.FunctionType(code, {**template.__globals__, **bound}, name)
@@ -172,9 +172,9 @@ class PairLoop:
             empty = no_vector_term if self.vector else no_term
             slots = dict(zip(("TERM_A", "TERM_B", "TERM_C"), self.terms + (empty,) * (3 - len(self.terms))))
             template = _vector_rows if self.vector else _scalar_rows
-            rows = _specialise(template, f"{self.name}_k{kernel}_rows", fastmath=SIMD_FASTMATH, **slots,
+            rows = specialise(template, f"{self.name}_k{kernel}_rows", fastmath=SIMD_FASTMATH, **slots,
                                FINISH=self.finish, PARTICLES=Particles, KERNEL=int(kernel))
-            parallel = _specialise(_parallel_rows, f"{self.name}_k{kernel}_parallel", parallel=True, ROWS=rows)
+            parallel = specialise(_parallel_rows, f"{self.name}_k{kernel}_parallel", parallel=True, ROWS=rows)
             self._loops[kernel] = [rows, parallel, False]
         return self._loops[kernel]
 

@@ -35,7 +35,7 @@ from math import sqrt
 
 from numba import njit, prange
 
-from toystar.neighbours.loops import _specialise
+from toystar.neighbours.loops import specialise
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
 from toystar.physics import SIMD_FASTMATH
 from toystar.physics.eos import polytrope
@@ -64,7 +64,7 @@ def _row_density(k, inv_h, X, Y, Z, m, start, end, index):
 
 
 _ROW_DENSITY_0, _ROW_DENSITY_1, _ROW_DENSITY_2 = (
-    _specialise(_row_density, f"row_density_k{kernel}", fastmath=SIMD_FASTMATH, KERNEL=kernel) for kernel in range(3))
+    specialise(_row_density, f"row_density_k{kernel}", fastmath=SIMD_FASTMATH, KERNEL=kernel) for kernel in range(3))
 
 
 @njit(cache=True, inline="always")
