@@ -109,5 +109,6 @@ class Effect:
         """Arrays a resumed run needs to continue bit for bit."""
         return {}
 
-    def restore(self, data, state):
-        """Take back restart_data() from a snapshot, for the resumed `state`."""
+    def restore(self, data, state, fields):
+        """Take back restart_data() from a snapshot, for the resumed `state`; `fields`
+        are the snapshot's particle datasets (what snapshot_fields() wrote)."""

@@ -82,7 +82,7 @@ class Pressure(Effect):
         self.tolerance = TOLERANCE  # relative, of the adaptive H (a test tightens it)
         self._h_before = None  # the H solved at the step before (adaptive)
         self._same_state = False  # the next solve is at the state its H was solved for (resume)
-        self._saved_solution = None  # (rho, Omega) of that state, saved with it
+        self._saved_solution = None  # (rho, Omega) of that state, from its snapshot
         self.kernel = KERNELS[values["kernel"]]
         if self.adaptive:
             from toystar.physics.kernels import KERNEL_NORM
@@ -295,23 +295,20 @@ class Pressure(Effect):
         data = {f"neighbour_{k}": v for k, v in self.verlet.state().items()}
         if self._h_before is not None:  # the adaptive H's first guess needs the step before's
             data["smoothing_lengths_before"] = self._h_before
-        if self.adaptive and self.rho is not None:
-            # the solution at this state: a solve again from its H need not stop there (a
-            # one-step Newton solution, neighbours/smoothing.py, is not evaluated at its H)
-            data["solved_density"], data["solved_omega"] = self.rho, self.omega
         return data
 
-    def restore(self, data, state):
+    def restore(self, data, state, fields):
         saved = {k[len("neighbour_"):]: v for k, v in data.items() if k.startswith("neighbour_")}
         self.prepare(state)
         if self.adaptive and "smoothing_lengths_before" in data:
             self._h_before = np.array(data["smoothing_lengths_before"], dtype=np.float64)
-            # the snapshot's H, rho and Omega were solved at its positions: the resumed run's
-            # first force takes them, as the uninterrupted run's next step does (a file
-            # without the solution solves again from its H)
+            # the snapshot's H, rho and Omega (its Density and Omega fields) were solved at
+            # its positions: the resumed run's first force takes them, as the uninterrupted
+            # run's next step does (a solve again from a one-step Newton H need not stop
+            # there, neighbours/smoothing.py); a file without them solves again from its H
             self._same_state = True
-            if "solved_density" in data and "solved_omega" in data:
-                solution = tuple(np.array(data[k], dtype=np.float64) for k in ("solved_density", "solved_omega"))
+            if "Density" in fields and "Omega" in fields:
+                solution = tuple(np.array(fields[k], dtype=np.float64) for k in ("Density", "Omega"))
                 if all(a.shape == (state.n,) for a in solution):
                     self._saved_solution = solution
         if self.verlet is not None and "reference_positions" in saved:

@@ -103,7 +103,7 @@ class Viscosity(Effect):
             return {}
         return {"viscous_energy_lost": np.array([self.lost_energy]), "viscous_power": np.array([self._power])}
 
-    def restore(self, data, state):
+    def restore(self, data, state, fields):
         if "viscous_energy_lost" in data:
             self.lost_energy = float(np.asarray(data["viscous_energy_lost"]).reshape(-1)[0])
             self._power = float(np.asarray(data["viscous_power"]).reshape(-1)[0])

@@ -434,7 +434,7 @@ def _resume(outdir, scene_path, progress, plot):
     run.system.prepare(state)
     try:
         for effect in run.effects:
-            effect.restore(snap.restart, state)
+            effect.restore(snap.restart, state, snap.data)
         saved_every = snap.restart.get("diagnostics_every")
         if saved_every is not None and not 1 <= int(saved_every) <= MOST_STEPS:
             raise ValueError(f"diagnostics_every = {saved_every}")
