@@ -7,7 +7,10 @@ of two with P^3 >= N/2: bucket (cx mod P, cy mod P, cz mod P), numbered with x
 fastest. Memory therefore never grows with the bounding box (a particle flung to
 |x| = 1e6 shares a bucket with others and costs one extra distance test, not a grid of
 1e7^3 cells), and the three cells cx-1, cx, cx+1 of a row are one contiguous run of the
-sorted particles, so a particle's 27 neighbouring cells are 9 runs.
+sorted particles, so a particle's 27 neighbouring cells are 9 runs. The cells are
+counted from the particles' lowest corner (cx = 1 there), so a star narrower than P - 2
+cells has no row that wraps around the grid: a wrapped row is three runs, and a star
+centred on x = 0 had them through its densest cells.
 
 Sorting by cell puts particles that are neighbours in space next to each other in
 memory, which keeps the cost per particle flat up to N = 10^6.
@@ -35,19 +38,38 @@ def _cell(x, inv_size):
 
 
 @njit(cache=True)
-def _bucket_rows(x, inv, period, bucket, lo, hi):
+def _first_cells(x, inv):
+    """The cell of the particles' lowest corner, less one, on each axis (0 where the
+    corner is not finite or beyond 2^52 cells: the cells are then counted from x = 0)."""
+    first = np.zeros(3, dtype=np.int64)
+    if x.shape[0] == 0:
+        return first
+    lx, ly, lz = x[0, 0], x[0, 1], x[0, 2]
+    for i in range(1, x.shape[0]):  # one pass over the rows of x
+        lx = min(lx, x[i, 0])
+        ly = min(ly, x[i, 1])
+        lz = min(lz, x[i, 2])
+    for d, low in enumerate((lx, ly, lz)):
+        if abs(low * inv) < 2.0 ** 52:
+            first[d] = _cell(low, inv) - 1
+    return first
+
+
+@njit(cache=True)
+def _bucket_rows(x, inv, first, period, bucket, lo, hi):
     mask = period - 1
+    fx, fy, fz = first[0], first[1], first[2]
     for i in range(lo, hi):
-        bucket[i] = (((_cell(x[i, 2], inv) & mask) * period + (_cell(x[i, 1], inv) & mask)) * period
-                     + (_cell(x[i, 0], inv) & mask))
+        bucket[i] = ((((_cell(x[i, 2], inv) - fz) & mask) * period + ((_cell(x[i, 1], inv) - fy) & mask)) * period
+                     + ((_cell(x[i, 0], inv) - fx) & mask))
 
 
 @njit(parallel=True, cache=True)
-def _bucket_parallel(x, inv, period, bucket):
+def _bucket_parallel(x, inv, first, period, bucket):
     n = x.shape[0]
     chunk = 4096
     for c in prange((n + chunk - 1) // chunk):
-        _bucket_rows(x, inv, period, bucket, c * chunk, min(n, (c + 1) * chunk))
+        _bucket_rows(x, inv, first, period, bucket, c * chunk, min(n, (c + 1) * chunk))
 
 
 _RADIX_BITS = 11
@@ -105,55 +127,31 @@ def sort_into_cells(x, cell_size):
     of x and lies in bucket[k];
     the particles of bucket b are the sorted ones cell_start[b]:cell_start[b+1]
     (in increasing original index); P is the grid period. Bucket b holds the cells
-    (cx, cy, cz) with b = ((cz mod P) P + (cy mod P)) P + (cx mod P).
+    (cx, cy, cz) with b = ((cz mod P) P + (cy mod P)) P + (cx mod P), the cells
+    counted from the particles' lowest corner (_first_cells).
     """
     n = x.shape[0]
     period = grid_period(n)
     bucket = np.empty(n, dtype=np.int64)
+    first = _first_cells(x, 1.0 / cell_size)
     if n >= PARALLEL_MIN_PARTICLES:
-        _bucket_parallel(x, 1.0 / cell_size, period, bucket)
+        _bucket_parallel(x, 1.0 / cell_size, first, period, bucket)
     else:
-        _bucket_rows(x, 1.0 / cell_size, period, bucket, 0, n)
+        _bucket_rows(x, 1.0 / cell_size, first, period, bucket, 0, n)
     nbuckets = period * period * period
     perm, cell_start, sorted_bucket = _sort_buckets(bucket, int(nbuckets - 1).bit_length(), nbuckets)
     return perm, cell_start, period, sorted_bucket
 
 
 @njit(cache=True)
-def _most_candidates_rows(cell_start, period, lo, hi):
-    mask = period - 1
+def most_candidates(bucket):
+    """A bound on the particles in the 27 buckets around any bucket: 27 times the most
+    in one (`bucket` the sorted particles' buckets, so one pass over their runs). The
+    exact largest sum over all P^3 buckets' neighbourhoods cost 1 ms a build at
+    N = 10^5; the bound only sizes the build's buffers."""
     most = 0
-    for b in range(lo, hi):
-        if cell_start[b + 1] == cell_start[b]:
-            continue
-        bx = b & mask
-        by = (b // period) & mask
-        bz = b // (period * period)
-        c = 0
-        for dz in range(-1, 2):
-            for dy in range(-1, 2):
-                row = (((bz + dz) & mask) * period + ((by + dy) & mask)) * period
-                for dx in range(-1, 2):
-                    bb = row + ((bx + dx) & mask)
-                    c += cell_start[bb + 1] - cell_start[bb]
-        most = max(most, c)
-    return most
-
-
-@njit(parallel=True, cache=True)
-def _most_candidates_parallel(cell_start, period):
-    nb = cell_start.shape[0] - 1
-    chunk = 1 << 14
-    most = np.zeros((nb + chunk - 1) // chunk, dtype=np.int64)
-    for c in prange(most.shape[0]):
-        most[c] = _most_candidates_rows(cell_start, period, c * chunk, min(nb, (c + 1) * chunk))
-    return most.max()
-
-
-def most_candidates(cell_start, period):
-    """The largest number of particles in the 27 buckets around any bucket (the max
-    is exact in any order)."""
-    nb = cell_start.shape[0] - 1
-    if nb >= 2 * PARALLEL_MIN_PARTICLES:
-        return _most_candidates_parallel(cell_start, period)
-    return _most_candidates_rows(cell_start, period, 0, nb)
+    run = 0
+    for k in range(bucket.shape[0]):
+        run = run + 1 if k and bucket[k] == bucket[k - 1] else 1
+        most = max(most, run)
+    return 27 * most

@@ -299,7 +299,7 @@ def build_verlet_list(x, radius, previous_totals=None, out=None):
 def _rows(xs, rs, cell_start, period, bucket, uniform, previous_totals, out):
     """(start, end, index, totals) of build_verlet_list, from the sorted xs and rs."""
     n = xs.shape[0]
-    width = most_candidates(cell_start, period) + 1
+    width = most_candidates(bucket) + 1
     nchunks = (n + _BUILD_CHUNK - 1) // _BUILD_CHUNK
     start = np.empty(n, dtype=np.int64)
     end = np.empty(n, dtype=np.int64)
