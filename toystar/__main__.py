@@ -1,5 +1,5 @@
 import sys
 
-from toystar.cli import main
+from toystar.cli import entry
 
-sys.exit(main())
+sys.exit(entry())

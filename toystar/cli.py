@@ -5,8 +5,11 @@ exit code 2; no traceback.
 """
 
 import argparse
+import atexit
 import logging
+import os
 import sys
+import threading
 
 from toystar.analysis.report import density_error_line, energy_line, lambda_line
 from toystar.errors import ToystarError
@@ -52,6 +55,13 @@ def _print_summary(summary, outdir):
     if summary.get("time_split"):
         lines.append("    of which " + ", ".join(f"{what} {seconds:.3f} s"
                                                for what, seconds in summary["time_split"].items()))
+    if "set_up_seconds" in summary and "final_outputs_seconds" in summary:
+        after = summary["final_outputs_seconds"]
+        lines.append(f"  before the loop {summary['set_up_seconds']:.3f} s (the initial state and its first force, "
+                     f"which loads the compiled loops)")
+        lines.append(f"  final outputs {sum(after.values()):.3f} s: "
+                     + ", ".join(f"{what} {seconds:.3f} s" for what, seconds in after.items())
+                     + (" (the first figure imports matplotlib)" if len(after) > 1 else ""))
     lines += [f"  {line}" for line in (lambda_line(summary), density_error_line(summary), energy_line(summary))
               if line is not None]
     lines.append(f"  outputs in {outdir}/")
@@ -244,5 +254,28 @@ def main(argv=None):
         return 1
 
 
+def entry():
+    """The `toystar` program (the console script and ``python -m toystar``): main(),
+    then the exit without the interpreter's teardown.
+
+    Freeing the modules numba and matplotlib load takes Python 0.25-0.35 s after a run
+    (measured on the 2-core VM; libc's exit, which skips only that teardown, is as
+    fast as os._exit), and writes nothing: every output is complete and closed by
+    then. What an exit does for the world outside still happens: the atexit handlers
+    (logging's flush, weakref finalizers), then the standard streams flushed. While
+    another thread still runs (a Dask client's), the exit is the usual one, which
+    joins it."""
+    code = main()
+    if threading.active_count() == 1:
+        atexit._run_exitfuncs()
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # a closed pipe: nothing more reaches it anyway
+                pass
+        os._exit(0 if code is None else code if isinstance(code, int) else 1)
+    return code
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry())
