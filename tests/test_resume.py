@@ -36,7 +36,7 @@ h = 0.3
 nu = 0.1
 """
 # the wall and CPU times: the only outputs that may differ between runs of a scene
-TIMES = {"compute_seconds", "compute_cpu_seconds", "time_split"}
+TIMES = {"compute_seconds", "compute_cpu_seconds", "time_split", "set_up_seconds", "final_outputs_seconds"}
 # and the per-process counters, between a resumed run and an uninterrupted one
 RUN_LOCAL = TIMES | {"steps_this_run", "force_passes", "pair_evaluations", "neighbour_list_builds"}
 

@@ -311,6 +311,7 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False)
     """Run a scene from its initial conditions. scene_ref is a scene file, a built-in
     scene's name, or a scene dict (the TOML tables as Python dicts). A folder that holds
     another run is refused, unless `overwrite`: its files are removed first."""
+    started = wallclock.perf_counter()
     if isinstance(scene_ref, dict):
         text = dump_toml(scene_ref)
         scene = parse_scene(tomllib.loads(text), "<scene>")
@@ -343,7 +344,7 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False)
             tmp.write_text(text)
         run.record(state)
         run.snapshot(state, "snapshot_0000.hdf5")
-        return _finish(run, state, plot)
+        return _finish(run, state, plot, started)
 
 
 def _set_up(scene, text, outdir, progress):
@@ -373,16 +374,17 @@ def _set_up(scene, text, outdir, progress):
 
 def resume_run(outdir, progress=None, plot=None):
     """Continue the run in outdir from its latest snapshot (interrupted.hdf5 included)."""
+    started = wallclock.perf_counter()
     outdir = Path(outdir)
     scene_path = outdir / SCENE_COPY
     if not scene_path.exists():
         raise InputError(f"{outdir}: no {SCENE_COPY} here; not a toystar output folder")
     # before anything is read or cleaned: a run still writing here owns its files
     with FolderLock(outdir):
-        return _resume(outdir, scene_path, progress, plot)
+        return _resume(outdir, scene_path, progress, plot, started)
 
 
-def _resume(outdir, scene_path, progress, plot):
+def _resume(outdir, scene_path, progress, plot, started):
     try:
         text = scene_path.read_text()
         raw = tomllib.loads(text)
@@ -449,10 +451,13 @@ def _resume(outdir, scene_path, progress, plot):
                  snap.step)
     else:
         log.info("resuming %s from %s (t = %g, step %d)", outdir, Path(snap.path).name, snap.time, snap.step)
-    return _finish(run, state, plot)
+    return _finish(run, state, plot, started)
 
 
-def _finish(run, state, plot):
+def _finish(run, state, plot, started):
+    """The time loop and the final outputs; `started`, when the run's call began (the
+    summary's set_up_seconds: the scene, the initial state, its first force, which
+    loads the compiled loops, and the first snapshot)."""
     scene = run.scene
     t0, cpu0 = wallclock.perf_counter(), wallclock.process_time()
     steps0, split0, output0 = state.step, run.system.time_split(), run.output_seconds
@@ -476,6 +481,7 @@ def _finish(run, state, plot):
         split["snapshots and diagnostics"] = run.output_seconds - output0
         summary = summarize(run, state, compute, state.step - steps0, split)
         summary["compute_cpu_seconds"] = compute_cpu  # all threads; on a busy machine, the work done
+        summary["set_up_seconds"] = t0 - started
         write_final(run, state, summary, scene.output["plot"] if plot is None else plot)
     finally:
         for signum, handler in handlers.items():
@@ -516,11 +522,15 @@ def write_final(run, state, summary, plot):
     """The outputs after the time loop, a resumable phase: the history and final.hdf5
     first, then the manifest's phase "finishing"; from there --resume loads final.hdf5
     and writes the rest again (the same bytes), and a stop between two files loses
-    nothing. The phase is "done" with the last file."""
+    nothing. The phase is "done" with the last file. summary.json, the last, gets the
+    wall seconds each of the others took (final_outputs_seconds; a figure's include
+    importing matplotlib, when it is the first)."""
     out = run.outdir
     density_plot = plot and "density" in state.fields and run.profile is not None
     run.manifest.add("final.hdf5", "final.dat", "summary.json", *(["radial_density.png"] if density_plot else []),
                      *(["diagnostics.png"] if plot else []))
+    seconds = {}
+    t0 = wallclock.perf_counter()
     if run.manifest.phase == "running":
         run.write_diagnostics()  # the whole history before the state that ends it
         run.snapshot(state, "final.hdf5")
@@ -530,19 +540,25 @@ def write_final(run, state, summary, plot):
                     state.fields.get("density"), state.fields.get("pressure"))
     run._wrote("final.dat")
     run.stop_if_signalled(state, "final.dat")
+    t1 = wallclock.perf_counter()
+    seconds["final.hdf5, final.dat"], t0 = t1 - t0, t1
     if density_plot:
         from toystar.figures.plots import radial_density_plot
         radial_density_plot(out / "radial_density.png", state.x, state.m, state.fields["density"],
                             run.scene.star, run.profile, state.t, run.scene.title,
                             summary.get("density_rms_error"))
         run._wrote("radial_density.png")
+        t1 = wallclock.perf_counter()
+        seconds["radial_density.png"], t0 = t1 - t0, t1
         run.stop_if_signalled(state, "radial_density.png")
     if plot:
         from toystar.figures.plots import diagnostics_plot
         diagnostics_plot(out / "diagnostics.png", read_columns(out / DIAGNOSTICS),
                          run.scene.star, run.profile, run.system.drag_rate, run.scene.title)
         run._wrote("diagnostics.png")
+        seconds["diagnostics.png"] = wallclock.perf_counter() - t0
         run.stop_if_signalled(state, "diagnostics.png")
+    summary["final_outputs_seconds"] = seconds
     with atomic_write(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2) + "\n")
     run._wrote("summary.json")

@@ -251,10 +251,14 @@ def whole_process(workdir, repeats, cold=True):
     cold = _run_process(cmd, folder, env)[0] if cold else None
     warm = [_run_process(cmd, folder, env)[0] for _ in range(repeats)]
     summary = json.loads((folder / "output" / "summary.json").read_text())
-    imports = [_run_process([sys.executable, "-c", "import toystar.simulation.driver, toystar.figures.plots"], folder,
+    # what a run imports before its set-up (numpy, numba, h5py, toystar); matplotlib is
+    # imported by the first figure, inside final_outputs_seconds
+    imports = [_run_process([sys.executable, "-c", "import toystar.cli, toystar.simulation.driver"], folder,
                             env)[0] for _ in range(repeats)]
     bare = [_run_process([sys.executable, "-c", "pass"], folder, env)[0] for _ in range(repeats)]
     return {"cold": cold, "warm": _stats(warm), "compute_seconds_last_warm": summary["compute_seconds"],
+            "set_up_seconds_last_warm": summary.get("set_up_seconds"),
+            "final_outputs_last_warm": summary.get("final_outputs_seconds"),
             "import": _stats(imports), "interpreter": _stats(bare)}
 
 
@@ -509,9 +513,18 @@ def report(results):
                 f"(target <= {TARGETS['process_cold_s']:g} s)")
         add(f"  warm  median {_fmt_s(q['warm']['median'])}, best {_fmt_s(q['warm']['best'])} of "
             f"{q['warm']['repeats']}   (target <= {TARGETS['process_warm_s']:g} s)")
-        add(f"  of which: interpreter start {_fmt_s(q['interpreter']['median'])}, importing toystar + "
-            f"numba + matplotlib + h5py {_fmt_s(q['import']['median'])}, time loop "
-            f"{_fmt_s(q['compute_seconds_last_warm'])}")
+        parts = {"interpreter start": q["interpreter"]["median"],
+                 "importing numpy, numba, h5py and toystar": q["import"]["median"]}
+        if q.get("set_up_seconds_last_warm") is not None:
+            parts["before the loop (initial state, first force: numba loads the cached loops)"] = \
+                q["set_up_seconds_last_warm"]
+        parts["time loop"] = q["compute_seconds_last_warm"]
+        figures = 0
+        for what, seconds in (q.get("final_outputs_last_warm") or {}).items():
+            figures += what.endswith(".png")
+            parts[what + (" (importing matplotlib too)" if what.endswith(".png") and figures == 1 else "")] = seconds
+        parts["the rest (summary, exit)"] = max(0.0, q["warm"]["median"] - sum(parts.values()))
+        add("  of which (the last warm run): " + ", ".join(f"{what} {_fmt_s(t)}" for what, t in parts.items()))
     if "memory" in results:
         mem = results["memory"]
         add("")
