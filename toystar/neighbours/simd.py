@@ -21,11 +21,14 @@ from numba.extending import intrinsic
 def compress8(typingctx, out, o, values, mask, t):
     """out[o:o+k] = the values[t:t+8] whose mask[t:t+8] is not 0, in order; returns k.
 
-    out a uint32 array, values and mask int64 arrays (values truncated to 32 bits);
-    values and mask must have 8 entries from t on (pad them), out room for k from o."""
+    out a uint32 array, values an int64 array (truncated to 32 bits), mask an int8 or
+    int64 array; values and mask must have 8 entries from t on (pad them), out room
+    for k from o."""
     if not (isinstance(out, types.Array) and out.dtype == types.uint32 and isinstance(values, types.Array)
-            and values.dtype == types.int64 and isinstance(mask, types.Array) and mask.dtype == types.int64):
+            and values.dtype == types.int64 and isinstance(mask, types.Array)
+            and mask.dtype in (types.int8, types.int64)):
         return None
+    mask_bits = mask.dtype.bitwidth
     sig = types.int64(out, o, values, mask, t)
 
     def codegen(context, builder, signature, args):
@@ -37,8 +40,10 @@ def compress8(typingctx, out, o, values, mask, t):
         i32x8 = ir.VectorType(ir.IntType(32), 8)
         i1x8 = ir.VectorType(ir.IntType(1), 8)
         lanes = builder.load(builder.bitcast(builder.gep(values_data, [start]), i64x8.as_pointer()), align=8)
-        flags = builder.load(builder.bitcast(builder.gep(mask_data, [start]), i64x8.as_pointer()), align=8)
-        keep = builder.icmp_unsigned("!=", flags, ir.Constant(i64x8, [0] * 8))
+        flags_x8 = ir.VectorType(ir.IntType(mask_bits), 8)
+        flags = builder.load(builder.bitcast(builder.gep(mask_data, [start]), flags_x8.as_pointer()),
+                             align=mask_bits // 8)
+        keep = builder.icmp_unsigned("!=", flags, ir.Constant(flags_x8, [0] * 8))
         store = cgutils.get_or_insert_function(
             builder.module, ir.FunctionType(ir.VoidType(), [i32x8, ir.IntType(32).as_pointer(), i1x8]),
             "llvm.masked.compressstore.v8i32")

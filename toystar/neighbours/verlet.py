@@ -172,7 +172,7 @@ def _list_chunk(c, xs, rs, cell_start, period, bucket, width, uniform, counting,
     CZ = np.empty(width)
     CR = np.empty(width)
     CJ = np.empty(width + 7, dtype=np.int64)  # (+ 7: compress8 reads 8 from any t < width)
-    mask = np.empty(width + 7, dtype=np.int64)
+    mask = np.empty(width + 7, dtype=np.int8)
     o = base[c] if not counting else 0
     stop = o + cap[c] if not counting else 0
     total = 0
