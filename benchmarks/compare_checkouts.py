@@ -3,12 +3,13 @@
     git worktree add /tmp/before 2961c52
     python benchmarks/compare_checkouts.py /tmp/before .                 # separate processes
     python benchmarks/compare_checkouts.py --in-process /tmp/before      # one process
+    python benchmarks/compare_checkouts.py --build /tmp/before           # list builds, one process
 
 --in-process imports the first checkout's package under another name (a copy with its
 imports rewritten, in a temporary folder) beside the installed toystar, and runs the
 production run with each alternately in one process: the fairest comparison on a
 machine whose speed drifts. It prints the medians, the bests and the best run's time
-split of each.
+split of each. --build does the same for one neighbour-list build (in_process_build).
 
 Each measurement runs in a fresh process with PYTHONPATH set to one checkout, the two
 checkouts alternating, after one warm-up run each (so both read their numba caches):
@@ -55,7 +56,9 @@ def measure(checkout, n, t_end, snap):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def in_process(before, repeats=5, snapshot_interval=1.0):
+def _import_before(before):
+    """Import the checkout `before` as the package toystar_before (a copy with its
+    imports rewritten, in a temporary folder), beside the installed toystar."""
     import re
     import shutil
     folder = tempfile.mkdtemp()
@@ -72,6 +75,10 @@ def in_process(before, repeats=5, snapshot_interval=1.0):
                 with open(path, "w") as f:
                     f.write(text)
     sys.path.insert(0, folder)
+
+
+def in_process(before, repeats=5, snapshot_interval=1.0):
+    _import_before(before)
     import importlib
     runners = {}
     for label, package in (("before", "toystar_before"), ("now", "toystar")):
@@ -104,8 +111,52 @@ def in_process(before, repeats=5, snapshot_interval=1.0):
               f"{statistics.median(times):.3f} s, best {min(times):.3f} s ({split})")
 
 
+def in_process_build(before, repeats=7):
+    """One neighbour-list build (build_verlet_list, the chunks' room from the build
+    before, as a run rebuilds) of each checkout, alternating in one process: at the
+    production run's final state (N = 1000, radius h + skin = 0.25) and at N = 10^5
+    after 30 steps from the mk_ini ball (radius h, the list the run rebuilds every
+    step). Prints the medians of each round's best of many calls, and the median of
+    the rounds' ratios."""
+    import time
+
+    _import_before(before)
+    import toystar_before.neighbours.verlet as earlier
+
+    import toystar.neighbours.verlet as now
+    from toystar.simulation.driver import run_scene
+
+    def final_positions(n, t_end):
+        scene = {"title": "toystar", "star": {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0},
+                 "initial": {"N": n, "seed": 42}, "time": {"t_end": t_end, "dt": 0.01, "integrator": "leapfrog"},
+                 "output": {"dir": tempfile.mkdtemp(), "snapshot_interval": 0.0, "plot": False},
+                 "effects": {"pressure": {"h": 0.2 * (1000.0 / n) ** (1.0 / 3.0)}, "linear_gravity": {"lambda": "auto"},
+                             "damping": {"nu": 0.1}}}
+        return run_scene(scene).state.x
+
+    for n, t_end, radius, calls in ((1000, 20.0, 0.25, 200), (100_000, 0.3, 0.2 * 0.01 ** (1.0 / 3.0), 5)):
+        x = final_positions(n, t_end)
+        lists = {m: m.build_verlet_list(x, radius) for m in (earlier, now)}
+        rounds = {earlier: [], now: []}
+        for _ in range(repeats):
+            for m, built in lists.items():
+                times = []
+                for _ in range(calls):
+                    t0 = time.perf_counter()
+                    m.build_verlet_list(x, radius, built[4], built[3])
+                    times.append(time.perf_counter() - t0)
+                rounds[m].append(min(times))
+        ratio = statistics.median(b / a for a, b in zip(rounds[earlier], rounds[now]))
+        print(f"list build, N = {n}: before {1e3 * statistics.median(rounds[earlier]):.3f} ms, now "
+              f"{1e3 * statistics.median(rounds[now]):.3f} ms; ratio {ratio:.3f} (entries "
+              f"{int(lists[earlier][4].sum())} and {int(lists[now][4].sum())})")
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "--build":
+        in_process_build(argv[1], int(argv[2]) if len(argv) > 2 else 7)
+        return 0
     if argv and argv[0] == "--in-process":
         for interval in (1.0, 0.0):
             in_process(argv[1], int(argv[2]) if len(argv) > 2 else 5, interval)
