@@ -58,7 +58,7 @@ def _print_summary(summary, outdir):
     if "set_up_seconds" in summary and "final_outputs_seconds" in summary:
         after = summary["final_outputs_seconds"]
         lines.append(f"  before the loop {summary['set_up_seconds']:.3f} s (the initial state and its first force, "
-                     f"which loads the compiled loops)")
+                     f"which loads the compiled loops, or compiles them on a first run)")
         lines.append(f"  final outputs {sum(after.values()):.3f} s: "
                      + ", ".join(f"{what} {seconds:.3f} s" for what, seconds in after.items())
                      + (" (the first figure imports matplotlib)" if len(after) > 1 else ""))
