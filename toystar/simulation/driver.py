@@ -529,8 +529,8 @@ def write_final(run, state, summary, plot):
     density_plot = plot and "density" in state.fields and run.profile is not None
     run.manifest.add("final.hdf5", "final.dat", "summary.json", *(["radial_density.png"] if density_plot else []),
                      *(["diagnostics.png"] if plot else []))
-    seconds = {}
-    t0 = wallclock.perf_counter()
+    clock = wallclock.perf_counter
+    start = clock()
     if run.manifest.phase == "running":
         run.write_diagnostics()  # the whole history before the state that ends it
         run.snapshot(state, "final.hdf5")
@@ -540,23 +540,23 @@ def write_final(run, state, summary, plot):
                     state.fields.get("density"), state.fields.get("pressure"))
     run._wrote("final.dat")
     run.stop_if_signalled(state, "final.dat")
-    t1 = wallclock.perf_counter()
-    seconds["final.hdf5, final.dat"], t0 = t1 - t0, t1
+    seconds = {"final.hdf5, final.dat": clock() - start}
     if density_plot:
+        start = clock()
         from toystar.figures.plots import radial_density_plot
         radial_density_plot(out / "radial_density.png", state.x, state.m, state.fields["density"],
                             run.scene.star, run.profile, state.t, run.scene.title,
                             summary.get("density_rms_error"))
         run._wrote("radial_density.png")
-        t1 = wallclock.perf_counter()
-        seconds["radial_density.png"], t0 = t1 - t0, t1
+        seconds["radial_density.png"] = clock() - start
         run.stop_if_signalled(state, "radial_density.png")
     if plot:
+        start = clock()
         from toystar.figures.plots import diagnostics_plot
         diagnostics_plot(out / "diagnostics.png", read_columns(out / DIAGNOSTICS),
                          run.scene.star, run.profile, run.system.drag_rate, run.scene.title)
         run._wrote("diagnostics.png")
-        seconds["diagnostics.png"] = wallclock.perf_counter() - t0
+        seconds["diagnostics.png"] = clock() - start
         run.stop_if_signalled(state, "diagnostics.png")
     summary["final_outputs_seconds"] = seconds
     with atomic_write(out / "summary.json") as tmp:

@@ -519,11 +519,11 @@ def report(results):
             parts["before the loop (initial state, first force: numba loads the cached loops)"] = \
                 q["set_up_seconds_last_warm"]
         parts["time loop"] = q["compute_seconds_last_warm"]
-        figures = 0
-        for what, seconds in (q.get("final_outputs_last_warm") or {}).items():
-            figures += what.endswith(".png")
-            parts[what + (" (importing matplotlib too)" if what.endswith(".png") and figures == 1 else "")] = seconds
-        parts["the rest (summary, exit)"] = max(0.0, q["warm"]["median"] - sum(parts.values()))
+        outputs = q.get("final_outputs_last_warm") or {}
+        figures = [what for what in outputs if what.endswith(".png")]
+        for what, seconds in outputs.items():
+            parts[what + (" (importing matplotlib too)" if figures and what == figures[0] else "")] = seconds
+        # (the imports are timed in processes of their own: the parts need not add up to the whole)
         add("  of which (the last warm run): " + ", ".join(f"{what} {_fmt_s(t)}" for what, t in parts.items()))
     if "memory" in results:
         mem = results["memory"]
