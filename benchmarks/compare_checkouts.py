@@ -56,6 +56,20 @@ def measure(checkout, n, t_end, snap):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _scene(n, t_end, snapshot_interval):
+    """The Table-1 scene at N particles (h = 0.2 (1000/N)^(1/3)), for the in-process runs
+    (CHILD spells out the same scene: it runs in checkouts that lack this file)."""
+    return {"title": "toystar", "star": {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0},
+            "initial": {"N": n, "seed": 42}, "time": {"t_end": t_end, "dt": 0.01, "integrator": "leapfrog"},
+            "output": {"dir": tempfile.mkdtemp(), "snapshot_interval": snapshot_interval, "plot": False},
+            "effects": {"pressure": {"h": _h(n), "kernel": "cubic_spline"}, "linear_gravity": {"lambda": "auto"},
+                        "damping": {"nu": 0.1}}}
+
+
+def _h(n):
+    return 0.2 * (1000.0 / n) ** (1.0 / 3.0)
+
+
 def _import_before(before):
     """Import the checkout `before` as the package toystar_before (a copy with its
     imports rewritten, in a temporary folder), beside the installed toystar."""
@@ -92,11 +106,7 @@ def in_process(before, repeats=5, snapshot_interval=1.0):
         raise SystemExit(f"could not import the driver of both checkouts (found {sorted(runners)})")
 
     def scene():
-        return {"title": "toystar", "star": {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0},
-                "initial": {"N": 1000, "seed": 42}, "time": {"t_end": 20.0, "dt": 0.01, "integrator": "leapfrog"},
-                "output": {"dir": tempfile.mkdtemp(), "snapshot_interval": snapshot_interval, "plot": False},
-                "effects": {"pressure": {"h": 0.2, "kernel": "cubic_spline"}, "linear_gravity": {"lambda": "auto"},
-                            "damping": {"nu": 0.1}}}
+        return _scene(1000, 20.0, snapshot_interval)
     for run in runners.values():  # warm-up
         run(scene())
     runs = {label: [] for label in runners}
@@ -126,16 +136,8 @@ def in_process_build(before, repeats=7):
     import toystar.neighbours.verlet as now
     from toystar.simulation.driver import run_scene
 
-    def final_positions(n, t_end):
-        scene = {"title": "toystar", "star": {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0},
-                 "initial": {"N": n, "seed": 42}, "time": {"t_end": t_end, "dt": 0.01, "integrator": "leapfrog"},
-                 "output": {"dir": tempfile.mkdtemp(), "snapshot_interval": 0.0, "plot": False},
-                 "effects": {"pressure": {"h": 0.2 * (1000.0 / n) ** (1.0 / 3.0)}, "linear_gravity": {"lambda": "auto"},
-                             "damping": {"nu": 0.1}}}
-        return run_scene(scene).state.x
-
-    for n, t_end, radius, calls in ((1000, 20.0, 0.25, 200), (100_000, 0.3, 0.2 * 0.01 ** (1.0 / 3.0), 5)):
-        x = final_positions(n, t_end)
+    for n, t_end, radius, calls in ((1000, 20.0, 0.25, 200), (100_000, 0.3, _h(100_000), 5)):
+        x = run_scene(_scene(n, t_end, 0.0)).state.x
         lists = {m: m.build_verlet_list(x, radius) for m in (earlier, now)}
         rounds = {earlier: [], now: []}
         for _ in range(repeats):
