@@ -18,6 +18,7 @@ from pathlib import Path
 from toystar.io.snapshots import load_snapshot
 from toystar.simulation.driver import RunResult, run_scene
 from toystar.simulation.progress import ProgressBar
+from toystar.simulation.runtime import numba_threads
 from toystar.simulation.scene import Scene
 
 
@@ -45,18 +46,25 @@ class Result:
         return cls(result.state, result.summary, out, paths)
 
 
-def run(scene="params.toml", outdir=None, progress=False, plot=None, overwrite=False):
+def run(scene="params.toml", outdir=None, progress=False, plot=None, overwrite=False, threads=None,
+        regenerate=False):
     """Run a scene from its initial conditions and return a :class:`Result`.
 
     scene: a scene file (``"params.toml"``), a built-in scene's name (``"harmonic"``),
     a dict of its TOML tables, or a :class:`toystar.simulation.scene.Scene`. outdir: the output
     folder (default: the scene's ``[output] dir``). progress: draw the progress bar on
     stderr. plot: draw the figures (default: the scene's ``[output] plot``). overwrite:
-    replace a run already in outdir (without it, such a folder is refused)."""
+    replace a run already in outdir (without it, such a folder is refused). threads:
+    numba threads for this run, 1 to the number of cores (default: as they are; the
+    count is put back afterwards, and summary["threads"] records it). regenerate: draw
+    the ``[initial] file`` anew even where it exists (without it, a file made with other
+    values than the scene's stops the run)."""
     if isinstance(scene, Scene):
         scene = scene.raw
     bar = ProgressBar() if progress else None
-    return Result.of(run_scene(scene, outdir=outdir, progress=bar, plot=plot, overwrite=overwrite))
+    with numba_threads(threads):
+        return Result.of(run_scene(scene, outdir=outdir, progress=bar, plot=plot, overwrite=overwrite,
+                                   regenerate=regenerate))
 
 
 def load(path, centred=True):

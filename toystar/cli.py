@@ -19,8 +19,15 @@ log = logging.getLogger("toystar")
 
 EXAMPLES = {
     "run": "examples:\n  toystar run params.toml\n  toystar run harmonic -o out-harmonic\n"
-           "  toystar run --resume output\n  toystar run params.toml --overwrite   # replace the run in output/",
-    "scenes": "example:\n  toystar scenes",
+           "  toystar run --resume output\n  toystar run params.toml --overwrite   # replace the run in output/\n"
+           "  toystar run params.toml --set initial.N=4000 --set effects.pressure.h=adaptive --regenerate -o n4000\n"
+           "  toystar run params.toml --threads 2",
+    "scenes": "examples:\n  toystar scenes\n  toystar scenes --show harmonic",
+    "init": "examples:\n  toystar init                   # the exercise's scene, as params.toml\n"
+            "  toystar init breathing         # breathing.toml, to edit and run\n"
+            "  toystar init harmonic -o my.toml",
+    "mkini": "examples:\n  toystar mkini -N 1000 --seed 42 --plot\n"
+             "  toystar mkini --distribution lattice -o equilibrium.dat",
     "plot": "examples:\n  toystar plot output/snapshot_0005.hdf5     # writes "
             "output/snapshot_0005_radial_density.png\n"
             "  toystar plot output                        # redraws radial_density.png, diagnostics.png",
@@ -29,10 +36,12 @@ EXAMPLES = {
     "bundle": "example:\n  toystar bundle output                      # output/toystar_submission.zip, "
               "ready to email",
     "study": "examples:\n  toystar study                 # the built-in study (README: how long it takes)\n"
-             "  toystar study --quick -o quick\n  toystar study my-study.toml -j 2",
+             "  toystar study --quick -o quick\n  toystar study my-study.toml -j 2\n"
+             "  toystar study --quick --set study.seed=7 --set relax.nu=1.0",
     "bench": "examples:\n  toystar bench                  # every figure (a few minutes)\n"
              "  toystar bench --quick          # a smoke test in seconds\n"
-             "  toystar bench --long --plot docs/performance_scaling.png",
+             "  toystar bench --long --plot docs/performance_scaling.png\n"
+             "  toystar bench --quick -o quick-bench.json",
 }
 
 
@@ -71,16 +80,21 @@ def _print_summary(summary, outdir):
 def cmd_run(args):
     from toystar.simulation.driver import resume_run, run_scene
     from toystar.simulation.progress import ProgressBar
+    from toystar.simulation.runtime import announce_compiles, numba_threads
     progress = ProgressBar.for_terminal(quiet=args.quiet)
     if args.resume:
         given = [name for name, value in (("a scene", args.scene != "params.toml"), ("-o", args.output),
-                                          ("--overwrite", args.overwrite)) if value]
-        if given:  # a resume's scene, folder and files are the run's own
+                                          ("--overwrite", args.overwrite), ("--set", args.set),
+                                          ("--regenerate", args.regenerate)) if value]
+        if given:  # a resume's scene, folder and files are the run's own (--set is in its scene.toml)
             raise ToystarError(f"--resume {args.resume} takes no {given[0]}: it continues the run in that folder "
                                f"with its own scene.toml")
-        result = resume_run(args.resume, progress=progress)
+        with numba_threads(args.threads), announce_compiles():
+            result = resume_run(args.resume, progress=progress)
     else:
-        result = run_scene(args.scene, outdir=args.output, progress=progress, overwrite=args.overwrite)
+        with numba_threads(args.threads), announce_compiles():
+            result = run_scene(args.scene, outdir=args.output, progress=progress, overwrite=args.overwrite,
+                               overrides=args.set, regenerate=args.regenerate)
     if not args.quiet:
         _print_summary(result.summary, result.outdir)
     return 0
@@ -88,10 +102,59 @@ def cmd_run(args):
 
 def cmd_scenes(args):
     from toystar.simulation.scene import builtin_scenes, load_scene
+    if args.show is not None:
+        print(_builtin_scene_path(args.show).read_text(), end="")
+        return 0
     for name, path in builtin_scenes().items():
         scene = load_scene(path)
         print(f"{name:18s} {scene.description}")
     return 0
+
+
+def _builtin_scene_path(name):
+    from toystar.simulation.scene import builtin_scenes
+    scenes = builtin_scenes()
+    if name not in scenes:
+        from toystar.schema import did_you_mean
+        raise ToystarError(f"{name}: no built-in scene of that name{did_you_mean(name, scenes)} "
+                           f"(built-in: {', '.join(scenes)})")
+    return scenes[name]
+
+
+def cmd_init(args):
+    """Write a built-in scene as an editable file: the exercise's as params.toml, another as NAME.toml."""
+    from pathlib import Path
+
+    from toystar.io.particles import atomic_write
+    text = _builtin_scene_path(args.scene).read_text()
+    out = Path(args.output or ("params.toml" if args.scene == "toystar" else f"{args.scene}.toml"))
+    if out.exists() or out.is_symlink():
+        raise ToystarError(f"{out}: already exists; give another name with -o, or remove it first")
+    with atomic_write(out) as tmp:
+        tmp.write_text(text)
+    if not args.quiet:
+        print(f"wrote {out} (the built-in scene {args.scene}): edit it, then run it with: toystar run {out}")
+    return 0
+
+
+def cmd_mkini(args):
+    from toystar.tools.mkini import make_initial_file
+    lines = make_initial_file(args)
+    if not args.quiet:
+        print("\n".join(lines))
+    return 0
+
+
+def _threads(text):
+    from toystar.simulation.runtime import check_threads
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    try:
+        return check_threads(value)
+    except ToystarError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--threads ")) from None
 
 
 def cmd_plot(args):
@@ -129,7 +192,7 @@ def cmd_bundle(args):
 
 def cmd_study(args):
     from toystar.tools.study import load_study, run_study
-    result = run_study(load_study(args.study), outdir=args.output, quick=args.quick, jobs=args.jobs,
+    result = run_study(load_study(args.study, args.set), outdir=args.output, quick=args.quick, jobs=args.jobs,
                        scheduler=args.scheduler, fresh=args.fresh)
     if not args.quiet:
         print(result.text, end="")
@@ -166,7 +229,9 @@ def build_parser():
         p = sub.add_parser(name, help=help_text, description=help_text, epilog=EXAMPLES.get(name),
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
-        p.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+        p.add_argument("-v", "--verbose", action="store_true",
+                       help="say what each phase does (the scene, the initial state, the kernels, the loop, "
+                            "each final output)")
         p.set_defaults(func=func)
         return p
 
@@ -179,7 +244,27 @@ def build_parser():
     p.add_argument("--overwrite", action="store_true",
                    help="replace the run already in the output folder: its files (as its manifest.json lists "
                         "them) are removed first; other files stay")
-    add("scenes", "list the built-in scenes", cmd_scenes)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="change one of the scene's values for this run (repeatable), a dotted key and a TOML "
+                        "value: --set initial.N=4000 --set effects.pressure.h=adaptive; checked as the file's "
+                        "values are, and kept in the run's scene.toml (so --resume and the bundle use it)")
+    p.add_argument("--regenerate", action="store_true",
+                   help="draw the [initial] file anew from the scene's [initial] and [star], even where it "
+                        "exists (it is replaced); without it, a file made with other values stops the run")
+    p.add_argument("--threads", type=_threads, metavar="N",
+                   help="numba threads for the parallel loops, 1 to the number of cores (default: all; "
+                        "recorded in summary.json)")
+    p = add("scenes", "list the built-in scenes, or print one", cmd_scenes)
+    p.add_argument("--show", metavar="NAME", help="print the built-in scene NAME (its TOML, with comments)")
+    p = add("init", "write a built-in scene to a file to edit (default: the exercise's, as params.toml)",
+            cmd_init)
+    p.add_argument("scene", nargs="?", default="toystar",
+                   help="the built-in scene to copy (default: toystar, the exercise; 'toystar scenes' lists them)")
+    p.add_argument("-o", "--output", help="file to write (default: params.toml for toystar, else NAME.toml); "
+                   "an existing file is never replaced")
+    from toystar.tools.mkini import add_arguments as add_mkini_arguments
+    add_mkini_arguments(add("mkini", "write an initial particle file, as the course's mk_ini.py does "
+                                     "(the same options)", cmd_mkini))
     p = add("plot", "redraw the radial density plot from a snapshot, or a run's figures from its folder",
             cmd_plot)
     p.add_argument("path", metavar="SNAPSHOT|OUTDIR", help="an HDF5 snapshot, or a run's output folder")
@@ -210,6 +295,9 @@ def build_parser():
                         "needs dask.distributed: pip install 'toystar[cluster]'")
     p.add_argument("--fresh", action="store_true",
                    help="run every run again, even those finished earlier into the same folder")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="change one of the study file's values (repeatable): --set study.seed=7 "
+                        "--set relax.nu=1.0 --set undamped.t_end=2; kept in the output's study.toml")
     from toystar.tools.bench import add_arguments as add_bench_arguments
     add_bench_arguments(add("bench", "measure speed: production run, O(N^2) reference, scaling to "
                                      "N = 1e6, whole-process time, memory", cmd_bench))

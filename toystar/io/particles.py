@@ -1,7 +1,12 @@
 """Plain-text particle files in the course's format: one particle a line,
 ``x y z vx vy vz m`` (the format of mk_ini.py's random_distribution.dat), optionally
 followed by ``rho p`` (toystar's final.dat, which can seed a new run). Lines that
-are blank or start with '#' are skipped.
+are blank or start with '#' are skipped (as numpy's loadtxt skips them).
+
+A file toystar or mk_ini.py generates starts with its record, a comment line that
+says what made it (``# toystar particles: N=1000 seed=42 R=0.75 M=2.0
+distribution=ball stretch=1.0``), so that a run can tell whether the file still
+holds what its scene asks for (:func:`read_record`).
 """
 
 import math
@@ -17,6 +22,8 @@ from toystar.errors import InputError
 
 COLUMNS = "x y z vx vy vz m"
 NAMES = COLUMNS.split() + ["rho", "p"]
+RECORD = "toystar particles:"  # the record line's start, after the '# '
+RECORD_TYPES = {"N": int, "seed": int, "R": float, "M": float, "n": float, "stretch": float}
 
 
 @contextmanager
@@ -108,13 +115,41 @@ def read_particles(path):
     return data[:, 0:3].copy(), data[:, 3:6].copy(), data[:, 6].copy()
 
 
-def write_particles(path, x, v, m, rho=None, p=None):
+def read_record(path):
+    """The record of a generated particle file ({"N": 1000, "seed": 42, "R": 0.75, ...}),
+    or None where its leading comment lines hold none (a file of the course's mk_ini.py,
+    toystar's final.dat, one written by hand)."""
+    try:
+        with open(path) as f:
+            for line in f:
+                line = line.strip()
+                if line and not line.startswith("#"):
+                    return None  # the record comes before the first particle
+                words = line.lstrip("#").split()
+                if " ".join(words[:2]) == RECORD:
+                    return {key: RECORD_TYPES.get(key, str)(value)
+                            for key, _, value in (w.partition("=") for w in words[2:])}
+    except (OSError, UnicodeDecodeError, ValueError):  # read_particles reports an unreadable file
+        return None
+    return None
+
+
+def format_record(record):
+    """The record line's text (without the '# '): key=value words in `record`'s order."""
+    return " ".join([RECORD] + [f"{key}={value!r}" if isinstance(value, float) else f"{key}={value}"
+                                for key, value in record.items()])
+
+
+def write_particles(path, x, v, m, rho=None, p=None, record=None):
     """Write particles as numpy's savetxt does (%.18e), atomically; with rho and p
-    as the 8th and 9th columns when given."""
+    as the 8th and 9th columns when given; a generated file's `record` (a dict of
+    what made it) and the column names first, as comment lines."""
     columns = [x, v, m[:, None]]
     header = COLUMNS
     if rho is not None:
         columns += [rho[:, None], p[:, None]]
         header += " rho p"
+    if record is not None:
+        header = f"{format_record(record)}\n{header}"
     with atomic_write(path) as tmp:
-        np.savetxt(tmp, np.hstack(columns), header=header if rho is not None else "")
+        np.savetxt(tmp, np.hstack(columns), header=header if rho is not None or record is not None else "")

@@ -19,6 +19,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from toystar.analysis.diagnostics import density_error, energies, moments
@@ -43,7 +44,7 @@ from toystar.simulation.folder import (
     scene_digest,
 )
 from toystar.simulation.initial import MOST_STEPS, check_counts, make_initial_state
-from toystar.simulation.scene import dump_toml, load_scene, parse_scene, resolve_scene
+from toystar.simulation.scene import dump_toml, parse_scene, scene_and_text
 from toystar.simulation.timestep import choose_dt, first_non_finite, time_scales, warn_if_unstable
 from toystar.state import State
 from toystar.version import __version__
@@ -307,17 +308,20 @@ class Run:
             f"last good state saved to {self.outdir / 'last_good.hdf5'}")
 
 
-def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False):
+def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False, overrides=(), regenerate=False):
     """Run a scene from its initial conditions. scene_ref is a scene file, a built-in
-    scene's name, or a scene dict (the TOML tables as Python dicts). A folder that holds
-    another run is refused, unless `overwrite`: its files are removed first."""
+    scene's name, or a scene dict (the TOML tables as Python dicts); `overrides`, the
+    "KEY=VALUE" texts of ``--set`` on a file's tables. A folder that holds another run
+    is refused, unless `overwrite`: its files are removed first. `regenerate`: draw the
+    [initial] file anew even where it exists."""
     started = wallclock.perf_counter()
     if isinstance(scene_ref, dict):
         text = dump_toml(scene_ref)
         scene = parse_scene(tomllib.loads(text), "<scene>")
     else:
-        scene = load_scene(scene_ref)
-        text = resolve_scene(scene_ref).read_text()
+        scene, text = scene_and_text(scene_ref, overrides)
+    log.debug("read the scene %s (%s)%s", scene.source, scene.title,
+              f" with --set {', '.join(overrides)}" if overrides else "")
     outdir = Path(outdir or scene.output["dir"])
     check_outdir(outdir)
     check_counts(scene)
@@ -325,7 +329,7 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False)
         # an overflow is the checks' to report (below, and the watchdog's in the loop), in
         # one line, not numpy's warning with its source line
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            run, state = _set_up(scene, text, outdir, progress)
+            run, state = _set_up(scene, text, outdir, progress, regenerate)
     except (ArithmeticError, np.linalg.LinAlgError) as exc:
         # values each in its range whose combination overflows (h = 1e300, K = 1e300 ...)
         raise ConfigError(f"{scene.source}: the scene's values overflow the floating-point range while setting up "
@@ -347,12 +351,15 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False)
         return _finish(run, state, plot, started)
 
 
-def _set_up(scene, text, outdir, progress):
+def _set_up(scene, text, outdir, progress, regenerate=False):
     """The run and its initial state, checked: everything that can fail on the input
     comes before the first byte of output."""
-    state = make_initial_state(scene)
+    state = make_initial_state(scene, regenerate)
+    log.debug("initial state: %d particles (%s)", state.n, scene.initial["file"] or "drawn in memory")
     run = Run(scene, text, outdir, progress)
     run.system.prepare(state)
+    log.debug("the first force: the effects %s (numba loads the compiled kernels, or compiles them)",
+              ", ".join(scene.effects) or "none")
     run.system.accelerate(state)
     run.system.after_step(state, 0.0)
     bad = first_non_finite(state)
@@ -465,6 +472,8 @@ def _finish(run, state, plot, started):
     # files: either way what is written is complete and --resume goes on from it
     handlers = run._install_signal_handlers()
     try:
+        log.debug("the time loop: t = %g to %g, dt = %s with %s", state.t, scene.time["t_end"], scene.time["dt"],
+                  scene.time["integrator"])
         if run.progress is not None:
             run.progress.start(state.t, scene.time["t_end"])
         try:
@@ -503,7 +512,7 @@ def summarize(run, state, compute, steps, split=None):
         "dt_used": state.t / state.step if state.step else None,
         "effects": list(scene.effects), "lambda": run.lam, "h": run.h,
         "energy": e, "centre_of_mass": com.tolist(), "momentum": momentum.tolist(),
-        "outer_radius": outer, "force_passes": run.system.force_passes,
+        "outer_radius": outer, "force_passes": run.system.force_passes, "threads": numba.get_num_threads(),
         "code_version": __version__, "source_digest": source_digest(),
     }
     for effect in run.effects:
@@ -559,6 +568,7 @@ def write_final(run, state, summary, plot):
         seconds["diagnostics.png"] = clock() - start
         run.stop_if_signalled(state, "diagnostics.png")
     summary["final_outputs_seconds"] = seconds
+    log.debug("final outputs in %s: %s", out, ", ".join(f"{what} ({t:.3f} s)" for what, t in seconds.items()))
     with atomic_write(out / "summary.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2) + "\n")
     run._wrote("summary.json")

@@ -1,5 +1,9 @@
 """The initial particles of a scene: a particle file (created with the course's
-mk_ini logic if it does not exist) or generated bodies."""
+mk_ini logic if it does not exist) or generated bodies.
+
+A created file records what made it (io.particles.read_record); a run whose scene
+asks for other particles than an existing file holds stops (check_particle_file)
+rather than run with values the scene does not say."""
 
 import logging
 import math
@@ -10,7 +14,7 @@ import numpy as np
 
 from toystar.effects import build_effects
 from toystar.errors import ConfigError
-from toystar.io.particles import read_particles, write_particles
+from toystar.io.particles import read_particles, read_record, write_particles
 from toystar.physics.polytrope import ToyStarProfile, equilibrium_profile, sample_ball
 from toystar.physics.sampling import lattice_profile, sample_profile
 from toystar.state import State
@@ -90,19 +94,94 @@ def star_particles(scene):
     return x, v, m
 
 
-def make_initial_state(scene):
+# the names of the analytic profiles a "profile" or "lattice" file was drawn from
+PROFILE_NAMES = {"ToyStarProfile": "toy-star", "LaneEmdenProfile": "lane-emden"}
+
+
+def particle_record(scene):
+    """What star_particles draws from, as a particle file's record: N, seed (not for
+    the deterministic lattice), [star] R and M, distribution, stretch, and for a profile
+    or lattice its shape (the profile's name and n). [star] K does not move a particle
+    (the profile's shape is K's and lambda's or G's alone: they set its scale, and the
+    mass M/N its normalisation), so it is not recorded."""
+    initial, star = scene.initial, scene.star
+    record = {"N": initial["N"]}
+    if initial["distribution"] != "lattice":
+        record["seed"] = initial["seed"]
+    record.update(R=star["R"], M=star["M"], distribution=initial["distribution"], stretch=initial["stretch"])
+    if initial["distribution"] != "ball":
+        record.update(profile=PROFILE_NAMES.get(type(scene_profile(scene)).__name__, "toy-star"), n=star["n"])
+    return record
+
+
+def write_star_particles(path, scene):
+    """Draw the [star]'s particles (star_particles) and write them to `path` with their record."""
+    x, v, m = star_particles(scene)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    write_particles(path, x, v, m, record=particle_record(scene))
+    return x, v, m
+
+
+# where each recorded value is in a scene
+RECORD_KEYS = {"N": ("initial", "N"), "seed": ("initial", "seed"), "distribution": ("initial", "distribution"),
+               "stretch": ("initial", "stretch"), "R": ("star", "R"), "M": ("star", "M"), "n": ("star", "n")}
+
+
+def check_particle_file(scene, path, rows):
+    """Refuse an existing particle file that holds other particles than the scene's
+    [initial] and [star] say: a recorded value that differs from one the scene gives
+    (a [star] default the scene leaves implicit is only warned about: the file decides),
+    or, in a file without a record, a row count other than the scene's [initial] N."""
+    record = read_record(path)
+    given = {section: scene.raw.get(section, {}) for section in ("initial", "star")}
+    if record is None:
+        if "N" in given["initial"] and rows != scene.initial["N"]:
+            raise _refusal(scene, path, [f"[initial] N = {scene.initial['N']}"], f"has {rows} particles (rows)")
+        return
+    record["N"] = rows  # the rows, where the file was cut after it was made
+    said, held, implicit = [], [], []
+    for key, (section, name) in RECORD_KEYS.items():
+        if key not in record or record[key] == getattr(scene, section)[name]:
+            continue
+        now = getattr(scene, section)[name]
+        if name in given[section]:
+            said.append(f"[{section}] {name} = {now}")
+            held.append(f"{key} = {record[key]}")
+        elif section == "star":
+            implicit.append(f"{key} = {record[key]} (the scene's [star] {name} = {now} is the default)")
+    if "profile" in record and record.get("distribution") == scene.initial["distribution"] != "ball":
+        now = particle_record(scene)["profile"]
+        if now != record["profile"]:
+            said.append(f"the {now} profile (the scene's gravity)")
+            held.append(f"the {record['profile']} profile")
+    if said:
+        raise _refusal(scene, path, said, f"was made with {', '.join(held)}")
+    if implicit:
+        log.warning("%s was made with %s", path, ", ".join(implicit))
+
+
+def _refusal(scene, path, said, held):
+    return ConfigError(f"{scene.source}: {', '.join(said)}, but {path} {held}; name another [initial] file, "
+                       f"remove {path}, or recreate it with --regenerate (toystar.run(..., regenerate=True))")
+
+
+def make_initial_state(scene, regenerate=False):
     """The particles of [initial]: a particle file (created with star_particles if it
-    does not exist), generated bodies, or the [star]'s particles (star_particles)."""
+    does not exist, or if `regenerate`), generated bodies, or the [star]'s particles
+    (star_particles). An existing file is checked against the scene (check_particle_file)."""
+    if regenerate and scene.initial["file"] is None:
+        raise ConfigError(f"{scene.source}: --regenerate recreates the [initial] file, and this scene names none "
+                          f"(its particles are drawn anew each run)")
     if scene.initial["file"] is not None:
         path = Path(scene.initial["file"])
-        if not path.exists():
-            x, v, m = star_particles(scene)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            write_particles(path, x, v, m)
-            log.info("created %s: N = %d, distribution %s in R = %g (stretch %g), M = %g, seed %d",
-                     path, len(m), scene.initial["distribution"], scene.star["R"],
-                     scene.initial["stretch"], scene.star["M"], scene.initial["seed"])
+        if regenerate or not path.exists():
+            existed = path.exists()
+            x, v, m = write_star_particles(path, scene)
+            log.info("%s %s: N = %d, distribution %s in R = %g (stretch %g), M = %g, seed %d",
+                     "recreated" if existed else "created", path, len(m), scene.initial["distribution"],
+                     scene.star["R"], scene.initial["stretch"], scene.star["M"], scene.initial["seed"])
         x, v, m = read_particles(path)
+        check_particle_file(scene, path, len(m))
         if not math.isclose(m.sum(), scene.star["M"], rel_tol=1e-6):
             log.warning("%s: total particle mass %.6g differs from [star] M = %g", path,
                         m.sum(), scene.star["M"])

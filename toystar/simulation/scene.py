@@ -3,6 +3,7 @@ validated :class:`Scene`. ``params.toml`` at the project root is the sheet's
 production run; built-in scenes live in ``toystar/scenes/`` and run by name.
 """
 
+import copy
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -125,7 +126,7 @@ def resolve_scene(name_or_path):
     if name_or_path in scenes:
         return scenes[name_or_path]
     raise ConfigError(f"{name_or_path}: no such scene file or built-in scene "
-                      f"(built-in: {', '.join(scenes)})")
+                      f"(built-in: {', '.join(scenes)}; 'toystar init NAME' writes one to edit)")
 
 
 def read_toml(path, what):
@@ -139,7 +140,9 @@ def read_toml(path, what):
     try:
         text = Path(path).read_text()
     except FileNotFoundError:
-        raise ConfigError(f"{path}: {what} file not found") from None
+        hint = (f"; 'toystar init' writes the exercise's scene to {path}, 'toystar init NAME -o {path}' a built-in "
+                f"one ('toystar scenes' lists them)" if what == "scene" else "")
+        raise ConfigError(f"{path}: {what} file not found{hint}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read the {what} file ({exc})") from None
     try:
@@ -151,6 +154,64 @@ def read_toml(path, what):
 def load_scene(name_or_path):
     path = resolve_scene(name_or_path)
     return parse_scene(read_toml(path, "scene")[0], str(path))
+
+
+def scene_and_text(name_or_path, overrides=()):
+    """(Scene, its TOML text) of a scene file or built-in name, with `overrides`
+    ("KEY=VALUE" texts, as ``--set`` gives them) applied: the text is then the merged
+    tables (dump_toml) under a comment naming the file and the overrides, so that the
+    run's scene copy holds the run that was made."""
+    path = resolve_scene(name_or_path)
+    raw, text = read_toml(path, "scene")
+    if not overrides:
+        return parse_scene(raw, str(path)), text
+    raw = apply_overrides(raw, overrides)
+    parse_scene(raw, str(path))  # the file's own one-line errors, before anything is written
+    text = (f"# {path} with {' '.join('--set ' + o for o in overrides)}\n" + dump_toml(raw))
+    return parse_scene(tomllib.loads(text), str(path)), text
+
+
+def parse_override(text):
+    """(["initial", "N"], 4000) of a ``--set`` text "initial.N=4000": the value is read as a
+    TOML value (4000, 0.1, true, "x", [1, 2, 3]), or taken as a bare string where it is
+    none (adaptive, auto)."""
+    key, eq, value = text.partition("=")
+    path = key.strip().split(".")
+    if not eq or not all(part.strip() for part in path):
+        raise ConfigError(f"--set {text}: expected KEY=VALUE with a dotted key, e.g. initial.N=4000 or "
+                          f"effects.pressure.h=0.2")
+    value = value.strip()
+    try:
+        parsed = tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value
+    return [part.strip() for part in path], parsed
+
+
+def apply_overrides(raw, overrides):
+    """A copy of the TOML tables `raw` with each "KEY=VALUE" of `overrides` set (later ones
+    win); a missing table on the key's path is created, an index picks an element of
+    an array of tables (initial.bodies.0.N=500)."""
+    merged = copy.deepcopy(raw)
+    for text in overrides:
+        path, value = parse_override(text)
+        table = merged
+        for depth, part in enumerate(path[:-1]):
+            where = ".".join(path[:depth + 1])
+            if isinstance(table, list):
+                if not part.isdigit() or int(part) >= len(table):
+                    raise ConfigError(f"--set {text}: {'.'.join(path[:depth])} has {len(table)} elements "
+                                      f"(indices 0 to {len(table) - 1}), got {part!r}")
+                table = table[int(part)]
+            else:
+                table = table.setdefault(part, {})
+            if not isinstance(table, (dict, list)):
+                raise ConfigError(f"--set {text}: {where} is a value, not a table")
+        if isinstance(table, list):
+            raise ConfigError(f"--set {text}: {'.'.join(path[:-1])} is an array of tables; give an index "
+                              f"({'.'.join(path[:-1])}.0.{path[-1]})")
+        table[path[-1]] = value
+    return merged
 
 
 def parse_scene(raw, source="<scene>"):
@@ -215,6 +276,8 @@ def _toml_value(value):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):  # an inline table (a study's quick = {N = [500]})
+        return "{" + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + "}"
     raise TypeError(f"cannot write {value!r} as TOML")
 
 

@@ -620,7 +620,7 @@ def run_bench(args):
 def add_arguments(p):
     p.add_argument("--quick", action="store_true",
                    help="a smoke test in seconds (N = 1e3 and 1e4, few steps): not the real figures")
-    p.add_argument("--out", default="bench.json", help="JSON file for every raw figure (default bench.json)")
+    p.add_argument("-o", "--out", default="bench.json", help="JSON file for every raw figure (default bench.json)")
     p.add_argument("--plot", metavar="PNG", help="also draw the time per step against N (log-log)")
     p.add_argument("--repeats", type=int, default=5, help="repeats of the production run (default 5)")
     p.add_argument("--steps", type=int, default=5, help="timed steps at each N (default 5)")

@@ -43,7 +43,7 @@ from toystar.integrators import INTEGRATORS
 from toystar.io.particles import atomic_write
 from toystar.physics import KERNELS
 from toystar.schema import Param, non_negative, one_of, positive, read_table
-from toystar.simulation.scene import dump_toml, load_scene, parse_scene, read_toml, table_1
+from toystar.simulation.scene import apply_overrides, dump_toml, load_scene, parse_scene, read_toml, table_1
 
 log = logging.getLogger("toystar")
 
@@ -280,11 +280,15 @@ def _read_series(kind, k, raw, source):
     return Series(kind, name, axes, fit, tuple(fit_range) if fit_range else None, quick, reference)
 
 
-def load_study(path=None):
-    """The study of a file (default: the built-in study), checked; ConfigError names
-    the file and the key of the first problem."""
+def load_study(path=None, overrides=()):
+    """The study of a file (default: the built-in study), checked, with `overrides`
+    ("KEY=VALUE", as ``--set`` gives them) applied; ConfigError names the file and the
+    key of the first problem."""
     path = Path(path) if path is not None else builtin_study()
     raw, text = read_toml(path, "study")
+    if overrides:  # the merged tables are the study that runs, and its study.toml
+        raw = apply_overrides(raw, overrides)
+        text = f"# {path} with {' '.join('--set ' + o for o in overrides)}\n" + dump_toml(raw)
     source = str(path)
     unknown = [k for k in raw if k not in TOP]
     if unknown:
