@@ -10,7 +10,8 @@ from toystar.io.particles import read_particles
 def test_mk_ini_file_round_trips(in_tmp, capsys):
     assert mk_ini.main(["-N", "250", "--seed", "5", "-o", "ic.dat"]) == 0
     assert "lambda = 2.01203286081606" in capsys.readouterr().out
-    lines = (in_tmp / "ic.dat").read_text().splitlines()
+    # the particles, after the comment lines of the file's record (tests/test_newcomer.py)
+    lines = [line for line in (in_tmp / "ic.dat").read_text().splitlines() if not line.startswith("#")]
     assert len(lines) == 250 and len(lines[0].split()) == 7
     assert "e" in lines[0].split()[0] and len(lines[0].split()[0].split("e")[0]) == 20  # %.18e
     x, v, m = read_particles(in_tmp / "ic.dat")
