@@ -44,7 +44,7 @@ from toystar.simulation.folder import (
     scene_digest,
 )
 from toystar.simulation.initial import MOST_STEPS, check_counts, make_initial_state
-from toystar.simulation.scene import dump_toml, parse_scene, scene_and_text
+from toystar.simulation.scene import apply_overrides, dump_toml, parse_scene, scene_and_text
 from toystar.simulation.timestep import choose_dt, first_non_finite, time_scales, warn_if_unstable
 from toystar.state import State
 from toystar.version import __version__
@@ -316,7 +316,7 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False,
     [initial] file anew even where it exists."""
     started = wallclock.perf_counter()
     if isinstance(scene_ref, dict):
-        text = dump_toml(scene_ref)
+        text = dump_toml(apply_overrides(scene_ref, overrides))
         scene = parse_scene(tomllib.loads(text), "<scene>")
     else:
         scene, text = scene_and_text(scene_ref, overrides)
