@@ -21,8 +21,8 @@ import toystar
 from toystar.cli import build_parser, main
 from toystar.errors import ConfigError
 from toystar.io.particles import read_particles, read_record, write_particles
-from toystar.simulation.scene import apply_overrides, builtin_scenes, load_scene, parse_scene
 from toystar.simulation.runtime import COMPILE_NOTICE, announce_compiles
+from toystar.simulation.scene import apply_overrides, builtin_scenes, load_scene, parse_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "PYTHONPATH": str(ROOT)}

@@ -230,8 +230,8 @@ def build_parser():
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
         p.add_argument("-v", "--verbose", action="store_true",
-                       help="say what each phase does (the scene, the initial state, the kernels, the loop, "
-                            "each final output)")
+                       help="debug logging (for run: what each phase does: the scene, the initial state, "
+                            "the kernels, the loop, each final output)")
         p.set_defaults(func=func)
         return p
 
