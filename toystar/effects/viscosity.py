@@ -42,6 +42,8 @@ class Viscosity(Effect):
         self.lost_energy = 0.0  # the kinetic energy the viscous force has removed so far
         self._power = None  # sum m v . a_visc at the end of the last step (v synchronous)
         self._nl = self._sorted = None  # the list and the particles of the last force pass
+        # a resumed run's first force pass: the velocities the uninterrupted run's pass saw
+        self._resumed_velocities = None
 
     @staticmethod
     def requires(values):
@@ -56,8 +58,11 @@ class Viscosity(Effect):
 
     def sort_velocities(self, state, nl, P):
         """Before the pressure pass: the velocities into the list's cell order, the
-        viscous accelerations zeroed (the pass sums them)."""
-        self._passes.gather_velocities(nl.perm, state.v, P.vx, P.vy, P.vz, P.avx, P.avy, P.avz)
+        viscous accelerations zeroed (the pass sums them). The first pass of a resumed
+        run takes the velocities its snapshot saved for it (restart_data)."""
+        v = state.v if self._resumed_velocities is None else self._resumed_velocities
+        self._resumed_velocities = None
+        self._passes.gather_velocities(nl.perm, v, P.vx, P.vy, P.vz, P.avx, P.avy, P.avz)
         self._nl, self._sorted = nl, P
 
     def _viscous_power(self, state):
@@ -101,9 +106,24 @@ class Viscosity(Effect):
     def restart_data(self):
         if self._power is None:
             return {}
-        return {"viscous_energy_lost": np.array([self.lost_energy]), "viscous_power": np.array([self._power])}
+        data = {"viscous_energy_lost": np.array([self.lost_energy]), "viscous_power": np.array([self._power])}
+        if self._sorted is not None:
+            # the last force pass saw the velocities of the step's last kick (leapfrog's
+            # v_(n+1/2)), not the synchronous v_(n+1) the snapshot holds: the force at the
+            # same x differs, and so would every step after a resume
+            perm, P = self._nl.perm, self._sorted
+            v = np.empty((perm.shape[0], 3))
+            v[perm] = np.column_stack((P.vx[:perm.shape[0]], P.vy[:perm.shape[0]], P.vz[:perm.shape[0]]))
+            data["viscous_force_velocities"] = v
+        return data
 
     def restore(self, data, state, fields):
         if "viscous_energy_lost" in data:
             self.lost_energy = float(np.asarray(data["viscous_energy_lost"]).reshape(-1)[0])
             self._power = float(np.asarray(data["viscous_power"]).reshape(-1)[0])
+        saved = data.get("viscous_force_velocities")
+        if saved is not None:  # (a snapshot of an older toystar: the synchronous v, as before)
+            saved = np.array(saved, dtype=np.float64)
+            if saved.shape != state.v.shape:
+                raise ValueError(f"viscous_force_velocities of shape {saved.shape}, not {state.v.shape}")
+            self._resumed_velocities = saved
