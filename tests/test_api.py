@@ -66,3 +66,48 @@ def test_load_of_a_collision_centres_the_merged_star(in_tmp):
 def test_bad_scene_raises_the_one_line_error(in_tmp):
     with pytest.raises(ConfigError, match="unknown effect 'presure'"):
         toystar.run({"effects": {"presure": {}}})
+
+
+def test_numpy_scalars_and_arrays_are_the_numbers_they_hold(in_tmp):
+    """What a notebook passes (issue 28, item 19): np.int64 N, np.float32 t_end, ndarray
+    offsets; the run is the one with the plain Python values."""
+    def bodies(offset, velocity, n):
+        return {"initial": {"bodies": [{"N": n, "R": 0.5, "M": 1.0, "seed": 1, "offset": offset,
+                                        "velocity": velocity}]},
+                "time": {"t_end": 0.1, "dt": 0.01}, "output": {"snapshot_interval": 0.0, "plot": False},
+                "effects": {"pressure": {"h": 0.3}, "linear_gravity": {}}}
+    plain = toystar.run(bodies([0.1, 0.0, 0.0], [0.0, 0.25, 0.0], 150), outdir="plain")
+    numpy = toystar.run(bodies(np.array([0.1, 0.0, 0.0]), np.array([0.0, 0.25, 0.0], dtype=np.float32),
+                               np.int64(150)), outdir="numpy")
+    assert np.array_equal(plain.state.x, numpy.state.x)
+    raw = scene(initial={"N": np.int64(200)}, time={"t_end": np.float32(0.25), "dt": np.float64(0.05)},
+                output={"snapshot_interval": 0.0})
+    result = toystar.run(raw, outdir="scalars")
+    assert result.summary["N"] == 200 and result.summary["t"] == pytest.approx(0.25)
+
+
+def test_none_takes_the_default_and_odd_text_is_a_toystar_error(in_tmp):
+    """None where a default exists is the default (issue 28, item 20): t_end = None runs
+    to the default t_end, so the scene equals the one without the key; where there is
+    no default, and for titles with a newline or keys TOML would need quoted, the
+    refusal is a ToystarError naming the key, never TypeError or TOMLDecodeError."""
+    from toystar.errors import ToystarError
+    from toystar.simulation.scene import TIME, parse_scene
+
+    raw = scene()
+    raw["time"]["t_end"] = None
+    assert parse_scene(__import__("tomllib").loads(dump_toml(raw))).time["t_end"] == TIME["t_end"].default
+    titled = toystar.run(scene(initial={"N": 100}, time={"t_end": 0.05}, output={"snapshot_interval": 0.0}) |
+                         {"title": "a\nb \"quoted\" \\"}, outdir="titled")
+    assert titled.summary["scene"] == "a\nb \"quoted\" \\"
+    for bad, words in [({"star": {"R R": 1.0}}, "unknown key 'R R'"),
+                       ({"initial.N": 5}, "unknown section or key 'initial.N'"),
+                       ({"initial": {"bodies": [{"N": None, "R": 0.5, "M": 1.0}]}}, "missing key 'N'"),
+                       ({"title": object()}, "title: cannot write"),
+                       ({"title": "a\udcffb"}, "not Unicode text")]:
+        with pytest.raises(ToystarError, match=re.escape(words)):
+            toystar.run(scene(**{k: v for k, v in bad.items() if isinstance(v, dict)}) | {
+                k: v for k, v in bad.items() if not isinstance(v, dict)}, outdir="refused")
+        assert not (in_tmp / "refused").exists()
+    with pytest.raises(ToystarError, match="scene must be"):
+        toystar.run(42)

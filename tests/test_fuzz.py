@@ -14,6 +14,7 @@ import signal
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -187,3 +188,63 @@ def test_fuzzed_particle_files(content):
     with tempfile.TemporaryDirectory() as folder:
         scene["initial"]["file"] = str(Path(folder) / "p.dat")
         run_cli(folder, toml_text(scene).encode(), content)
+
+
+# -- the Python API (issue 28, items 19 and 20): what a notebook passes ----------------
+
+NUMPY_VALUES = st.one_of(
+    st.integers(-5, 300).map(np.int64), st.integers(0, 300).map(np.int32), st.floats(width=32).map(np.float32),
+    st.floats().map(np.float64), st.booleans().map(np.bool_), st.sampled_from(["auto", "leapfrog", "x"]).map(np.str_),
+    st.lists(st.floats(-2, 2), min_size=0, max_size=4).map(np.array),
+    st.sampled_from([np.zeros((2, 3)), np.array([1, 2, 3], dtype=np.int16), np.array(0.3)]))
+ODD_STRINGS = st.sampled_from(["a\nb", "a\tb", "\u0000", "\udcff", "q\"uote", "back\\slash", "\u00e9t\u00e9", ""])
+API_VALUES = st.one_of(st.none(), NUMPY_VALUES, ODD_STRINGS, VALUES,
+                       st.lists(st.one_of(st.none(), NUMPY_VALUES), max_size=3))
+ODD_KEYS = st.sampled_from(["R R", "initial.N", "", "N ", "\u00fc", "a\nb", "[x]", "\"", 5, None])
+API_MUTATION = st.one_of(
+    st.tuples(st.sampled_from(KEYS), API_VALUES),
+    st.tuples(st.tuples(st.sampled_from(["star", "time", "output", "initial"]), ODD_KEYS), API_VALUES),
+    st.tuples(st.tuples(ODD_KEYS), API_VALUES))
+
+
+def run_api(mutations):
+    """toystar.run on the mutated dict: a result or a ToystarError, whatever the input; a
+    refusal of the input (exit 2) writes nothing."""
+    import toystar
+    from toystar.errors import ToystarError
+
+    scene = mutate([])
+    for path, value in mutations:
+        target = scene
+        for key in path[:-1]:
+            if not isinstance(target.get(key), dict):
+                target[key] = {}
+            target = target[key]
+        target[path[-1]] = value
+    with tempfile.TemporaryDirectory() as folder:
+        out = Path(folder) / "out"
+        previous = signal.signal(signal.SIGALRM, _overtime)
+        signal.setitimer(signal.ITIMER_REAL, 3.0)
+        here = os.getcwd()
+        os.chdir(folder)
+        try:
+            result = toystar.run(scene, outdir=out)
+            assert result.state.n >= 1
+        except _Overtime:
+            return
+        except ToystarError as exc:
+            assert str(exc).count("\n") == 0 or isinstance(exc.args[0], str)
+            if exc.exit_code == 2:
+                assert not out.exists(), sorted(p.name for p in out.iterdir())
+        finally:
+            os.chdir(here)
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
+
+
+@settings(FUZZ, max_examples=60)
+@given(st.lists(API_MUTATION, min_size=1, max_size=3))
+def test_fuzzed_api_dicts(mutations):
+    """numpy scalars and arrays, None, odd strings and keys in toystar.run's dict: a run
+    or a ToystarError (never TypeError, TOMLDecodeError ...)."""
+    run_api(mutations)

@@ -12,9 +12,11 @@ bad input raises the same one-line ``toystar.errors.ToystarError`` the command l
 prints.
 """
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from toystar.errors import ConfigError
 from toystar.io.snapshots import load_snapshot
 from toystar.simulation.driver import RunResult, run_scene
 from toystar.simulation.progress import ProgressBar
@@ -55,6 +57,13 @@ def run(scene="params.toml", outdir=None, progress=False, plot=None, overwrite=F
     replace a run already in outdir (without it, such a folder is refused)."""
     if isinstance(scene, Scene):
         scene = scene.raw
+    # what a notebook may pass: numpy scalars and arrays in a dict are the numbers they
+    # hold, None leaves a key at its default (dump_toml); anything else is refused here
+    if not isinstance(scene, (str, os.PathLike, dict)):
+        raise ConfigError(f"scene must be a scene file, a built-in scene's name, a dict of its tables or a Scene, "
+                          f"got {scene!r} ({type(scene).__name__})")
+    if outdir is not None and not isinstance(outdir, (str, os.PathLike)):
+        raise ConfigError(f"outdir must be a folder name (a string or a path), got {outdir!r}")
     bar = ProgressBar() if progress else None
     return Result.of(run_scene(scene, outdir=outdir, progress=bar, plot=plot, overwrite=overwrite))
 

@@ -3,6 +3,7 @@ validated :class:`Scene`. ``params.toml`` at the project root is the sheet's
 production run; built-in scenes live in ``toystar/scenes/`` and run by name.
 """
 
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -166,9 +167,9 @@ def parse_scene(raw, source="<scene>"):
             raise ConfigError(f"{source}: {key} must not contain control characters (NUL, ESC, ...), "
                               f"got {raw[key]!r}")
     star = read_table(raw.get("star", {}), STAR, "[star]", source)
-    initial_raw = dict(raw.get("initial", {}))
-    if not isinstance(initial_raw, dict):
+    if not isinstance(raw.get("initial", {}), dict):
         raise ConfigError(f"{source}: [initial] must be a table")
+    initial_raw = dict(raw.get("initial", {}))
     bodies_raw = initial_raw.pop("bodies", [])
     if not isinstance(bodies_raw, list):
         raise ConfigError(f"{source}: [[initial.bodies]] must be an array of tables")
@@ -206,37 +207,84 @@ def parse_scene(raw, source="<scene>"):
                  bodies=bodies, time=time, output=output, effects=effects, raw=raw)
 
 
-def _toml_value(value):
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def _toml_string(text, where):
+    if any("\ud800" <= ch <= "\udfff" for ch in text):  # (a file name's undecodable bytes)
+        raise ConfigError(f"<scene>: {where}: {text!r} holds characters that are not Unicode text")
+    escaped = []
+    for ch in text:
+        if ch in '"\\':
+            escaped.append("\\" + ch)
+        elif ch in "\n\t":
+            escaped.append("\\n" if ch == "\n" else "\\t")
+        elif ord(ch) < 32 or ord(ch) == 127:  # the checks refuse them, by name: TOML must carry them there
+            escaped.append(f"\\u{ord(ch):04x}")
+        else:
+            escaped.append(ch)
+    return '"' + "".join(escaped) + '"'
+
+
+def _toml_key(key, where):
+    if not isinstance(key, str):
+        raise ConfigError(f"<scene>: {where or 'the scene'}: the key {key!r} is not a string")
+    return key if _BARE_KEY.fullmatch(key) else _toml_string(key, where)
+
+
+def _plain(value):
+    """A numpy scalar or array as the Python number or list it holds (what notebooks pass)."""
+    return value.tolist() if type(value).__module__ == "numpy" and hasattr(value, "tolist") else value
+
+
+def _toml_value(value, where="<scene>"):
+    value = _plain(value)
     if isinstance(value, bool):
         return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
+    if isinstance(value, int):
+        return repr(int(value))
+    if isinstance(value, float):
+        return repr(float(value))
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return _toml_string(value, where)
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {value!r} as TOML")
+        return "[" + ", ".join(_toml_value(v, where) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{_toml_key(k, where)} = {_toml_value(v, f'{where}.{k}')}"
+                               for k, v in value.items() if v is not None) + "}"
+    raise ConfigError(f"<scene>: {where}: cannot write {value!r} ({type(value).__name__}) as TOML: give a number, "
+                      f"a string, true/false, or a list or table of those")
+
+
+def _is_tables(value):
+    return isinstance(value, list) and bool(value) and all(isinstance(e, dict) for e in value)
 
 
 def dump_toml(raw):
     """TOML text of a scene dict (scalars, arrays, tables, arrays of tables), so that
-    scenes built in code can be stored and resumed like files."""
+    scenes built in code can be stored and resumed like files. numpy scalars and arrays
+    are written as the numbers they hold; a key whose value is None is left out (its
+    default applies); anything else TOML cannot hold is a ConfigError naming its key."""
     lines = []
 
-    def table(prefix, t):
-        scalars = {k: v for k, v in t.items() if not isinstance(v, dict)
-                   and not (isinstance(v, list) and v and all(isinstance(e, dict) for e in v))}
+    def table(prefix, t, where):
+        if not isinstance(t, dict):
+            raise ConfigError(f"<scene>: {where or 'the scene'} must be a table (a dict), got {t!r}")
+        t = {k: _plain(v) for k, v in t.items() if v is not None}
+        scalars = {k: v for k, v in t.items() if not isinstance(v, dict) and not _is_tables(v)}
         if prefix and (scalars or not t):
             lines.append(f"[{prefix}]")
         for k, v in scalars.items():
-            lines.append(f"{k} = {_toml_value(v)}")
+            lines.append(f"{_toml_key(k, where)} = {_toml_value(v, f'{where}.{k}' if where else str(k))}")
         for k, v in t.items():
-            name = f"{prefix}.{k}" if prefix else k
+            name = f"{prefix}.{_toml_key(k, where)}" if prefix else _toml_key(k, where)
+            inner = f"{where}.{k}" if where else str(k)
             if isinstance(v, dict):
-                table(name, v)
-            elif isinstance(v, list) and v and all(isinstance(e, dict) for e in v):
+                table(name, v, inner)
+            elif _is_tables(v):
                 for e in v:
                     lines.append(f"[[{name}]]")
-                    lines.extend(f"{kk} = {_toml_value(vv)}" for kk, vv in e.items())
-    table("", raw)
+                    lines.extend(f"{_toml_key(kk, inner)} = {_toml_value(vv, f'{inner}.{kk}')}"
+                                 for kk, vv in e.items() if _plain(vv) is not None)
+    table("", raw, "")
     return "\n".join(lines) + "\n"
