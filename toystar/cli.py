@@ -248,6 +248,10 @@ def main(argv=None):
     except KeyboardInterrupt:  # before the time loop's own handler is installed, or after it
         print("toystar: interrupted", file=sys.stderr)
         return 130
+    except MemoryError as exc:  # the machine's limit (ulimit -v, a cgroup), not the input: one line too
+        print(f"toystar: error: out of memory ({_one_line(exc) or 'MemoryError'}): the run needs more memory than "
+              f"this process may use; try fewer particles, or more memory", file=sys.stderr)
+        return 1
     except OSError as exc:  # the disk, not the input: a full disk, a folder removed mid-run
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"toystar: error: {where}{_one_line(exc.strerror or exc)}", file=sys.stderr)

@@ -48,6 +48,7 @@ read as they are.
 
 import io
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -165,7 +166,8 @@ def _write_parameters(params, scene, scene_text, attributes):
     params.attrs["gamma"] = scene.gamma
     params.attrs["InitialConditions:periodic"] = np.bytes_("0")
     params.attrs["scene_toml"] = scene_text
-    params.attrs["scene_source"] = scene.source
+    # a file name is bytes: those that are not UTF-8 (os.fsdecode's surrogates) as \xNN
+    params.attrs["scene_source"] = os.fsencode(scene.source).decode("utf-8", "backslashreplace")
     params.attrs["code_version"] = f"toystar {__version__}"
     params.attrs["code_source_sha256"] = source_digest()
 

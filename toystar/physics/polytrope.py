@@ -63,7 +63,10 @@ def lane_emden(n):
     Returns (xi, theta, xi_1, -theta'(xi_1)) with xi, theta arrays for interpolation.
     n = 1 is exact (theta = sin(xi)/xi, xi_1 = pi, -theta'(xi_1) = 1/pi); other
     0 < n < 5 are integrated with RK4 (step 1e-3, from the series
-    1 - xi^2/6 + n xi^4/120 at xi = 1e-3): xi_1 to about 1e-9. n >= 5 has no zero.
+    1 - xi^2/6 + n xi^4/120 at xi = 1e-3): xi_1 to about 1e-9. Beyond xi = 10 the
+    step grows as 1e-4 xi (theta varies on the scale xi there): xi_1 ~ 17/(5 - n) of an n
+    near 5 costs about 1e4 ln(xi_1/10) steps instead of 1e3 xi_1 (n = 4.9999: 1e5 steps,
+    not 1.7e8 and 11 GB). n >= 5 has no zero.
     """
     if not 0.0 < n < 5.0:
         raise ValueError(f"the Lane-Emden function of n = {n:g} has no surface (0 < n < 5)")
@@ -95,6 +98,7 @@ def lane_emden(n):
         x, y, d = x + step, y_new, d_new
         xs.append(x)
         ys.append(y)
+        step = max(1e-3, 1e-4 * x)  # (1e-3 up to xi = 10: every n below about 3.5 as before)
     raise AssertionError("unreachable")
 
 
