@@ -4,6 +4,7 @@ density error's convergence in h and N, and the breathing mode's error against r
 time and N."""
 
 import itertools
+import math
 
 import matplotlib
 
@@ -59,7 +60,9 @@ def _first_series(row):
 def pareto_plot(path, rows, findings):
     """rms density error against run time: every settled run (colour: its series,
     marker: its kernel), the Pareto front, the targets, and Table 1's run."""
-    density = [r for r in rows if r["kind"] == "density" and r.get("time_s") is not None]
+    # (a run without a density error, N = 1, has no place on the axes)
+    density = [r for r in rows if r["kind"] == "density" and r.get("time_s") is not None
+               and math.isfinite(r.get("density_rms", math.nan))]
     fig, ax = plt.subplots(figsize=(7.2, 5.0), dpi=100)
     if not density:
         ax.text(0.5, 0.5, "no density runs", ha="center", transform=ax.transAxes)

@@ -29,10 +29,11 @@ import json
 import logging
 import math
 import os
-import shutil
+import signal
 import tempfile
 import tomllib
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from importlib import resources
 from multiprocessing import get_context
@@ -117,6 +118,12 @@ AXES = {
 SERIES_KEYS = {"name", "fit", "fit_range", "quick", "reference"}
 KINDS = ("density", "energy", "breathing")
 TOP = {"title", "study", "output", "relax", "undamped", "findings", *KINDS}
+
+# The most runs a study may hold. The cheapest run costs about 0.1 s and leaves a folder
+# of about 40 kB (scene, summary, diagnostics): 10,000 runs are hours of work and 400 MB,
+# more than any sweep the findings need (the built-in study holds a few hundred); a
+# series past it is a typo (1000 N x 1000 dt), refused before anything is expanded.
+MOST_RUNS = 10_000
 
 ROW_FIELDS = ["kind", "name", "series", "status", "N", "h", "eta", "kernel", "integrator", "dt",
               "courant", "nu", "t_end", "gravity", "smoothing", "adaptive_eta", "viscosity", "steps", "mean_dt",
@@ -347,9 +354,30 @@ def _resolve(study, kind, combo):
     return values
 
 
+def _count_runs(study, quick):
+    """The runs each series asks for, counted without expanding them: a ConfigError
+    naming the series (and its axes' lengths) past MOST_RUNS."""
+    total = 0
+    for s in study.series:
+        if quick and s.quick is False:
+            continue
+        axes = {**s.axes, **(s.quick if quick else {})}
+        count = math.prod(len(values) for values in axes.values())
+        total += count
+        if count > MOST_RUNS:
+            sizes = " x ".join(f"{len(values)} {key}" for key, values in axes.items() if len(values) > 1)
+            raise ConfigError(f"{study.source}: [[{s.kind}]] '{s.name}' asks for {count} runs ({sizes}), more than "
+                              f"the {MOST_RUNS} a study may hold; give its axes fewer values")
+    if total > MOST_RUNS:
+        raise ConfigError(f"{study.source}: the study asks for {total} runs, more than the {MOST_RUNS} a study may "
+                          f"hold; give its series fewer values")
+    return total
+
+
 def expand(study, quick=False):
     """The distinct runs of the study (a run named by several series is made once),
-    each with the list of series it belongs to."""
+    each with the list of series it belongs to; more than MOST_RUNS is a ConfigError."""
+    _count_runs(study, quick)
     runs = {}
     for s in study.series:
         if quick and s.quick is False:
@@ -381,6 +409,10 @@ def check_scenes(study, specs):
 # -- one run (in a worker process) -------------------------------------------------
 
 def _init_worker(threads):
+    # the study's process stops the workers on Ctrl-C (the terminal sends it to the whole
+    # process group): a worker ignores it, then takes the signals the study held back
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
     import numba
     numba.set_num_threads(threads)
     logging.getLogger("toystar").setLevel(logging.ERROR)  # the study reports stability itself
@@ -481,6 +513,9 @@ def execute(spec, outroot, seed, clock, repeats, repeat_below, settled_kinetic, 
         row["status"] = "unstable" if unstable else "ok"
         if unstable:
             row["note"] = f"energy error {row['energy_error']:.3g} >= {unstable_error:g}"
+    elif not math.isfinite(row["density_rms"]):  # (N = 1: no particle inside r < 0.8 R)
+        row["status"] = "unscored"
+        row["note"] = "no density error: no particle inside r < 0.8 R"
     else:
         settled = row["kinetic_fraction"] < settled_kinetic
         row["status"] = "ok" if settled else "unsettled"
@@ -526,9 +561,101 @@ def available_cpus():
 
 
 class StudyInterrupted(ToystarError):
-    """Ctrl-C (or SIGTERM) during a study: the pool is stopped, nothing summarised."""
+    """Ctrl-C (or SIGTERM) during a study: the workers are ended, the finished runs'
+    rows kept, nothing summarised. Exit 130 (SIGINT) or 143 (SIGTERM), as a shell's."""
 
     exit_code = 130
+
+    def __init__(self, message, signum=signal.SIGINT):
+        super().__init__(message)
+        self.exit_code = 128 + int(signum)
+
+
+class _Stopped(BaseException):
+    """SIGINT or SIGTERM in the study's own process (raised by its handler)."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+@contextmanager
+def _stop_on_signals():
+    """SIGINT and SIGTERM raise _Stopped in the main thread while the study runs (a
+    SIGTERM killed it without a word and left its workers running); a second signal
+    while it ends its workers is ignored. Outside the main thread: signals untouched."""
+    def stop(signum, frame):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+        raise _Stopped(signum)
+
+    try:
+        previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+@contextmanager
+def _signals_blocked():
+    """SIGINT and SIGTERM held back (delivered at the end): the worker processes started
+    in here inherit the mask, so a Ctrl-C to the process group cannot hit one while it
+    imports (a traceback on the terminal); each worker unblocks them once it ignores SIGINT."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _interrupted(signum, done, total, runs):
+    name = signal.Signals(signum).name
+    return StudyInterrupted(f"study stopped by {name} after {done} of {total} runs; no tables or figures "
+                            f"written (the finished runs are kept in {runs}: run the study again to do the "
+                            f"rest)", signum)
+
+
+# The study's own record in its folder: the runs and the files it wrote there. --fresh
+# removes only the rows it recorded, and a study.toml it did not write is never replaced.
+RECORD = ".toystar-study.json"
+OUTPUTS = ("results.csv", "results.json", "results.md", "findings.md", "findings.json", "study.toml",
+           "pareto.png", "energy.png", "convergence.png", "breathing.png")
+
+
+def _read_record(outdir):
+    try:
+        record = json.loads((outdir / RECORD).read_text())
+    except (OSError, ValueError):
+        return {"runs": [], "files": []}
+    if not isinstance(record, dict):
+        return {"runs": [], "files": []}
+    return {key: [x for x in record.get(key, []) if isinstance(x, str)] if isinstance(record.get(key), list) else []
+            for key in ("runs", "files")}
+
+
+def _write_record(outdir, record):
+    _write_text(outdir / RECORD, json.dumps({"written_by": "toystar study", **record}, indent=1) + "\n")
+
+
+def _check_study_copy(outdir, study, record):
+    """outdir/study.toml is the study's copy of its file: one the study did not write
+    (the user's) is refused before anything runs, unless it is the study file itself."""
+    path = outdir / "study.toml"
+    if not (path.exists() or path.is_symlink()) or "study.toml" in record["files"]:
+        return
+    try:
+        same = path.samefile(study.source) or path.read_text() == study.text
+    except (OSError, UnicodeDecodeError):
+        same = False
+    if not same:
+        raise ConfigError(f"{path}: a file the study did not write, where it copies its study file; move it or "
+                          f"choose another folder (-o)")
 
 
 @dataclass
@@ -545,20 +672,38 @@ def run_study(study, outdir=None, quick=False, jobs=None, scheduler=None, fresh=
     numba threads), or with `scheduler` (an address) to a Dask distributed cluster, one
     numba thread a run. A run finished earlier into the same folder with the same
     values, settings and code is reused (its row is kept in runs/NAME/row.json), so a
-    study cut short by Ctrl-C or a lost scheduler goes on where it stopped; `fresh`
-    runs everything again."""
-    from toystar.analysis.study_findings import compute_findings, findings_markdown
-    from toystar.figures.study_plots import breathing_plot, convergence_plot, energy_plot, pareto_plot
+    study cut short by Ctrl-C, SIGTERM or a lost scheduler goes on where it stopped;
+    `fresh` runs everything again (it removes the rows it recorded in its folder's
+    .toystar-study.json, and nothing else: a user's file under runs/ stays)."""
     from toystar.simulation.folder import prepare_outdir
 
     specs = sorted(expand(study, quick), key=RunSpec.cost_estimate, reverse=True)
     check_scenes(study, specs)
-    outdir = prepare_outdir(outdir or study.output["dir"])
+    outdir = Path(outdir or study.output["dir"])
+    record = _read_record(outdir)
+    _check_study_copy(outdir, study, record)
+    outdir = prepare_outdir(outdir)
     args = (study.study["seed"], study.study["clock"], study.study["repeats"], study.study["repeat_below"],
             study.relax["settled_kinetic"], study.undamped["unstable_error"])
     runs = outdir / "runs"
-    if fresh:
-        shutil.rmtree(runs, ignore_errors=True)
+    if fresh:  # the rows this study recorded, no other file: each run replaces its own files (its manifest's)
+        for name in record["runs"]:
+            if _saved_row(runs / name, None) is not None:
+                (runs / name / "row.json").unlink(missing_ok=True)
+    record["runs"] = sorted(set(record["runs"]) | {spec.name for spec in specs})
+    _write_record(outdir, record)
+    with _stop_on_signals():
+        try:
+            return _run_all(study, specs, outdir, runs, args, record, quick, jobs, scheduler)
+        except _Stopped as exc:  # outside the runs (the pools say how many they finished)
+            done = sum(_saved_row(runs / spec.name, _run_key(spec, args)) is not None for spec in specs)
+            raise _interrupted(exc.signum, done, len(specs), runs) from None
+
+
+def _run_all(study, specs, outdir, runs, args, record, quick, jobs, scheduler):
+    from toystar.analysis.study_findings import compute_findings, findings_markdown
+    from toystar.figures.study_plots import breathing_plot, convergence_plot, energy_plot, pareto_plot
+
     rows, todo = [], []
     for spec in specs:
         row = _saved_row(runs / spec.name, _run_key(spec, args))
@@ -588,7 +733,10 @@ def run_study(study, outdir=None, quick=False, jobs=None, scheduler=None, fresh=
     _write_text(outdir / "results.md", results_markdown(rows))
     _write_text(outdir / "findings.md", text)
     _write_text(outdir / "findings.json", json.dumps(findings, indent=2, default=float) + "\n")
-    _write_text(outdir / "study.toml", study.text)
+    if not (outdir / "study.toml").exists() or not (outdir / "study.toml").samefile(study.source):
+        record["files"] = sorted(set(record["files"]) | {"study.toml"})
+        _write_record(outdir, record)
+        _write_text(outdir / "study.toml", study.text)
     pareto_plot(outdir / "pareto.png", rows, findings)
     energy_plot(outdir / "energy.png", rows, findings)
     convergence_plot(outdir / "convergence.png", rows, findings)
@@ -607,11 +755,14 @@ def _run_key(spec, args):
 
 
 def _saved_row(folder, key):
+    """The row saved in folder/row.json for `key` (None: any key), or None."""
     try:
         saved = json.loads((folder / "row.json").read_text())
     except (OSError, ValueError):
         return None
-    return saved.get("row") if isinstance(saved, dict) and saved.get("key") == key else None
+    if not isinstance(saved, dict) or not isinstance(saved.get("row"), dict):
+        return None
+    return saved["row"] if key is None and isinstance(saved.get("key"), str) or saved.get("key") == key else None
 
 
 def _save_row(folder, key, row):
@@ -630,21 +781,43 @@ def _run_locally(specs, jobs, study, outdir, args, finished, total, runs):
     if study.study["clock"] == "cpu" and threads > 1:
         log.warning("clock = \"cpu\" with %d numba threads per run: a run's time is the CPU time of "
                     "all its threads, more than its wall time", threads)
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
-                               initializer=_init_worker, initargs=(threads,))
     done = total - len(specs)
+    pool = None
     try:
-        futures = {pool.submit(execute, spec, outdir, *args): spec for spec in specs}
+        with _signals_blocked():  # the workers start with SIGINT held back (they ignore it)
+            pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
+                                       initializer=_init_worker, initargs=(threads,))
+            futures = {pool.submit(execute, spec, outdir, *args): spec for spec in specs}
         for future in as_completed(futures):
             finished(futures[future], future.result())
             done += 1
-    except (KeyboardInterrupt, Interrupted):  # Ctrl-C reaches the workers' runs too
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise StudyInterrupted(f"study interrupted after {done} of {total} runs; no tables or figures "
-                               f"written (the finished runs are kept in {runs}: run the study again "
-                               f"to do the rest)") from None
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    except (_Stopped, KeyboardInterrupt, Interrupted) as exc:  # a run's own Interrupted: SIGTERM to a worker
+        _end_workers(pool)
+        raise _interrupted(getattr(exc, "signum", signal.SIGINT), done, total, runs) from None
+    except BaseException:
+        _end_workers(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _end_workers(pool):
+    """Stop the pool now: the runs not started are cancelled and the workers killed
+    (SIGKILL: a run's folder is the study's own, and the run is made again next time),
+    then the pool's manager thread is joined, so that nothing outlives the study (a
+    shutdown(wait=False) alone left the workers running the rest, and the study hung
+    at exit half the time)."""
+    if pool is None:
+        return
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        try:
+            process.kill()
+        except (OSError, ValueError, AttributeError):  # (already gone)
+            pass
+    for process in processes:
+        process.join(timeout=10)
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 class _TaskFailed(Exception):
@@ -654,6 +827,44 @@ class _TaskFailed(Exception):
 
 class SchedulerError(ToystarError):
     """The Dask scheduler could not be reached, or went away during the study."""
+
+
+# How long the scheduler has to answer: connecting and its first reply (a scheduler
+# answers in milliseconds; an HTTP server or a port that swallows the bytes never does)
+CONNECT_SECONDS = 10
+
+
+def _probe_scheduler(address, timeout=CONNECT_SECONDS):
+    """Ask `address` who it is (Dask's "identity" call) within `timeout` seconds, before
+    a Client is made: what is not a Dask scheduler (an HTTP server that waits for a
+    request line, a server answering bytes Dask reads as a 3 EiB frame, an address that
+    does not parse) is one line, and no half-made Client is left to time out later."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def identity():
+        comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+        try:
+            await asyncio.wait_for(comm.write({"op": "identity", "reply": True}), timeout)
+            return await asyncio.wait_for(comm.read(), timeout)
+        finally:
+            comm.abort()
+
+    try:
+        reply = asyncio.run(identity())
+    except (asyncio.TimeoutError, TimeoutError):
+        why = f"no Dask answer within {timeout} s"
+    except (_Stopped, KeyboardInterrupt):
+        raise
+    except BaseException as exc:  # noqa: BLE001 - a refused connection, junk bytes (MemoryError), a bad address
+        first = str(exc).splitlines()[0][:200] if str(exc) else "no answer"
+        why = f"{type(exc).__name__}: {first}"
+    else:
+        if isinstance(reply, dict) and reply.get("type") == "Scheduler":
+            return
+        why = "it answers, but not as a Dask scheduler"
+    raise SchedulerError(f"--scheduler {address}: cannot reach a Dask scheduler there ({why})")
 
 
 def _run_on_cluster(specs, address, args, finished, done, total, runs):
@@ -669,14 +880,16 @@ def _run_on_cluster(specs, address, args, finished, done, total, runs):
     # dask logs a lost connection with a traceback of its own: the one line below says it
     for name in ("distributed", "tornado"):
         logging.getLogger(name).setLevel(logging.CRITICAL)
+    _probe_scheduler(address)
     try:
-        client = Client(address, timeout="10s", set_as_default=False)
-    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        client = Client(address, timeout=f"{CONNECT_SECONDS}s", set_as_default=False)
+    except Exception as exc:  # noqa: BLE001 - whatever the address did, one line
         why = str(exc).splitlines()[0] if str(exc) else "no answer"
         raise SchedulerError(f"--scheduler {address}: cannot reach a Dask scheduler there "
-                             f"({type(exc).__name__}: {why})") from None
+                             f"({type(exc).__name__}: {why[:200]})") from None
     log.info("%d runs on the Dask cluster at %s (%d workers)", len(specs), address,
              len(client.scheduler_info().get("workers", {})))
+    futures = {}
     try:
         futures = {client.submit(execute_on_worker, spec, 1, *args, key=f"toystar-study-{spec.name}",
                                  pure=False): spec for spec in specs}
@@ -687,9 +900,12 @@ def _run_on_cluster(specs, address, args, finished, done, total, runs):
             done += 1
     except _TaskFailed as failed:
         raise failed.error.with_traceback(failed.trace) from None
-    except KeyboardInterrupt:
-        raise StudyInterrupted(f"study interrupted after {done} of {total} runs; the finished runs are kept "
-                               f"in {runs}: run the study again to do the rest") from None
+    except (_Stopped, KeyboardInterrupt) as exc:
+        try:  # the cluster's workers stop the study's tasks (they are the cluster's processes, not ours)
+            client.cancel(list(futures), force=True)
+        except Exception:  # noqa: BLE001 - a cluster going away as well
+            pass
+        raise _interrupted(getattr(exc, "signum", signal.SIGINT), done, total, runs) from None
     except ToystarError:
         raise
     except Exception as exc:  # the scheduler or the connection went away: the tasks are lost
