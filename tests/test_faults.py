@@ -19,6 +19,7 @@ import pytest
 from test_resume import assert_same_outputs
 
 from toystar.cli import main
+from toystar.io.snapshots import load_snapshot
 from toystar.simulation.folder import FolderLock, RunFolder
 
 SCENE = """title = "fault-test"
@@ -199,7 +200,8 @@ def test_a_folder_of_an_older_toystar_without_manifest(reference, tmp_path, caps
     assert len(RunFolder(out).snapshots()) == 6
     code, err = cli(capsys, "run", str(scene_path), "-o", str(out))
     assert code == 2
-    one_line_error(err, "holds the files of a run of an older toystar", "--overwrite")
+    one_line_error(err, "holds files named as toystar's outputs (snapshot_0000.hdf5, snapshot_0001.hdf5, "
+                        "snapshot_0002.hdf5 and 10 more) but no manifest.json", "pass --overwrite to remove them")
     code, err = cli(capsys, "run", "--resume", str(out))
     assert code == 2 and "already reached t_end" in err
     assert main(["run", str(scene_path), "-q", "-o", str(out), "--overwrite"]) == 0
@@ -449,11 +451,35 @@ def test_bodies_and_effects_that_overflow_run_or_stop_cleanly(in_tmp, capsys, ch
     assert (in_tmp / "out").exists() != refused
 
 
-def test_a_dt_auto_that_collapses_stops_with_exit_3(in_tmp, capsys):
-    (in_tmp / "s.toml").write_text(SCENE.replace("dt = 0.01", 'dt = "auto"\ncourant = 1e-300'))
+@pytest.mark.parametrize("time", ['dt = "auto"\ncourant = 1e-300', 't_end = 1e12\ndt = "auto"'],
+                         ids=["courant=1e-300", "t_end=1e12"])
+def test_a_dt_auto_with_too_many_steps_is_refused_up_front_like_a_fixed_dt(in_tmp, capsys, time):
+    """Issue 28 item 23: t_end = 1e12 with dt = "auto" ran, wrote 5 files and stopped
+    with exit 3, where a fixed dt is refused up front: both are refused before the
+    first byte, with the estimate from the first step."""
+    (in_tmp / "s.toml").write_text(SCENE.replace("t_end = 0.5\ndt = 0.01", time).replace("dt = 0.01", time)
+                                   .replace("snapshot_interval = 0.1", "snapshot_interval = 0"))
+    code, err = cli(capsys, "run", "s.toml", "-q", "-o", "out")
+    assert code == 2
+    one_line_error(err, 's.toml: [time] t_end = ', 'with dt = "auto" means about', "steps (the first is",
+                   "more than 1e+09 are refused")
+    assert not (in_tmp / "out").exists()
+
+
+def test_a_dt_auto_that_collapses_during_the_run_stops_with_exit_3(in_tmp, capsys, monkeypatch):
+    """A Courant step that collapses after the start (as in a blow-up): the watchdog stops
+    the run with the state before it. The collapse is injected from step 3 on."""
+    from toystar.simulation import driver
+
+    real = driver.choose_dt
+    monkeypatch.setattr(driver, "choose_dt", lambda scene, effects, state:
+                        real(scene, effects, state) if state.step < 3 else 1e-300)
+    (in_tmp / "s.toml").write_text(SCENE.replace("dt = 0.01", 'dt = "auto"'))
     code, err = cli(capsys, "run", "s.toml", "-q", "-o", "out")
     assert code == 3
-    one_line_error(err, "time step dt = ", "more than 1e+09", "last good state saved to out/last_good.hdf5")
+    one_line_error(err, "time step dt = 1e-300 at step 3", "more than 1e+09",
+                   "last good state saved to out/last_good.hdf5")
+    assert load_snapshot(in_tmp / "out" / "last_good.hdf5").step == 3
 
 
 def test_a_fixed_dt_far_past_the_stability_limit_stops_with_exit_3(in_tmp, capsys):
@@ -469,7 +495,6 @@ def test_a_fixed_dt_far_past_the_stability_limit_stops_with_exit_3(in_tmp, capsy
     assert code == 3
     one_line_error(err, "overflowing value (x^2 or v^2 past the float range, so its energy) at step",
                    "last good state", "out/last_good.hdf5")
-    from toystar.io.snapshots import load_snapshot
     good = load_snapshot(in_tmp / "out" / "last_good.hdf5")
     assert np.all(np.isfinite(good["Coordinates"])) and good.time > 0
 
@@ -571,3 +596,253 @@ def test_with_no_writable_cache_anywhere_caching_is_off_with_one_line(monkeypatc
     def twice(x):
         return 2 * x
     assert twice(3) == 6
+
+
+# -- issue 28: symbolic links, the user's files, the tools' own outputs ------------------------
+
+VICTIM = "the user's thesis\n"
+
+
+@pytest.fixture
+def victim(tmp_path):
+    """A file of the user's outside the output folder, and a check that nothing outside
+    the folder changed (its content, its kind and the files beside it)."""
+    home = tmp_path / "home"
+    home.mkdir()
+    path = home / "thesis.tex"
+    path.write_text(VICTIM)
+    before = tree(home)
+
+    class Victim(type(path)):
+        def untouched(self):
+            assert self.is_file() and not self.is_symlink()
+            assert self.read_text() == VICTIM
+            assert tree(home) == before
+    return Victim(path)
+
+
+def _plant(out, name, target):
+    """A symbolic link `name` in out/ to `target` (whatever was there before goes)."""
+    link = out / name
+    if link.is_symlink() or link.exists():
+        link.unlink()
+    link.symlink_to(target)
+
+
+LOCK_COMMANDS = {"run": ["run", "{scene}", "-o", "{out}", "--overwrite"], "resume": ["run", "--resume", "{out}"],
+                 "plot": ["plot", "{out}"], "animate": ["animate", "{out}", "-o", "{out}/animation.gif"],
+                 "bundle": ["bundle", "{out}", "--allow-changed-source"]}
+
+
+@pytest.mark.parametrize("kind", ["symlink", "hard link"])
+@pytest.mark.parametrize("command", LOCK_COMMANDS)
+def test_a_lock_file_that_is_a_link_is_refused_and_the_users_file_kept(reference, tmp_path, capsys, victim,
+                                                                       command, kind):
+    """Issue 28 item 1: FolderLock opened .toystar.lock with "a+" and truncated it to
+    write its PID, through a link to the user's file. Opened with O_NOFOLLOW, and never
+    a file with a second name, the lock is refused in one line and the file kept."""
+    scene_path, whole = reference
+    out = tmp_path / "out"
+    shutil.copytree(whole, out)
+    (out / ".toystar.lock").unlink()
+    if kind == "symlink":
+        (out / ".toystar.lock").symlink_to(victim)
+    else:
+        os.link(victim, out / ".toystar.lock")
+    before = tree(out)
+    argv = [a.format(scene=scene_path, out=out) for a in LOCK_COMMANDS[command]]
+    code, err = cli(capsys, *argv)
+    assert code == 2
+    one_line_error(err, f"{out / '.toystar.lock'}: ", "is a symbolic link" if kind == "symlink"
+                   else "has other names (a hard link)", "toystar writes its lock only into a file of its own")
+    victim.untouched()
+    assert tree(out) == before
+
+
+def test_the_write_probe_never_opens_a_file_already_in_the_folder(in_tmp, capsys, victim):
+    """Issue 28 item 2: the probe of prepare_outdir wrote (emptied) out/.toystar-write-test
+    through a link to the user's file. It is now a new file of a free name."""
+    (in_tmp / "s.toml").write_text(SCENE.replace("plot = true", "plot = false"))
+    (in_tmp / "out").mkdir()
+    (in_tmp / "out" / ".toystar-write-test").symlink_to(victim)
+    code, err = cli(capsys, "run", "s.toml", "-q", "-o", "out")
+    assert code == 0, err
+    victim.untouched()
+    assert (in_tmp / "out" / ".toystar-write-test").is_symlink()  # the user's link stays too
+    assert not [p for p in (in_tmp / "out").iterdir() if p.name.startswith(".toystar-write-test") and
+                not p.is_symlink()]
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["plot", "out/final.hdf5", "-o", "out/final.hdf5"], "out/final.hdf5: is the input out/final.hdf5"),
+    (["plot", "out/snapshot_0001.hdf5", "-o", "out/../out/snapshot_0001.hdf5"], "is the input"),
+    (["plot", "out/snapshot_0001.hdf5", "-o", "out/summary.json"], "out/summary.json: is a file of the run in"),
+    (["plot", "out/snapshot_0001.hdf5", "-o", "out/manifest.json"], "out/manifest.json: is a file of the run in"),
+    (["bundle", "out", "--allow-changed-source", "-o", "out/final.hdf5"], "out/final.hdf5: is a file of the run"),
+    (["bundle", "out", "--allow-changed-source", "-o", "out/scene.toml"], "out/scene.toml: is a file of the run"),
+    (["bundle", "out", "--allow-changed-source", "-o", "out/snapshot_0003.hdf5"], "is a file of the run"),
+], ids=["plot-onto-its-input", "plot-onto-its-input-relative", "plot-onto-summary", "plot-onto-manifest",
+        "bundle-onto-final", "bundle-onto-scene", "bundle-onto-a-snapshot"])
+def test_a_tool_never_writes_over_its_input_or_a_file_of_the_run(reference, in_tmp, capsys, argv, expected):
+    """Issue 28 item 5: `plot out/final.hdf5 -o out/final.hdf5` left a PNG where the
+    snapshot was, and `bundle out -o out/final.hdf5` a zip. An output that is the input
+    or a file the run's manifest lists is refused, and nothing is written."""
+    shutil.copytree(reference[1], in_tmp / "out")
+    before = tree(in_tmp / "out")
+    code, err = cli(capsys, *argv)
+    assert code == 2
+    one_line_error(err, expected, "give another file to write")
+    assert tree(in_tmp / "out") == before
+
+
+def test_resume_removes_only_the_temporary_files_toystar_wrote(reference, in_tmp, capsys):
+    """Issue 28 item 6: the clean-up after a killed run removed every `.*.tmp[0-9]*`, a
+    user's `.draft.tmp2024` among them. It now removes only toystar's own temporary
+    files (.toystar-tmp<PID>.<a name the run lists>)."""
+    scene_path, whole = reference
+    done = toystar_process("run", str(scene_path), "-q", "-o", "out", fault="KILL@snapshot_0002.hdf5", cwd=in_tmp)
+    assert done.returncode == -signal.SIGKILL
+    out = in_tmp / "out"
+    users = {".draft.tmp2024": "draft", ".scene.toml.tmp77": "mine", ".toystar-tmp12.notes.txt": "notes",
+             "notes.tmp3": "n"}
+    for name, text in users.items():
+        (out / name).write_text(text)
+    toystars = [".toystar-tmp999999.snapshot_0003.hdf5", ".toystar-tmp999999-2.manifest.json"]
+    for name in toystars:  # as a kill while writing them leaves them
+        (out / name).write_bytes(b"half")
+    code, err = cli(capsys, "run", "--resume", str(out), "-q")
+    assert code == 0, err
+    assert {name: (out / name).read_text() for name in users} == users
+    assert not any((out / name).exists() for name in toystars)
+    for name in users:
+        (out / name).unlink()
+    assert_same_outputs(out, whole)
+
+
+def test_overwrite_is_the_way_on_from_a_manifest_that_is_not_toystars(reference, in_tmp, capsys):
+    """Issue 28 item 24: after `echo junk > out/manifest.json` the failure table said to
+    rerun with --overwrite, which was refused ("not valid JSON"). The refusal and the
+    readers now say --overwrite, and it works: the files with toystar's output names
+    and the damaged manifest go, a file of another name stays."""
+    scene_path, whole = reference
+    out = in_tmp / "out"
+    shutil.copytree(whole, out)
+    (out / "manifest.json").write_text("junk\n")
+    (out / "notes.txt").write_text("mine")
+    code, err = cli(capsys, "plot", "out")
+    assert code == 2
+    one_line_error(err, "out/manifest.json: not valid JSON", "rerun the run with --overwrite")
+    code, err = cli(capsys, "run", str(scene_path), "-o", "out")
+    assert code == 2
+    one_line_error(err, "out: output folder holds a manifest.json that is not toystar's and files named as "
+                        "toystar's outputs", "pass --overwrite to remove them and run")
+    code, err = cli(capsys, "run", str(scene_path), "-q", "-o", "out", "--overwrite")
+    assert code == 0, err
+    assert (out / "notes.txt").read_text() == "mine"
+    (out / "notes.txt").unlink()
+    assert_same_outputs(out, whole)
+
+
+def test_a_manifest_claiming_more_snapshots_than_any_run_writes_is_not_toystars(reference, in_tmp, capsys):
+    """Issue 28, also noticed: `snapshots: 10**6` made --overwrite stat a million names
+    (30 s). A count above what a scene may ask for (MOST_SNAPSHOTS) is refused; the
+    files present are found from one listing of the folder."""
+    from toystar.simulation.folder import MOST_LISTED_SNAPSHOTS, Manifest
+    out = in_tmp / "out"
+    shutil.copytree(reference[1], out)
+    manifest = json.loads((out / "manifest.json").read_text())
+    (out / "manifest.json").write_text(json.dumps({**manifest, "snapshots": 10 ** 6}))
+    code, err = cli(capsys, "plot", "out")
+    assert code == 2
+    one_line_error(err, "out/manifest.json: not a toystar manifest")
+    (out / "manifest.json").write_text(json.dumps({**manifest, "snapshots": MOST_LISTED_SNAPSHOTS}))
+    assert [p.name for p in Manifest.load(out).snapshot_paths()] == [f"snapshot_{k:04d}.hdf5" for k in range(6)]
+
+
+def test_animate_refuses_a_run_that_has_not_finished_unless_partial(reference, in_tmp, capsys):
+    """Issue 28 item 25: animate on a killed run wrote a partial GIF with exit 0 where
+    the documentation said it refuses. It refuses in one line, writing nothing; with
+    --partial it makes the movie of the snapshots so far."""
+    scene_path, _ = reference
+    done = toystar_process("run", str(scene_path), "-q", "-o", "out", fault="KILL@snapshot_0003.hdf5", cwd=in_tmp)
+    assert done.returncode == -signal.SIGKILL
+    before = tree(in_tmp / "out")
+    code, err = cli(capsys, "animate", "out", "-o", "out/animation.gif")
+    assert code == 2
+    one_line_error(err, "out: the run has not finished (continue it with 'toystar run --resume out', or pass "
+                        "--partial")
+    assert tree(in_tmp / "out") == before
+    code, err = cli(capsys, "animate", "out", "-q", "-o", "out/animation.gif", "--partial")
+    assert code == 0, err
+    from PIL import Image
+    with Image.open(in_tmp / "out" / "animation.gif") as gif:
+        assert gif.n_frames == 4  # snapshots 0 to 3
+
+
+@pytest.mark.parametrize("fps", ["10000", "51"])
+def test_animate_refuses_a_frame_rate_beyond_what_a_gif_can_show(reference, in_tmp, capsys, fps):
+    """Issue 28 item 10: --fps 10000 was accepted (and drew the last frame 10,000 times)."""
+    shutil.copytree(reference[1], in_tmp / "out")
+    before = tree(in_tmp / "out")
+    code, err = cli(capsys, "animate", "out", "--fps", fps)
+    assert code == 2
+    one_line_error(err, f"--fps {fps}: must be a whole number from 1 to 50")
+    assert tree(in_tmp / "out") == before
+
+
+def test_animate_draws_each_frame_once_whatever_the_frame_rate(reference, in_tmp, monkeypatch):
+    """Issue 28 item 10: the hold at the end of the GIF was the last frame drawn again
+    round(fps) times, and every copy kept in memory. Each snapshot is drawn once, the
+    hold is the last frame's duration, and a run with more snapshots than MOST_FRAMES
+    is shown at that many, evenly spaced."""
+    from PIL import Image
+
+    from toystar.tools import animation
+    shutil.copytree(reference[1], in_tmp / "out")
+    drawn = []
+    draw = animation.Movie.draw
+    monkeypatch.setattr(animation.Movie, "draw", lambda movie, k: drawn.append(k) or draw(movie, k))
+    for fps in (1, 50):
+        drawn.clear()
+        [gif] = animation.animate(in_tmp / "out", [in_tmp / f"fps{fps}.gif"], fps=fps)
+        assert drawn == [0, 1, 2, 3, 4, 5]
+        with Image.open(gif) as im:
+            durations = []
+            for k in range(im.n_frames):
+                im.seek(k)
+                durations.append(im.info["duration"])
+        assert durations == [1000 // fps] * 5 + [1000 // fps + 1000]
+    monkeypatch.setattr(animation, "MOST_FRAMES", 3)
+    drawn.clear()
+    [gif] = animation.animate(in_tmp / "out", [in_tmp / "few.gif"], fps=5)
+    assert drawn == [0, 1, 2]
+    folder = RunFolder(in_tmp / "out")
+    assert [s.step for s in folder.snapshots(animation._frame_paths(folder))] == [0, 30, 50]  # first, middle, last
+
+
+def test_a_closed_standard_output_does_not_fail_the_run(in_tmp):
+    """Issue 28 item 21: `toystar run s.toml >&-` finished the run, then failed in entry()
+    with AttributeError (sys.stdout is None), exit 1."""
+    (in_tmp / "s.toml").write_text(SCENE.replace("plot = true", "plot = false"))
+    done = subprocess.run([sys.executable, "-m", "toystar", "run", "s.toml", "-o", "out"], cwd=in_tmp, env=ENV,
+                          stdout=None, stderr=subprocess.PIPE, text=True, timeout=300,
+                          preexec_fn=lambda: os.close(1))
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ""
+    assert json.loads((in_tmp / "out" / "manifest.json").read_text())["phase"] == "done"
+    assert b"wall time" not in (in_tmp / "out" / "final.dat").read_bytes()  # no print landed in a file
+
+
+def test_an_unknown_matplotlib_backend_is_ignored_with_one_warning(reference, in_tmp):
+    """Issue 28 item 22: MPLBACKEND=nosuch made `toystar plot out` end in matplotlib's
+    ValueError traceback. toystar draws only into files, with Agg: the variable is
+    ignored, with one warning line."""
+    shutil.copytree(reference[1], in_tmp / "out")
+    for name in ("radial_density.png", "diagnostics.png"):
+        (in_tmp / "out" / name).unlink()
+    done = subprocess.run([sys.executable, "-m", "toystar", "plot", "out", "-q"], cwd=in_tmp,
+                          env={**ENV, "MPLBACKEND": "nosuch"}, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ("toystar: warning: MPLBACKEND=nosuch is not a matplotlib backend; ignored (toystar draws "
+                           "its figures into files with Agg)\n")
+    assert (in_tmp / "out" / "radial_density.png").read_bytes() == (reference[1] / "radial_density.png").read_bytes()

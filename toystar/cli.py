@@ -98,12 +98,13 @@ def cmd_plot(args):
     from pathlib import Path
 
     from toystar.figures.plots import snapshot_radial_plot
-    from toystar.simulation.folder import redraw_run_figures
+    from toystar.simulation.folder import check_tool_output, redraw_run_figures
     target = Path(args.path)
     if target.is_dir():
         written = redraw_run_figures(target)
     else:
         out = args.output or target.with_name(f"{target.stem}_radial_density.png")
+        check_tool_output(out, products=("radial_density.png",), inputs=(target,))
         written = [snapshot_radial_plot(target, out)]
     for path in written:
         if not args.quiet:
@@ -113,7 +114,7 @@ def cmd_plot(args):
 
 def cmd_animate(args):
     from toystar.tools.animation import animate
-    for path in animate(args.outdir, [args.output] if args.output else None, fps=args.fps):
+    for path in animate(args.outdir, [args.output] if args.output else None, fps=args.fps, partial=args.partial):
         if not args.quiet:
             print(f"wrote {path}")
     return 0
@@ -190,7 +191,10 @@ def build_parser():
     p.add_argument("outdir", metavar="OUTDIR", help="the run's output folder")
     p.add_argument("-o", "--output", help="movie file to write, .gif or .mp4 (default: "
                    "OUTDIR/animation.gif, and OUTDIR/animation.mp4 with ffmpeg)")
-    p.add_argument("--fps", type=_positive_int, help="frames (snapshots) per second (default: about 8 s of movie)")
+    p.add_argument("--fps", type=_positive_int, help="frames (snapshots) per second, 1 to 50 (default: about 8 s "
+                   "of movie)")
+    p.add_argument("--partial", action="store_true", help="a movie of the snapshots so far of a run that has not "
+                   "finished (killed or stopped), instead of the refusal")
     p = add("bundle", "zip a run for the email submission: source, parameters, results, plots, summary",
             cmd_bundle)
     p.add_argument("outdir", metavar="OUTDIR", help="the run's output folder")
@@ -221,6 +225,26 @@ def _one_line(message):
     return " ".join(str(message).split())
 
 
+# the backends matplotlib has built in (matplotlib.rcsetup's list, 3.5 to 3.10): toystar
+# checks MPLBACKEND against it without importing matplotlib, which an unknown value breaks
+MATPLOTLIB_BACKENDS = {"gtk3agg", "gtk3cairo", "gtk4agg", "gtk4cairo", "macosx", "nbagg", "notebook", "qtagg",
+                       "qtcairo", "qt5agg", "qt5cairo", "tkagg", "tkcairo", "webagg", "wx", "wxagg", "wxcairo",
+                       "agg", "cairo", "pdf", "pgf", "ps", "svg", "template"}
+
+
+def _ignore_unknown_backend():
+    """An MPLBACKEND that matplotlib does not know makes its import raise, in every
+    command that draws. toystar draws only into files, always with Agg, so the
+    variable has no effect on what it writes: an unknown value is dropped (for this
+    process) with one warning line instead of refusing the command."""
+    value = os.environ.get("MPLBACKEND")
+    if value is None or value.lower() in MATPLOTLIB_BACKENDS or value.startswith("module://"):
+        return
+    del os.environ["MPLBACKEND"]
+    log.warning("warning: MPLBACKEND=%s is not a matplotlib backend; ignored (toystar draws its figures into files "
+                "with Agg)", _one_line(value)[:80])
+
+
 def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -240,6 +264,7 @@ def main(argv=None):
         root.setLevel(logging.WARNING)
         logging.captureWarnings(True)  # a library's warning as one line too, without its source line
     log.setLevel(level)
+    _ignore_unknown_backend()
     try:
         return args.func(args)
     except ToystarError as exc:
@@ -254,6 +279,23 @@ def main(argv=None):
         return 1
 
 
+def _open_closed_standard_streams():
+    """A standard stream closed by the caller (``toystar run s.toml >&-``) is opened on
+    the null device: the file the run opens next would otherwise get its descriptor,
+    and a library's write to "stdout" would land in it; Python's sys.stdout is None
+    then, and prints and flushes need a stream."""
+    for fd, name, mode in ((0, "stdin", "r"), (1, "stdout", "w"), (2, "stderr", "w")):
+        try:
+            os.fstat(fd)
+        except OSError:
+            null = os.open(os.devnull, os.O_RDWR)  # (the lowest free descriptor: `fd` itself, in this order)
+            if null != fd:
+                os.dup2(null, fd)
+                os.close(null)
+        if getattr(sys, name) is None:
+            setattr(sys, name, open(os.devnull, mode))  # noqa: SIM115 - for the process's life
+
+
 def entry():
     """The `toystar` program (the console script and ``python -m toystar``): main(),
     then the exit without the interpreter's teardown.
@@ -265,6 +307,7 @@ def entry():
     (logging's flush, weakref finalizers), then the standard streams flushed. While
     another thread still runs (a Dask client's), the exit is the usual one, which
     joins it."""
+    _open_closed_standard_streams()
     code = main()
     if threading.active_count() == 1:
         atexit._run_exitfuncs()

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from toystar.errors import InputError
+from toystar.io.own_files import create_temp
 
 COLUMNS = "x y z vx vy vz m"
 NAMES = COLUMNS.split() + ["rho", "p"]
@@ -27,7 +28,10 @@ def atomic_write(path):
     why = not_a_regular_file(path)
     if why is not None:  # the rename would replace a device (-o /dev/full, as root) or fail on a folder
         raise InputError(f"{path}: {why}; give the name of a file to write")
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:  # toystar's own new file (io/own_files.py: never a name that exists, a link included)
+        tmp = create_temp(path)
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
     try:
         yield tmp
         os.replace(tmp, path)

@@ -28,6 +28,7 @@ from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
 from toystar.integrators import integrator
 from toystar.io.diagnostics_file import NAME as DIAGNOSTICS
 from toystar.io.diagnostics_file import DiagnosticsFile, read_columns
+from toystar.io.own_files import own_temp_files, remove_own
 from toystar.io.particles import atomic_write, write_particles
 from toystar.io.snapshots import SnapshotWriter, load_snapshot
 from toystar.io.source import source_digest
@@ -44,7 +45,13 @@ from toystar.simulation.folder import (
 )
 from toystar.simulation.initial import MOST_STEPS, check_counts, make_initial_state
 from toystar.simulation.scene import dump_toml, load_scene, parse_scene, resolve_scene
-from toystar.simulation.timestep import choose_dt, first_non_finite, time_scales, warn_if_unstable
+from toystar.simulation.timestep import (
+    check_auto_steps,
+    choose_dt,
+    first_non_finite,
+    time_scales,
+    warn_if_unstable,
+)
 from toystar.state import State
 from toystar.version import __version__
 
@@ -368,6 +375,7 @@ def _set_up(scene, text, outdir, progress):
                              f"velocity and acceleration finite, but too large to square or sum): check "
                              f"[star], the effects' parameters and the particle file")
     warn_if_unstable(scene, run.effects, state)
+    check_auto_steps(scene, run.effects, state)
     run.set_diagnostics_every(state)
     return run, state
 
@@ -394,8 +402,6 @@ def _resume(outdir, scene_path, progress, plot, started):
     if manifest is not None and manifest.scene_sha256 != scene_digest(text):
         raise InputError(f"{scene_path}: not the scene the run in {outdir} started with (its digest differs "
                          f"from {outdir / manifest.path.name}'s); put the original back to resume")
-    for stale in outdir.glob(".*.tmp[0-9]*"):  # half-written files of a killed run
-        stale.unlink()
     if manifest is None:  # a folder of an older toystar: its files by name
         names = [p.name for p in outdir.iterdir()]
         numbers = [int(m[1]) for m in map(SNAPSHOT_NAME.fullmatch, names) if m]
@@ -403,6 +409,8 @@ def _resume(outdir, scene_path, progress, plot, started):
                                                          "interrupted.hdf5") if n in names)]
         manifest = Manifest(outdir, scene_digest(text), "done" if "summary.json" in names else "running", files,
                             max(numbers) + 1 if numbers else 0)
+    for stale in own_temp_files(outdir, manifest.lists):  # half-written files of a killed run (only toystar's)
+        stale.unlink()
     # final.hdf5 is written only when the time loop is done (killed at once, the phase
     # may still say "running")
     finishing = manifest.has("final.hdf5")
@@ -563,7 +571,7 @@ def write_final(run, state, summary, plot):
         tmp.write_text(json.dumps(summary, indent=2) + "\n")
     run._wrote("summary.json")
     interrupted = out / "interrupted.hdf5"
-    if interrupted.exists():
-        interrupted.unlink()
+    if run.manifest.lists(interrupted.name):
+        remove_own(interrupted)
     run.manifest.files.discard(interrupted.name)
     run.manifest.set_phase("done")

@@ -3,10 +3,13 @@ far the run got (Manifest, claim_outdir), and the folder read back (RunFolder): 
 scene, snapshots, summary and the derived constants (lambda, the damping rate) that the
 figures, the animation and the bundle need."""
 
+import errno
 import hashlib
 import json
 import os
 import re
+import stat
+import tempfile
 import tomllib
 from functools import cached_property
 from pathlib import Path
@@ -14,7 +17,9 @@ from pathlib import Path
 from toystar.effects import build_effects
 from toystar.errors import ConfigError, InputError
 from toystar.io.diagnostics_file import read_columns
+from toystar.io.own_files import NOFOLLOW, regular_files, remove_own
 from toystar.io.snapshots import load_snapshot
+from toystar.simulation.initial import MOST_SNAPSHOTS
 from toystar.simulation.scene import parse_scene
 from toystar.version import __version__
 
@@ -33,9 +38,11 @@ def prepare_outdir(outdir):
     outdir = Path(outdir)
     try:
         outdir.mkdir(parents=True, exist_ok=True)
-        probe = outdir / ".toystar-write-test"
-        probe.write_text("")
-        probe.unlink()
+        # a new file of a free name (O_EXCL): a file or link already in the folder, whatever
+        # its name, is never opened
+        fd, probe = tempfile.mkstemp(prefix=".toystar-write-test", dir=outdir)
+        os.close(fd)
+        os.unlink(probe)
     except OSError as exc:
         raise ConfigError(f"{outdir}: output folder cannot be written ({exc.strerror or exc})") from None
     return outdir
@@ -61,7 +68,15 @@ class FolderLock:
             import fcntl
         except ImportError:  # not POSIX: no lock (the folder is the user's to share)
             return self
-        self._file = open(self.path, "a+")  # noqa: SIM115 - held until __exit__
+        self._acquire(fcntl)
+        self._file.seek(0)
+        self._file.truncate()
+        self._file.write(f"{os.getpid()}\n")
+        self._file.flush()
+        return self
+
+    def _acquire(self, fcntl):
+        self._file = self._open()
         try:
             fcntl.flock(self._file, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -71,11 +86,36 @@ class FolderLock:
             self._file = None
             raise ConfigError(f"{self.path.parent}: output folder in use by another toystar run "
                               f"(PID {holder}); wait for it to end, or choose another folder (-o)") from None
-        self._file.seek(0)
-        self._file.truncate()
-        self._file.write(f"{os.getpid()}\n")
-        self._file.flush()
-        return self
+
+    def check_free(self):
+        """Refuse as __enter__ does while another process holds the folder, writing nothing."""
+        try:
+            import fcntl
+        except ImportError:
+            return
+        if self.path.exists() or self.path.is_symlink():  # (no lock file: no writer)
+            self._acquire(fcntl)
+            self.__exit__()
+
+    def _open(self):
+        """The lock file, opened in place: never through a link (O_NOFOLLOW), and never a
+        file that has another name too (a hard link to a file of the user's), since the
+        lock truncates it to write its PID."""
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | NOFOLLOW | os.O_CLOEXEC, 0o666)
+        except OSError as exc:
+            if exc.errno not in (errno.ELOOP, errno.EISDIR, errno.ENXIO):
+                raise
+            why = "is a symbolic link" if exc.errno == errno.ELOOP else "is not a regular file"
+            raise ConfigError(f"{self.path}: {why}; toystar writes its lock only into a file of its own "
+                              f"(remove it, or choose another folder with -o)") from None
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode) or info.st_nlink > 1:
+            os.close(fd)
+            why = "has other names (a hard link)" if stat.S_ISREG(info.st_mode) else "is not a regular file"
+            raise ConfigError(f"{self.path}: {why}; toystar writes its lock only into a file of its own "
+                              f"(remove it, or choose another folder with -o)")
+        return os.fdopen(fd, "r+")
 
     def __exit__(self, *exc):
         if self._file is not None:
@@ -88,11 +128,15 @@ MANIFEST = "manifest.json"  # the run's own list of its files and how far it got
 PHASES = ("running", "finishing", "done")
 # every name a run (or animate, bundle) writes into its folder: a manifest lists only
 # these, so a crafted one cannot make --overwrite remove anything else; --overwrite of a
-# folder an older toystar wrote (no manifest) removes exactly these
+# folder without a readable manifest (an older toystar's run, or one whose manifest was
+# damaged) removes exactly these
 KNOWN_NAME = re.compile(r"(snapshot_\d{4,}|final|interrupted|last_good)\.hdf5|final\.dat|scene\.toml|"
                         r"summary\.json|diagnostics\.(csv|png)|radial_density\.png|animation\.(gif|mp4)|"
                         r"toystar_submission\.zip")
 SNAPSHOT_NAME = re.compile(r"snapshot_(\d{4,})\.hdf5")
+# the most snapshots a manifest may claim: a run lists what its scene allows at most (its
+# t_end / snapshot_interval, bounded by MOST_SNAPSHOTS, and one more), a crafted count more
+MOST_LISTED_SNAPSHOTS = MOST_SNAPSHOTS + 2
 
 
 def scene_digest(text):
@@ -131,13 +175,15 @@ class Manifest:
         try:
             raw = json.loads(text)
         except (ValueError, RecursionError) as exc:
-            raise InputError(f"{path}: not valid JSON ({exc})") from None
+            raise InputError(f"{path}: not valid JSON ({exc}); rerun the run with --overwrite, or choose another "
+                             f"folder with -o") from None
         ok = (isinstance(raw, dict) and raw.get("toystar_manifest") == 1 and isinstance(raw.get("scene_sha256"), str)
-              and raw.get("phase") in PHASES and type(raw.get("snapshots")) is int and 0 <= raw["snapshots"] <= 10 ** 6
+              and raw.get("phase") in PHASES and type(raw.get("snapshots")) is int and 0 <= raw["snapshots"] <= MOST_LISTED_SNAPSHOTS
               and isinstance(raw.get("files"), list)
               and all(isinstance(f, str) and KNOWN_NAME.fullmatch(f) for f in raw["files"]))
         if not ok:
-            raise InputError(f"{path}: not a toystar manifest (remove it, or choose another folder with -o)")
+            raise InputError(f"{path}: not a toystar manifest (rerun the run with --overwrite, or choose another "
+                             f"folder with -o)")
         return cls(outdir, raw["scene_sha256"], raw["phase"], raw["files"], raw["snapshots"])
 
     def save(self):
@@ -177,48 +223,84 @@ class Manifest:
     def names(self):
         return [f"snapshot_{k:04d}.hdf5" for k in range(self.snapshots)] + sorted(self.files)
 
+    def lists(self, name):
+        """`name` is one of the run's files (the manifest itself included)."""
+        match = SNAPSHOT_NAME.fullmatch(name)
+        return int(match[1]) < self.snapshots and name == f"snapshot_{int(match[1]):04d}.hdf5" if match \
+            else name in self.files or name == MANIFEST
+
     def has(self, name):
         """Listed and present."""
-        match = SNAPSHOT_NAME.fullmatch(name)
-        listed = int(match[1]) < self.snapshots if match else name in self.files
-        return listed and (self.outdir / name).is_file()
+        return self.lists(name) and (self.outdir / name).is_file()
+
+    def present(self):
+        """The names of the run's files that are there as regular files (links not
+        followed), the manifest not included; from one listing of the folder, so that
+        a count of snapshots far above those written costs nothing."""
+        return sorted((n for n in regular_files(self.outdir) if n != MANIFEST and self.lists(n)),
+                      key=_snapshot_order)
 
     def snapshot_paths(self):
         """The run's numbered snapshots that exist, in order."""
-        paths = (self.outdir / f"snapshot_{k:04d}.hdf5" for k in range(self.snapshots))
-        return [p for p in paths if p.is_file()]
+        return [self.outdir / n for n in self.present() if SNAPSHOT_NAME.fullmatch(n)]
+
+
+def _snapshot_order(name):
+    """Numbered snapshots first, in their order, then the other names."""
+    match = SNAPSHOT_NAME.fullmatch(name)
+    return (0, int(match[1]), "") if match else (1, 0, name)
+
+
+def named_files(outdir):
+    """The regular files in a folder without a readable manifest that bear the names
+    of toystar's outputs (KNOWN_NAME), in order."""
+    return sorted((n for n in regular_files(outdir) if KNOWN_NAME.fullmatch(n)), key=_snapshot_order)
 
 
 def run_files(outdir):
-    """What --overwrite removes: the files the manifest lists, or, in a folder an older
-    toystar wrote (no manifest), toystar's own names; the manifest last (a kill in
-    between leaves a manifest that still lists what is left)."""
+    """What --overwrite removes: the files the manifest lists, or, in a folder without
+    a manifest (an older toystar's run), toystar's own names; the manifest last (a kill
+    in between leaves a manifest that still lists what is left)."""
     outdir = Path(outdir)
     manifest = Manifest.load(outdir)
     if manifest is not None:
-        return [outdir / n for n in manifest.names() if (outdir / n).is_file()], manifest
-    names = sorted(p.name for p in outdir.iterdir() if KNOWN_NAME.fullmatch(p.name) and p.is_file()) \
-        if outdir.is_dir() else []
-    return [outdir / n for n in names], None
+        return [outdir / n for n in manifest.present()], manifest
+    return [outdir / n for n in named_files(outdir)], None
 
 
 def claim_outdir(outdir, overwrite):
     """Make outdir this run's: refused (ConfigError) when it holds another run, unless
-    `overwrite`, which removes that run's files (only those: a file toystar did not
-    write stays). Called with the folder's lock held."""
+    `overwrite`, which removes that run's files: those its manifest lists, or, where
+    there is none or it is not toystar's, the files with toystar's output names (the
+    refusal names them). A file of another name stays. Called with the folder's lock
+    held."""
     outdir = Path(outdir)
-    files, manifest = run_files(outdir)
-    if manifest is None and not files:
+    try:
+        files, manifest = run_files(outdir)
+        damaged = None
+    except InputError as exc:  # a manifest.json that is not toystar's
+        files, manifest, damaged = [outdir / n for n in named_files(outdir)], None, exc
+    if manifest is None and not files and damaged is None:
         return
     if not overwrite:
-        what = "another run" if manifest is not None else "the files of a run of an older toystar"
-        raise ConfigError(f"{outdir}: output folder holds {what} (scene.toml, snapshots, ...); pass --overwrite "
-                          f"to replace it, 'toystar run --resume {outdir}' to continue it, or choose another "
+        names = [p.name for p in files]
+        shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+        if manifest is not None:
+            raise ConfigError(f"{outdir}: output folder holds another run (scene.toml, snapshots, ...); pass "
+                              f"--overwrite to replace it, 'toystar run --resume {outdir}' to continue it, or "
+                              f"choose another folder (-o)")
+        if damaged is None:
+            raise ConfigError(f"{outdir}: output folder holds files named as toystar's outputs ({shown}) but no "
+                              f"{MANIFEST} that says they are a run's; pass --overwrite to remove them and run, "
+                              f"'toystar run --resume {outdir}' to continue them as a run, or choose another "
+                              f"folder (-o)")
+        raise ConfigError(f"{outdir}: output folder holds a {MANIFEST} that is not toystar's"
+                          + (f" and files named as toystar's outputs ({shown})" if names else "")
+                          + f"; pass --overwrite to remove {'them' if names else 'it'} and run, or choose another "
                           f"folder (-o)")
     for path in files:
-        path.unlink()
-    if manifest is not None:
-        manifest.path.unlink()
+        remove_own(path)
+    remove_own(outdir / MANIFEST)
 
 
 # what the bundle and the printout read from a summary.json, and its JSON types
@@ -305,10 +387,10 @@ class RunFolder:
             paths = sorted(p for p in self.path.glob("snapshot_*.hdf5") if SNAPSHOT_NAME.fullmatch(p.name))
         return paths + ([self.path / "final.hdf5"] if self.has("final.hdf5") else [])
 
-    def snapshots(self):
-        """The snapshots in time order, final.hdf5 included only when it is later than
-        the last numbered one (it usually repeats it)."""
-        snaps = [load_snapshot(p) for p in self.snapshot_paths()]
+    def snapshots(self, paths=None):
+        """The snapshots (of `paths`, default all of them) in time order, final.hdf5
+        included only when it is later than the last numbered one (it usually repeats it)."""
+        snaps = [load_snapshot(p) for p in (self.snapshot_paths() if paths is None else paths)]
         snaps.sort(key=lambda s: (s.time, s.step))
         unique = []
         for snap in snaps:
@@ -316,6 +398,12 @@ class RunFolder:
                 continue
             unique.append(snap)
         return unique
+
+    @property
+    def finished(self):
+        """The run reached t_end and wrote its outputs (a folder without a manifest: its
+        summary.json is there)."""
+        return self.manifest.phase == "done" if self.manifest is not None else self.has("summary.json")
 
     def _finished_file(self, name):
         """The path of a file a run writes only when it finishes."""
@@ -354,6 +442,30 @@ class RunFolder:
             raise InputError(f"{path}: not a toystar summary (energy must map its terms, total among them, to "
                              f"numbers)")
         return summary
+
+
+def check_tool_output(path, products=(), inputs=()):
+    """Refuse (InputError) a file for plot, animate or bundle to write that is one of
+    the files it reads (`inputs`) or a file of a run: the manifest, the lock, or a name
+    the manifest of the run folder it lands in lists (without a manifest, one of
+    toystar's output names), unless it is one of the tool's own `products`, which it
+    may write again. The path is taken as given and as its links resolve."""
+    path = Path(path)
+    for target in {path.parent.resolve() / path.name, path.resolve()}:
+        for given in inputs:
+            if Path(given).resolve() == target:
+                raise InputError(f"{path}: is the input {given}; give another file to write")
+        folder, name = target.parent, target.name
+        if name in products or not ((folder / SCENE_COPY).exists() or (folder / MANIFEST).exists()):
+            continue
+        try:
+            manifest = Manifest.load(folder)
+        except InputError:
+            manifest = None
+        ours = name in (MANIFEST, LOCK, SCENE_COPY) or (manifest.lists(name) if manifest is not None
+                                                        else bool(KNOWN_NAME.fullmatch(name)))
+        if ours:
+            raise InputError(f"{path}: is a file of the run in {folder}; give another file to write")
 
 
 def redraw_run_figures(outdir):

@@ -7,6 +7,8 @@ import math
 import numpy as np
 
 from toystar.effects.system import System
+from toystar.errors import ConfigError
+from toystar.simulation.initial import MOST_STEPS
 
 log = logging.getLogger("toystar")
 
@@ -32,6 +34,22 @@ def choose_dt(scene, effects, state):
     if not scales:  # free particles: nothing to resolve
         return scene.time["t_end"] / 100.0
     return scene.time["courant"] * min(scales.values())
+
+
+def check_auto_steps(scene, effects, state):
+    """Refuse, before anything is written, a dt = "auto" whose first step already means
+    more steps to t_end than MOST_STEPS (as check_counts refuses a fixed dt): the run
+    would stop on the watchdog's step count after writing its first files."""
+    if scene.time["dt"] != "auto":
+        return
+    dt = choose_dt(scene, effects, state)
+    t_end = scene.time["t_end"]
+    if 0.0 < dt < math.inf and t_end / dt > MOST_STEPS:
+        scales = time_scales(effects, state)
+        term = min(scales, key=scales.get)
+        raise ConfigError(f"{scene.source}: [time] t_end = {t_end:g} with dt = \"auto\" means about {t_end / dt:.3g} "
+                          f"steps (the first is {dt:.3g}, courant = {scene.time['courant']:g} times the {term} time "
+                          f"scale); more than {MOST_STEPS:.0e} are refused")
 
 
 # Fixed-dt leapfrog runs of the sheet's star lose their energy (> 10 % by t = 10) from

@@ -2,13 +2,15 @@
 the particles projected onto the x-y plane (nearest on top) coloured by their
 density, beside the radial profile rho_i(r_i) against the analytic equilibrium.
 
-A GIF is written with matplotlib's PillowWriter (Pillow comes with matplotlib);
-an MP4 with FFMpegWriter when ffmpeg is on PATH. One frame per snapshot: a smaller
-[output] snapshot_interval gives a smoother movie.
+A GIF is written with Pillow (which comes with matplotlib); an MP4 with matplotlib's
+FFMpegWriter when ffmpeg is on PATH. One frame per snapshot, up to MOST_FRAMES (a run
+with more is shown at evenly spaced snapshots): a smaller [output] snapshot_interval
+gives a smoother movie. Each frame is drawn once: the GIF holds its last frame by that
+frame's duration, not by copies of it, so neither the time nor the memory grows with
+the frame rate.
 """
 
 import logging
-import os
 from pathlib import Path
 
 import matplotlib
@@ -20,11 +22,20 @@ from matplotlib import animation  # noqa: E402
 
 from toystar.errors import InputError  # noqa: E402
 from toystar.figures.plots import radial_profile  # noqa: E402
-from toystar.simulation.folder import RunFolder  # noqa: E402
+from toystar.io.own_files import create_temp  # noqa: E402
+from toystar.io.particles import atomic_write  # noqa: E402
+from toystar.simulation.folder import FolderLock, RunFolder, check_tool_output  # noqa: E402
 
 log = logging.getLogger("toystar")
 
 FORMATS = (".gif", ".mp4")
+PRODUCTS = ("animation.gif", "animation.mp4")  # the names animate writes into a run's folder by default
+# frames per second: a GIF times its frames in hundredths of a second, and browsers slow
+# a frame shorter than 0.02 s down to 0.1 s, so above 50 fps a GIF plays slower, not faster
+FPS_RANGE = (1, 50)
+# the frames of one movie: the GIF writer keeps them all until it writes the file (one
+# frame of the default size is about 0.3 MB as a palette image)
+MOST_FRAMES = 300
 
 
 def ffmpeg_available():
@@ -111,17 +122,71 @@ def _check_format(path):
                          "a .gif needs nothing")
 
 
-def _writer(path, fps):
-    if path.suffix == ".gif":
-        return animation.PillowWriter(fps=fps)
-    return animation.FFMpegWriter(fps=fps, bitrate=1800)
+def _palette_image(fig):
+    """The figure as drawn now: a palette image as the GIF stores it (a quarter of the
+    RGBA bytes)."""
+    from PIL import Image
+
+    fig.canvas.draw()
+    rgba = fig.canvas.buffer_rgba()
+    image = Image.frombuffer("RGBA", fig.canvas.get_width_height(), rgba, "raw", "RGBA", 0, 1)
+    return image.convert("RGB").convert("P", palette=Image.Palette.ADAPTIVE)
 
 
-def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0):
+def _write_gif(path, movie, count, fps, hold):
+    """Each frame drawn once; the last one shown `hold` seconds longer."""
+    images = []
+    for k in range(count):
+        movie.draw(k)
+        images.append(_palette_image(movie.fig))
+    durations = [round(1000 / fps)] * count
+    durations[-1] += round(1000 * hold)
+    with atomic_write(path) as tmp:
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0)
+
+
+def _write_mp4(path, movie, count, fps, dpi):
+    """Each frame drawn once and piped to ffmpeg (nothing kept); a player rests on the
+    last frame at the end, so an MP4 needs no hold."""
+    writer = animation.FFMpegWriter(fps=fps, bitrate=1800)
+    tmp = create_temp(path)  # (ffmpeg picks the format from the suffix, which the name keeps)
+    try:
+        with writer.saving(movie.fig, str(tmp), dpi):
+            for k in range(count):
+                movie.draw(k)
+                writer.grab_frame()
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _check_fps(fps):
+    lo, hi = FPS_RANGE
+    if isinstance(fps, bool) or not isinstance(fps, int) or not lo <= fps <= hi:
+        raise InputError(f"--fps {fps}: must be a whole number from {lo} to {hi} (a GIF times its frames in "
+                         f"hundredths of a second; browsers slow frames shorter than 0.02 s)")
+
+
+def _frame_paths(folder):
+    """The snapshots the movie shows: all of them, or MOST_FRAMES evenly spaced ones
+    (the first and the last among them), so that the frames held stay bounded."""
+    paths = folder.snapshot_paths()
+    if len(paths) <= MOST_FRAMES:
+        return paths
+    picked = np.unique(np.round(np.linspace(0, len(paths) - 1, MOST_FRAMES)).astype(int))
+    log.info("%s: %d snapshots; the movie shows %d of them, evenly spaced", folder.path, len(paths), len(picked))
+    return [paths[k] for k in picked]
+
+
+def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0, partial=False):
     """Write the run's movie(s). paths: files to write (.gif or .mp4); default
     OUTDIR/animation.gif and, with ffmpeg on PATH, OUTDIR/animation.mp4. The last
-    frame is held for `hold` seconds before the GIF loops. Returns the paths written."""
+    frame is held for `hold` seconds before the GIF loops. A run that has not finished
+    is refused unless `partial` (a movie of its snapshots so far). Returns the paths
+    written."""
     folder = RunFolder(outdir)
+    if fps is not None:
+        _check_fps(fps)
     if paths is None:
         paths = [folder.path / "animation.gif"]
         if ffmpeg_available():
@@ -129,7 +194,12 @@ def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0):
     paths = [Path(p) for p in paths]
     for path in paths:
         _check_format(path)
-    snaps = folder.snapshots()
+        check_tool_output(path, products=PRODUCTS)
+    if not folder.finished and not partial:
+        FolderLock(folder.path).check_free()  # a run still writing here is named as such
+        raise InputError(f"{folder.path}: the run has not finished (continue it with 'toystar run --resume "
+                         f"{folder.path}', or pass --partial for a movie of its snapshots so far)")
+    snaps = folder.snapshots(_frame_paths(folder))
     for path in paths:  # (refused here while a run writes into the folder)
         folder.register(path)
     if len(snaps) < 2:
@@ -138,21 +208,14 @@ def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0):
     scene = folder.scene
     movie = Movie(snaps, scene.star, folder.profile, scene.title, dpi)
     fps = fps or default_fps(len(snaps))
-    frames = list(range(len(snaps))) + [len(snaps) - 1] * round(hold * fps)
-    anim = animation.FuncAnimation(movie.fig, movie.draw, frames=frames, blit=False)
     written = []
     try:
         for path in paths:
-            writer = _writer(path, fps)
-            # a partial file keeps the suffix: the writers pick the format from it
-            tmp = path.with_name(f".{path.stem}.partial{os.getpid()}{path.suffix}")
-            try:
-                anim.save(str(tmp), writer=writer, dpi=dpi)
-                os.replace(tmp, path)
-            finally:
-                if tmp.exists():
-                    tmp.unlink()
-            log.debug("wrote %s: %d frames at %d fps", path, len(frames), fps)
+            if path.suffix == ".gif":
+                _write_gif(path, movie, len(snaps), fps, hold)
+            else:
+                _write_mp4(path, movie, len(snaps), fps, dpi)
+            log.debug("wrote %s: %d frames at %d fps", path, len(snaps), fps)
             written.append(path)
     finally:
         plt.close(movie.fig)

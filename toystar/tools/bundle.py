@@ -25,7 +25,7 @@ from toystar.errors import InputError
 from toystar.io.particles import atomic_write, read_particles
 from toystar.io.snapshots import load_snapshot
 from toystar.io.source import digest_on_disk, package_files, project_files
-from toystar.simulation.folder import Manifest, RunFolder
+from toystar.simulation.folder import Manifest, RunFolder, check_tool_output
 from toystar.version import __version__
 
 log = logging.getLogger("toystar")
@@ -121,6 +121,12 @@ def make_bundle(outdir, path=None, allow_changed_source=False):
     """Write the submission zip of the run in outdir (default OUTDIR/toystar_submission.zip).
     Returns (path, size in bytes)."""
     folder = RunFolder(outdir)
+    path = Path(path) if path is not None else folder.path / "toystar_submission.zip"
+    # not a file the bundle packs, nor one of the run's
+    packed = [source for _, source in package_files() + project_files()]
+    if folder.scene.initial.get("file") is not None:
+        packed.append(Path(folder.scene.initial["file"]))
+    check_tool_output(path, products=("toystar_submission.zip",), inputs=packed)
     summary = folder.summary()
     folder.final_path()
     recorded = summary.get("source_digest")
@@ -159,7 +165,6 @@ def make_bundle(outdir, path=None, allow_changed_source=False):
     files.append(("source/", source_bytes, "the toystar package" + "".join(f", {n}" for n in extra)))
     text = summary_text(folder, summary, files, initial_note, source_note, "pyproject.toml" in extra)
 
-    path = Path(path) if path is not None else folder.path / "toystar_submission.zip"
     folder.register(path)
     with atomic_write(path) as tmp, zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         zf.writestr(f"{top}/SUMMARY.txt", text)
