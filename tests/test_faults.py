@@ -759,14 +759,19 @@ def test_a_manifest_claiming_more_snapshots_than_any_run_writes_is_not_toystars(
     assert [p.name for p in Manifest.load(out).snapshot_paths()] == [f"snapshot_{k:04d}.hdf5" for k in range(6)]
 
 
-def test_animate_refuses_a_run_that_has_not_finished_unless_partial(reference, in_tmp, capsys):
+def test_the_tools_refuse_a_run_that_has_not_finished_animate_unless_partial(reference, in_tmp, capsys):
     """Issue 28 item 25: animate on a killed run wrote a partial GIF with exit 0 where
-    the documentation said it refuses. It refuses in one line, writing nothing; with
-    --partial it makes the movie of the snapshots so far."""
+    the documentation said it refuses. It refuses in one line, writing nothing, as plot
+    and bundle do; with --partial it makes the movie of the snapshots so far."""
     scene_path, _ = reference
     done = toystar_process("run", str(scene_path), "-q", "-o", "out", fault="KILL@snapshot_0003.hdf5", cwd=in_tmp)
     assert done.returncode == -signal.SIGKILL
     before = tree(in_tmp / "out")
+    for argv in (["plot", "out"], ["bundle", "out", "--allow-changed-source"]):
+        code, err = cli(capsys, *argv)
+        assert code == 2
+        one_line_error(err, "the run has not finished (continue it with 'toystar run --resume out'")
+        assert tree(in_tmp / "out") == before
     code, err = cli(capsys, "animate", "out", "-o", "out/animation.gif")
     assert code == 2
     one_line_error(err, "out: the run has not finished (continue it with 'toystar run --resume out', or pass "
@@ -846,3 +851,83 @@ def test_an_unknown_matplotlib_backend_is_ignored_with_one_warning(reference, in
     assert done.stderr == ("toystar: warning: MPLBACKEND=nosuch is not a matplotlib backend; ignored (toystar draws "
                            "its figures into files with Agg)\n")
     assert (in_tmp / "out" / "radial_density.png").read_bytes() == (reference[1] / "radial_density.png").read_bytes()
+
+
+# -- the two rules, over every name toystar writes in an output folder ---------------------------
+
+WRITTEN = ["snapshot_0000.hdf5", "snapshot_0003.hdf5", "interrupted.hdf5", "final.hdf5", "final.dat",
+           "summary.json", "scene.toml", "manifest.json", "diagnostics.csv", "diagnostics.png", "radial_density.png",
+           "animation.gif", "toystar_submission.zip", ".toystar.lock", ".toystar-write-test"]
+# .toystar-tmp<PID>.<name> of each name above, and .<name>.tmp<PID>, the name toystar
+# gave its temporary files before (whose writers truncated the file a link there named)
+TEMPORARY = "the temporary files"
+
+
+def _steps(tmp_path, out):
+    """Every command that writes, truncates or removes in out/: a run into it (which
+    --overwrite replaces), a run stopped by SIGINT, its resume, the tools. The run draws
+    no figures (plot and bundle do)."""
+    quiet = ["-q"]
+    scene_path = tmp_path / "light.toml"
+    scene_path.write_text(SCENE.replace("t_end = 0.5", "t_end = 0.3").replace("plot = true", "plot = false"))
+    return [("run", ["run", str(scene_path), "-o", str(out), "--overwrite", *quiet], None),
+            ("stopped", ["run", str(scene_path), "-o", str(out), "--overwrite", *quiet], "INT@snapshot_0002.hdf5"),
+            ("resume", ["run", "--resume", str(out), *quiet], None),
+            ("plot", ["plot", str(out), *quiet], None),
+            ("animate", ["animate", str(out), "-o", str(out / "animation.gif"), *quiet], None),
+            ("bundle", ["bundle", str(out), "--allow-changed-source", *quiet], None),
+            ("overwrite", ["run", str(scene_path), "-o", str(out), "--overwrite", *quiet], None)]
+
+
+@pytest.mark.parametrize("name", WRITTEN + [TEMPORARY])
+def test_no_command_follows_a_link_out_of_the_output_folder(tmp_path, capsys, monkeypatch, victim, name):
+    """Rule 1 of issue 28: toystar never follows a symbolic link out of its output
+    folder when it writes, truncates or removes. A link to the user's file is planted
+    under each name toystar writes (again before every command, in place of what the
+    command left); whatever each command then does (runs, or refuses in one line), the
+    user's file and everything beside it stay as they were."""
+    out = tmp_path / "out"
+    out.mkdir()
+    names = [temp for n in WRITTEN for temp in (f".toystar-tmp{os.getpid()}.{n}", f".{n}.tmp{os.getpid()}")] \
+        if name == TEMPORARY else [name]
+    for what, argv, fault in _steps(tmp_path, out):
+        for planted in names:
+            _plant(out, planted, victim)
+        if fault:
+            monkeypatch.setenv("TOYSTAR_FAULT", fault)
+        code, err = cli(capsys, *argv)
+        monkeypatch.delenv("TOYSTAR_FAULT", raising=False)
+        assert code in (0, 2, 130), (what, err)
+        assert "Traceback" not in err and len(err.strip().splitlines()) <= 1, (what, err)
+        victim.untouched()
+        if name == ".toystar.lock":  # the lock is opened in place: every command is refused
+            assert code == 2, (what, err)
+
+
+USERS = {"notes.txt": "mine", ".draft.tmp2024": "draft", ".final.hdf5.tmp77": "not a temporary file of toystar's",
+         ".toystar-tmp1.notes.txt": "a name toystar's temporary files would have, of a file it does not write",
+         "snapshot_0099.hdf5": "not listed: the run wrote snapshots 0 to 3", "last_good.hdf5": "not listed",
+         "final.hdf5.bak": "a copy", "summary.json~": "an editor's backup", "sub/final.hdf5": "in a sub-folder"}
+
+
+def test_no_command_removes_a_file_toystar_did_not_create(tmp_path, capsys, monkeypatch):
+    """Rule 2 of issue 28: toystar removes only files it created itself, named in its
+    manifest. Files of the user's beside a run (some with names like toystar's) survive
+    every command; the run's own files do not survive --overwrite (the movie made by
+    animate, listed in the manifest, goes with its run)."""
+    out = tmp_path / "out"
+    steps = _steps(tmp_path, out)
+    code, err = cli(capsys, *steps[0][1])  # a run first: the user's files come beside it
+    assert code == 0, err
+    for name, text in USERS.items():
+        (out / name).parent.mkdir(exist_ok=True)
+        (out / name).write_text(text)
+    for what, argv, fault in steps:
+        if fault:
+            monkeypatch.setenv("TOYSTAR_FAULT", fault)
+        code, err = cli(capsys, *argv)
+        monkeypatch.delenv("TOYSTAR_FAULT", raising=False)
+        assert code == (130 if fault else 0), (what, err)
+        assert {name: (out / name).read_text() for name in USERS} == USERS, what
+    assert not (out / "animation.gif").exists() and not (out / "toystar_submission.zip").exists()
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".toystar-tmp") and p.name not in USERS]
