@@ -624,8 +624,6 @@ def _interrupted(signum, done, total, runs):
 # The study's own record in its folder: the runs and the files it wrote there. --fresh
 # removes only the rows it recorded, and a study.toml it did not write is never replaced.
 RECORD = ".toystar-study.json"
-OUTPUTS = ("results.csv", "results.json", "results.md", "findings.md", "findings.json", "study.toml",
-           "pareto.png", "energy.png", "convergence.png", "breathing.png")
 
 
 def _read_record(outdir):
