@@ -77,3 +77,24 @@ def test_reading_a_scene_imports_no_numba():
     loaded = json.loads(done.stdout.strip().splitlines()[-1])
     assert "numba" not in loaded
     assert not any(m.startswith(("toystar.neighbours", "toystar.physics.kernels")) for m in loaded), loaded
+
+
+# the study package's modules, lowest first: each imports only those before it
+STUDY_ORDER = ["toystar.tools.study.schema", "toystar.tools.study.runs", "toystar.tools.study.records",
+               "toystar.tools.study.scheduling", "toystar.tools.study"]
+
+
+def test_the_study_package_imports_one_way():
+    """toystar/tools/study/: schema (the file and its runs) <- runs (one run, scored) <-
+    scheduling (the pool, the cluster, stopping); records (rows, record, tables) takes
+    the schema only; the package's __init__ (the whole study) takes them all."""
+    folder = PACKAGE / "tools" / "study"
+    modules = {module_name(path): path for path in folder.glob("*.py")}
+    assert sorted(modules) == sorted(STUDY_ORDER)
+    backward = []
+    for here, path in modules.items():
+        for target in toystar_imports(path):
+            if target in STUDY_ORDER and STUDY_ORDER.index(target) >= STUDY_ORDER.index(here):
+                backward.append(f"{here} imports {target}")
+    assert not backward, backward
+    assert all(path.read_text().count("\n") <= 450 for path in modules.values())
