@@ -639,8 +639,9 @@ LOCK_COMMANDS = {"run": ["run", "{scene}", "-o", "{out}", "--overwrite"], "resum
 def test_a_lock_file_that_is_a_link_is_refused_and_the_users_file_kept(reference, tmp_path, capsys, victim,
                                                                        command, kind):
     """Issue 28 item 1: FolderLock opened .toystar.lock with "a+" and truncated it to
-    write its PID, through a link to the user's file. Opened with O_NOFOLLOW, and never
-    a file with a second name, the lock is refused in one line and the file kept."""
+    write its PID, through a link to the user's file. Opened with O_NOFOLLOW, a symbolic
+    link is refused in one line; a file with a second name (a hard link) is locked but
+    never written. The user's file is kept either way."""
     scene_path, whole = reference
     out = tmp_path / "out"
     shutil.copytree(whole, out)
@@ -651,12 +652,15 @@ def test_a_lock_file_that_is_a_link_is_refused_and_the_users_file_kept(reference
         os.link(victim, out / ".toystar.lock")
     before = tree(out)
     argv = [a.format(scene=scene_path, out=out) for a in LOCK_COMMANDS[command]]
-    code, err = cli(capsys, *argv)
-    assert code == 2
-    one_line_error(err, f"{out / '.toystar.lock'}: ", "is a symbolic link" if kind == "symlink"
-                   else "has other names (a hard link)", "toystar writes its lock only into a file of its own")
+    code, err = cli(capsys, *argv, "-q")
     victim.untouched()
-    assert tree(out) == before
+    if kind == "symlink":
+        assert code == 2
+        one_line_error(err, f"{out / '.toystar.lock'}: is a symbolic link",
+                       "toystar writes its lock only into a file of its own")
+        assert tree(out) == before
+    else:  # the command runs (resume: nothing to resume in a finished run)
+        assert code == (2 if command == "resume" else 0), err
 
 
 def test_the_write_probe_never_opens_a_file_already_in_the_folder(in_tmp, capsys, victim):

@@ -69,10 +69,11 @@ class FolderLock:
         except ImportError:  # not POSIX: no lock (the folder is the user's to share)
             return self
         self._acquire(fcntl)
-        self._file.seek(0)
-        self._file.truncate()
-        self._file.write(f"{os.getpid()}\n")
-        self._file.flush()
+        if os.fstat(self._file.fileno()).st_nlink == 1:  # (a file with other names is held, never written)
+            self._file.seek(0)
+            self._file.truncate()
+            self._file.write(f"{os.getpid()}\n")
+            self._file.flush()
         return self
 
     def _acquire(self, fcntl):
@@ -98,9 +99,10 @@ class FolderLock:
             self.__exit__()
 
     def _open(self):
-        """The lock file, opened in place: never through a link (O_NOFOLLOW), and never a
-        file that has another name too (a hard link to a file of the user's), since the
-        lock truncates it to write its PID."""
+        """The lock file, opened in place, never through a link (O_NOFOLLOW). A file
+        with other names too (a hard link: to a file of the user's, or a backup's made
+        with cp -al) is locked but not written: the PID goes only into a file of the
+        lock's own."""
         try:
             fd = os.open(self.path, os.O_RDWR | os.O_CREAT | NOFOLLOW | os.O_CLOEXEC, 0o666)
         except OSError as exc:
@@ -109,12 +111,10 @@ class FolderLock:
             why = "is a symbolic link" if exc.errno == errno.ELOOP else "is not a regular file"
             raise ConfigError(f"{self.path}: {why}; toystar writes its lock only into a file of its own "
                               f"(remove it, or choose another folder with -o)") from None
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode) or info.st_nlink > 1:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
             os.close(fd)
-            why = "has other names (a hard link)" if stat.S_ISREG(info.st_mode) else "is not a regular file"
-            raise ConfigError(f"{self.path}: {why}; toystar writes its lock only into a file of its own "
-                              f"(remove it, or choose another folder with -o)")
+            raise ConfigError(f"{self.path}: is not a regular file; toystar writes its lock only into a file of its "
+                              f"own (remove it, or choose another folder with -o)")
         return os.fdopen(fd, "r+")
 
     def __exit__(self, *exc):
