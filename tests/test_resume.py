@@ -35,8 +35,10 @@ h = 0.3
 [effects.damping]
 nu = 0.1
 """
-# the wall and CPU times: the only outputs that may differ between runs of a scene
-TIMES = {"compute_seconds", "compute_cpu_seconds", "time_split", "set_up_seconds", "final_outputs_seconds"}
+# the wall and CPU times, and the thread count they were measured on: the only outputs
+# that may differ between runs of a scene
+TIMES = {"compute_seconds", "compute_cpu_seconds", "time_split", "set_up_seconds", "final_outputs_seconds",
+         "threads"}
 # and the per-process counters, between a resumed run and an uninterrupted one
 RUN_LOCAL = TIMES | {"steps_this_run", "force_passes", "pair_evaluations", "neighbour_list_builds"}
 
