@@ -15,7 +15,7 @@ from toystar.simulation.driver import run_scene
 from toystar.simulation.scene import builtin_scenes, dump_toml, load_scene
 
 SCENES = ["breathing", "collision-fast", "collision", "damped-harmonic", "free-expansion", "harmonic", "lane-emden",
-          "polytrope-n1.5", "toystar", "undamped"]
+          "polytrope-n1.5", "quadrupole", "rotating-spheroid", "toystar", "tumbling", "undamped"]
 LAM = linear_gravity_constant(2.0, 0.75, 0.1, 1.0)
 
 
@@ -199,10 +199,11 @@ def test_polytrope_n15_relaxes_onto_its_own_profile(in_tmp):
 
 
 def test_every_builtin_scene_runs_from_the_cli(in_tmp):
-    """Each scene, cut to a few steps, runs by name through the CLI."""
+    """Each scene, cut to five steps, runs by name through the CLI."""
     for name in SCENES:
         scene = load_scene(name)
-        raw = dict(scene.raw, time=dict(scene.raw["time"], t_end=0.05))
+        dt = scene.time["dt"]
+        raw = dict(scene.raw, time=dict(scene.raw["time"], t_end=5 * dt if dt != "auto" else 0.05))
         (in_tmp / f"{name}.toml").write_text(dump_toml(raw))
         done = subprocess.run([sys.executable, "-m", "toystar", "run", f"{name}.toml", "-o", f"out-{name}"],
                               capture_output=True, text=True)

@@ -11,7 +11,7 @@ import os
 import sys
 import threading
 
-from toystar.analysis.report import density_error_line, energy_line, lambda_line
+from toystar.analysis.report import affine_line, density_error_line, energy_line, lambda_line
 from toystar.errors import ToystarError
 from toystar.version import __version__
 
@@ -62,7 +62,8 @@ def _print_summary(summary, outdir):
         lines.append(f"  final outputs {sum(after.values()):.3f} s: "
                      + ", ".join(f"{what} {seconds:.3f} s" for what, seconds in after.items())
                      + (" (the first figure imports matplotlib)" if len(after) > 1 else ""))
-    lines += [f"  {line}" for line in (lambda_line(summary), density_error_line(summary), energy_line(summary))
+    lines += [f"  {line}" for line in (lambda_line(summary), density_error_line(summary),
+                                                  affine_line(summary), energy_line(summary))
               if line is not None]
     lines.append(f"  outputs in {outdir}/")
     print("\n".join(lines))

@@ -15,7 +15,7 @@ REQUIRED = object()
 
 @dataclass(frozen=True)
 class Param:
-    """One parameter: its type ('float', 'int', 'str', 'bool', 'vec3', or a tuple of
+    """One parameter: its type ('float', 'int', 'str', 'bool', 'vec3', 'mat3', or a tuple of
     those; any other word admits that string itself: 'auto' the string "auto"), default,
     an optional range check
     returning an error text or None, and a one-line help."""
@@ -92,11 +92,17 @@ def _convert(kind, value):
         if k == "vec3" and isinstance(value, list) and len(value) == 3 and all(
                 isinstance(c, (int, float)) and not isinstance(c, bool) and _finite(c) for c in value):
             return tuple(float(c) for c in value)
+        if k == "mat3" and isinstance(value, list) and len(value) == 3 and all(
+                isinstance(row, list) and len(row) == 3 and all(
+                    isinstance(c, (int, float)) and not isinstance(c, bool) and _finite(c) for c in row)
+                for row in value):
+            return tuple(tuple(float(c) for c in row) for row in value)
     raise TypeError(" or ".join(_TYPE_NAMES.get(k, f'"{k}"') for k in kinds))
 
 
 _TYPE_NAMES = {"float": "a number", "int": "an integer", "str": "a string", "path": "a string",
-               "bool": "true or false", "vec3": "a list of 3 numbers"}
+               "bool": "true or false", "vec3": "a list of 3 numbers",
+               "mat3": "a 3x3 matrix (a list of 3 lists of 3 numbers)"}
 
 
 def read_table(table, params, where, source):

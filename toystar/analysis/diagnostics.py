@@ -1,5 +1,6 @@
 """Diagnostics of a state: energies (DESIGN.md section 1), centre of mass, momentum,
-radii, and the density error against an analytic equilibrium."""
+radii, the second-moment tensor and angular momentum, and the density error against an
+analytic equilibrium."""
 
 import numpy as np
 from numba import njit, prange
@@ -120,6 +121,22 @@ def rms_radius(x, m, centre):
         d = x - centre
         # numpy's pairwise sum in a fixed order: the same figure on any number of threads
         return float(np.sqrt(np.sum(m * np.einsum("ij,ij->i", d, d)) / np.sum(m)))
+
+
+def second_moments(x, v, m):
+    """{Ixx, Iyy, Izz, Ixy, Ixz, Iyz, Lx, Ly, Lz}: the second-moment tensor
+    I = sum m d d^T / M per unit mass and the angular momentum L = sum m d x (v - V),
+    both about the centre of mass (d = x - X, V the centre-of-mass velocity). An affine
+    star has I = A I_xi A^T (analysis.affine); L is conserved under linear gravity."""
+    with np.errstate(over="ignore", invalid="ignore"):  # a run blowing up records inf or nan, as for the others
+        M = np.sum(m)
+        d = x - np.sum(m[:, None] * x, axis=0) / M
+        u = v - np.sum(m[:, None] * v, axis=0) / M
+        md = m[:, None] * d
+        I = np.einsum("ij,ik->jk", md, d) / M  # (not BLAS: the same figures on any number of threads)
+        L = np.sum(np.cross(md, u), axis=0)
+    return {"Ixx": float(I[0, 0]), "Iyy": float(I[1, 1]), "Izz": float(I[2, 2]), "Ixy": float(I[0, 1]),
+            "Ixz": float(I[0, 2]), "Iyz": float(I[1, 2]), "Lx": float(L[0]), "Ly": float(L[1]), "Lz": float(L[2])}
 
 
 def density_residuals(x, m, rho, profile, r_max):

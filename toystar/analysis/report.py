@@ -3,12 +3,33 @@ command line's printout and the bundle's SUMMARY.txt."""
 
 
 def density_error_line(summary):
-    """'interior density error (r < 0.6): rms 3.77 %, max 12.16 % of ...', or None."""
+    """'interior density error (r < 0.6): rms 3.77 %, max 12.16 % of ...', or None. A
+    deformed star's is against the affine solution (|A^-1 x| < 0.6), or says that the
+    undeformed profile it is against means nothing for it."""
     if "density_rms_error" not in summary:
         return None
+    if "density_error_against" in summary:
+        return (f"interior density error against the affine solution rho0(|A^-1 x|)/det A at t "
+                f"(|A^-1 x| < {summary['density_error_radius']:g}): rms {100 * summary['density_rms_error']:.2f} %, "
+                f"max {100 * summary['density_max_error']:.2f} % of its central density")
     return (f"interior density error (r < {summary['density_error_radius']:g}): "
             f"rms {100 * summary['density_rms_error']:.2f} %, "
-            f"max {100 * summary['density_max_error']:.2f} % of the analytic central density")
+            f"max {100 * summary['density_max_error']:.2f} % of the analytic central density"
+            + (f" ({summary['affine_note']})" if "affine_note" in summary else ""))
+
+
+def affine_line(summary):
+    """'affine start: I(t)'s eigenvalues within 2.60 % of the ODE's (max over the run),
+    principal axes within 1.2 deg, rotation +0.14 %', or None (no affine start)."""
+    if "affine_max_eigenvalue_error" not in summary:
+        return None
+    parts = [f"affine start: I(t)'s eigenvalues within {100 * summary['affine_max_eigenvalue_error']:.3g} % "
+             f"of the ODE's (max over the run)"]
+    if summary.get("affine_max_axis_angle_degrees") is not None:
+        parts.append(f"principal axes within {summary['affine_max_axis_angle_degrees']:.3g} deg")
+    if summary.get("affine_rotation_error") is not None:
+        parts.append(f"rotation angle {100 * summary['affine_rotation_error']:+.3g} %")
+    return ", ".join(parts)
 
 
 def energy_line(summary):

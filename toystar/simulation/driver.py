@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from toystar.analysis.diagnostics import density_error, energies, moments
+from toystar.analysis.diagnostics import density_error, energies, moments, second_moments
 from toystar.effects import build_effects
 from toystar.effects.system import System
 from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
@@ -42,6 +42,7 @@ from toystar.simulation.folder import (
     prepare_outdir,
     scene_digest,
 )
+from toystar.simulation.affine_start import affine_summary
 from toystar.simulation.initial import MOST_STEPS, check_counts, make_initial_state
 from toystar.simulation.scene import dump_toml, load_scene, parse_scene, resolve_scene
 from toystar.simulation.timestep import choose_dt, first_non_finite, time_scales, warn_if_unstable
@@ -133,7 +134,7 @@ class Run:
                "com_x": com[0], "com_y": com[1], "com_z": com[2],
                "p_x": momentum[0], "p_y": momentum[1], "p_z": momentum[2],
                "rho_max": float(np.max(state.fields["density"])) if "density" in state.fields else math.nan,
-               "r_outer": outer, "r_rms": rms}
+               "r_outer": outer, "r_rms": rms, **second_moments(state.x, state.v, state.m)}
         self.diagnostics.append(row)
 
     def set_diagnostics_every(self, state, saved=None):
@@ -515,6 +516,8 @@ def summarize(run, state, compute, steps, split=None):
         r_max = 0.8 * run.profile.radius
         rms, mx = density_error(state.x, state.m, state.fields["density"], run.profile, r_max)
         summary.update(density_rms_error=rms, density_max_error=mx, density_error_radius=r_max)
+    # a deformed start: its I(t) against the ODE, its density against the affine solution's
+    summary.update(affine_summary(scene, run.diagnostics.rows, state, run.profile))
     return summary
 
 
@@ -544,8 +547,13 @@ def write_final(run, state, summary, plot):
     if density_plot:
         start = clock()
         from toystar.figures.plots import radial_density_plot
-        radial_density_plot(out / "radial_density.png", state.x, state.m, state.fields["density"],
-                            run.scene.star, run.profile, state.t, run.scene.title,
+        x, rho, title = state.x, state.fields["density"], run.scene.title
+        if "affine_A_end" in summary:  # a deformed star: mapped back by the ODE's A(t), xi = A^-1 x, rho det A
+            from toystar.analysis.affine import undeformed
+            x, rho = undeformed(x, state.m, rho, np.array(summary["affine_A_end"]))
+            title += ", mapped back by the ODE's A(t): ρ det A against |A⁻¹x|"
+        radial_density_plot(out / "radial_density.png", x, state.m, rho,
+                            run.scene.star, run.profile, state.t, title,
                             summary.get("density_rms_error"))
         run._wrote("radial_density.png")
         seconds["radial_density.png"] = clock() - start

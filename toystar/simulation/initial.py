@@ -13,6 +13,7 @@ from toystar.errors import ConfigError
 from toystar.io.particles import read_particles, write_particles
 from toystar.physics.polytrope import ToyStarProfile, equilibrium_profile, sample_ball
 from toystar.physics.sampling import lattice_profile, sample_profile
+from toystar.simulation.affine_start import deform_particles
 from toystar.state import State
 
 log = logging.getLogger("toystar")
@@ -116,4 +117,5 @@ def make_initial_state(scene):
                 xb -= np.sum(mb[:, None] * xb, axis=0) / np.sum(mb)
             parts.append((xb + np.array(body.offset), vb + np.array(body.velocity), mb))
         x, v, m = (np.concatenate(p) for p in zip(*parts))
+    x, v = deform_particles(scene, x, v, m)  # [initial] deform, velocity_gradient, rotate
     return State(x=x, v=v, m=m, ids=np.arange(1, len(m) + 1))

@@ -23,6 +23,31 @@ from toystar.schema import (
     read_table,
 )
 
+
+def _det3(A):
+    (a, b, c), (d, e, f), (g, h, i) = A
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
+# the smallest det A / (product of A's row lengths) accepted (1 for a rotation times a
+# diagonal, 0 for a singular A): below it x -> A x flattens the star onto a plane
+LEAST_HADAMARD_RATIO = 1e-6
+
+
+def invertible(A):
+    """None, or why the 3x3 A cannot map a star: det A <= 0 (singular or a reflection),
+    or nearly singular (det A tiny against the product of its rows' lengths)."""
+    det = _det3(A)
+    if det <= 0.0:
+        return f"must have det > 0 (a star cannot be mapped by a singular or reflecting matrix), got det = {det:.6g}"
+    rows = 1.0
+    for row in A:
+        rows *= sum(c * c for c in row) ** 0.5
+    if det < LEAST_HADAMARD_RATIO * rows:
+        return f"is nearly singular (det = {det:.3g} against {rows:.3g}, the product of its rows' lengths)"
+    return None
+
+
 STAR = {
     "R": Param("float", 0.75, "radius R of the polytrope", positive),
     "M": Param("float", 2.0, "mass M of the polytrope", positive),
@@ -51,6 +76,20 @@ INITIAL = {
                           one_of("ball", "profile", "lattice")),
     "stretch": Param("float", 1.0, "factor on every position after the draw (at rest: 1.15 starts the "
                      "breathing mode 15 % wide)", positive),
+    "deform": Param("mat3", None, "A(0) of an affine star (docs/physics.md, \"Affine toy stars\"): every "
+                    "particle x -> A(0) x about the centre of mass, after the draw (or the file), e.g. "
+                    "[[1.1, 0, 0], [0, 0.95, 0], [0, 0, 0.95]]; det > 0", invertible),
+    "velocity_gradient": Param("mat3", None, "A'(0) of an affine star: v -> v + A'(0) x, x the undeformed "
+                               "position about the centre of mass"),
+}
+# [initial.rotate]: the steadily rotating spheroid A = Rot_z(omega t) diag(a, a, c)
+ROTATE = {
+    "a": Param("float", REQUIRED, "equatorial axis factor a of A(0) = diag(a, a, c)", positive),
+    "c": Param(("float", "auto"), "auto", 'polar axis factor c, or "auto": c = a^(-2(gamma-1)/(gamma+1)), '
+               "the steady spheroid's", positive),
+    "omega": Param(("float", "auto"), "auto", 'rotation rate about z (A\'(0) = omega Jz A(0)), or "auto": '
+                   "omega^2 = lambda (1 - c^2/a^2), the steady spheroid's (needs a > c and "
+                   "[effects.linear_gravity])"),
 }
 TIME = {
     "t_end": Param("float", 20.0, "simulation end time", positive),
@@ -170,6 +209,7 @@ def parse_scene(raw, source="<scene>"):
     if not isinstance(initial_raw, dict):
         raise ConfigError(f"{source}: [initial] must be a table")
     bodies_raw = initial_raw.pop("bodies", [])
+    rotate_raw = initial_raw.pop("rotate", None)
     if not isinstance(bodies_raw, list):
         raise ConfigError(f"{source}: [[initial.bodies]] must be an array of tables")
     initial = read_table(initial_raw, INITIAL, "[initial]", source)
@@ -181,6 +221,7 @@ def parse_scene(raw, source="<scene>"):
         if bodies and key in initial_raw:
             raise ConfigError(f"{source}: [initial] {key} applies to the [star]'s particles, "
                               f"not to [[initial.bodies]]")
+    initial["rotate"] = _read_rotate(rotate_raw, initial_raw, bool(bodies), source)
     if not bodies and initial["file"] is None:
         bodies = [Body(initial["N"], star["R"], star["M"], initial["seed"], (0.0, 0.0, 0.0),
                        (0.0, 0.0, 0.0))]
@@ -201,9 +242,31 @@ def parse_scene(raw, source="<scene>"):
         for needed, why in REGISTRY[name].requires(values).items():
             if needed not in effects:
                 raise ConfigError(f"{source}: [effects.{name}] {why} needs [effects.{needed}]")
+    rotate = initial["rotate"]
+    if rotate is not None and rotate["omega"] == "auto" and "linear_gravity" not in effects:
+        raise ConfigError(f"{source}: [initial.rotate] omega = \"auto\" (the steady spheroid's rate) needs "
+                          f"[effects.linear_gravity]")
     return Scene(source=source, title=raw.get("title", Path(source).stem),
                  description=raw.get("description", ""), star=star, initial=initial,
                  bodies=bodies, time=time, output=output, effects=effects, raw=raw)
+
+
+def _read_rotate(rotate_raw, initial_raw, bodies, source):
+    """[initial.rotate] checked (its "auto" values are resolved with the particles:
+    simulation.affine_start), or None."""
+    for key in ("deform", "velocity_gradient"):  # the affine options apply to the [star]'s particles
+        if bodies and key in initial_raw:
+            raise ConfigError(f"{source}: [initial] {key} applies to the [star]'s particles, "
+                              f"not to [[initial.bodies]]")
+    if rotate_raw is None:
+        return None
+    if bodies:
+        raise ConfigError(f"{source}: [initial.rotate] applies to the [star]'s particles, not to [[initial.bodies]]")
+    for key in ("deform", "velocity_gradient"):
+        if key in initial_raw:
+            raise ConfigError(f"{source}: [initial] give either {key} or [initial.rotate] (which sets A(0) and "
+                              f"A'(0)), not both")
+    return read_table(rotate_raw, ROTATE, "[initial.rotate]", source)
 
 
 def _toml_value(value):
