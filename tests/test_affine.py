@@ -243,6 +243,9 @@ def test_affine_scenes_run_and_state_their_ode_error(in_tmp, name):
     assert "density error against the affine solution" in done.stdout
     summary = json.loads((in_tmp / "out" / "summary.json").read_text())
     assert summary["affine_max_eigenvalue_error"] < 0.02
+    # pair forces along the pair and a central gravity: leapfrog keeps L to round-off
+    _, _, L = moments_history(read_columns(in_tmp / "out" / "diagnostics.csv"))
+    assert np.max(np.abs(L - L[0])) < 1e-9 * max(np.max(np.abs(L[0])), 1e-3)
     # the sphere would be far off: the deformed star against the undeformed profile
     assert summary["density_rms_error"] < 0.1
 
@@ -280,3 +283,36 @@ def test_bad_affine_options_are_one_line_errors(in_tmp, initial, message):
     assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
     assert message in done.stderr and "bad.toml" in done.stderr
     assert not (in_tmp / "out").exists()
+
+
+def test_relaxed_start_is_nearer_sph_equilibrium_than_the_lattice(in_tmp):
+    """toystar relax: the lattice damped into SPH's own equilibrium and written at rest.
+    Left alone, it moves far less than the raw lattice does (whose density is the
+    analytic profile's, not SPH's): the kinetic energy it gains in t = 1 is a fraction of
+    the raw lattice's."""
+    eye = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    (in_tmp / "q.toml").write_text(dump_toml(small("quadrupole", time={"t_end": 3.0, "dt": 0.01})))
+    done = subprocess.run([sys.executable, "-m", "toystar", "relax", "q.toml", "-o", "relaxed.dat", "--time", "3"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    relaxed = np.loadtxt(in_tmp / "relaxed.dat")
+    assert relaxed.shape[1] == 7 and np.all(relaxed[:, 3:6] == 0.0)
+    gained = {}
+    for name, extra in (("raw", {}), ("relaxed", {"file": "relaxed.dat"})):
+        raw = small("quadrupole", time={"t_end": 1.0, "dt": 0.01}, initial=dict(extra, deform=eye))
+        run_scene(raw, outdir=name)
+        gained[name] = np.max(read_columns(in_tmp / name / "diagnostics.csv")["E_kinetic"])
+    assert gained["relaxed"] < 0.2 * gained["raw"], gained
+
+
+def test_deformed_star_without_its_ode_says_its_density_error_means_nothing(in_tmp):
+    """A deformed self-gravitating star has no affine ODE here: the summary's density
+    error is against the spherical Lane-Emden profile and its line says so."""
+    raw = small("lane-emden", initial={"deform": [[1.1, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]})
+    (in_tmp / "s.toml").write_text(dump_toml(raw))
+    done = subprocess.run([sys.executable, "-m", "toystar", "run", "s.toml", "-o", "out"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    line = next(k for k in done.stdout.splitlines() if "interior density error" in k)
+    assert "against the undeformed profile, not meaningful" in line
+    assert "affine start" not in done.stdout

@@ -30,6 +30,7 @@ EXAMPLES = {
               "ready to email",
     "study": "examples:\n  toystar study                 # the built-in study (README: how long it takes)\n"
              "  toystar study --quick -o quick\n  toystar study my-study.toml -j 2",
+    "relax": "example:\n  toystar relax quadrupole -o relaxed.dat     # then [initial] file = \"relaxed.dat\"",
     "bench": "examples:\n  toystar bench                  # every figure (a few minutes)\n"
              "  toystar bench --quick          # a smoke test in seconds\n"
              "  toystar bench --long --plot docs/performance_scaling.png",
@@ -148,6 +149,14 @@ def _positive_int(text, most=10_000):
     if value > most:  # (--fps 1e20 overflowed inside the movie writer)
         raise argparse.ArgumentTypeError(f"must be at most {most}, got {value}")
     return value
+def cmd_relax(args):
+    from toystar.tools.relax import relax
+    path, summary = relax(args.scene, args.output, args.time, args.nu)
+    if not args.quiet:
+        print(f"wrote {path}: N = {summary['N']}, relaxed with nu = {args.nu:g} to t = {summary['t']:g}, at rest")
+    return 0
+
+
 def cmd_bench(args):
     from toystar.tools.bench import run_bench
     return run_bench(args)
@@ -211,6 +220,12 @@ def build_parser():
                         "needs dask.distributed: pip install 'toystar[cluster]'")
     p.add_argument("--fresh", action="store_true",
                    help="run every run again, even those finished earlier into the same folder")
+    p = add("relax", "relax a scene's star into SPH's own equilibrium (damped, without its deform) and write it "
+            "as a particle file, at rest", cmd_relax)
+    p.add_argument("scene", help="scene file or built-in scene name")
+    p.add_argument("-o", "--output", required=True, help="particle file to write (x y z vx vy vz m)")
+    p.add_argument("--time", type=float, default=10.0, help="how long to relax (default 10)")
+    p.add_argument("--nu", type=float, default=2.0, help="the damping a = -nu v while relaxing (default 2)")
     from toystar.tools.bench import add_arguments as add_bench_arguments
     add_bench_arguments(add("bench", "measure speed: production run, O(N^2) reference, scaling to "
                                      "N = 1e6, whole-process time, memory", cmd_bench))

@@ -1,5 +1,7 @@
 """``diagnostics.csv``: one row per recorded step (time, step, the energies, centre of
-mass, momentum, largest density, outer and mass-weighted rms radius), a header line of column names.
+mass, momentum, largest density, outer and mass-weighted rms radius, the second-moment
+tensor Ixx Iyy Izz Ixy Ixz Iyz per unit mass and the angular momentum Lx Ly Lz, both
+about the centre of mass), a header line of column names.
 
 One writer (:class:`DiagnosticsFile`) and one reader (:func:`read_rows`, with
 :func:`read_columns` for the figures) serve the run, its resume, the figures and the

@@ -102,12 +102,12 @@ def affine_summary(scene, rows, state, profile):
     if affine_start(scene) is None:
         return {}
     ode = affine_ode(scene)
-    if ode is None:
-        return {"affine_note": "a deformed start without its ODE (the affine solution needs pressure and linear "
-                               "gravity): the density error is against the undeformed profile, not meaningful"}
     history = moments_history({k: np.array([row.get(k, np.nan) for row in rows]) for k in rows[0]})
-    if history is None or rows[0]["t"] != 0.0:
-        return {}
+    if ode is None or history is None or rows[0]["t"] != 0.0:
+        why = ("the affine solution needs pressure and linear gravity" if ode is None else
+               "its diagnostics have no second moments from t = 0")
+        return {"affine_note": f"a deformed start without its ODE ({why}): the density error is against the "
+                               f"undeformed profile, not meaningful"}
     t, I, L = history
     done = compare_affine(t, I, L, float(np.sum(state.m)), *ode)
     entries = {"affine_max_eigenvalue_error": done.max_eigenvalue_error,

@@ -551,7 +551,7 @@ def write_final(run, state, summary, plot):
         if "affine_A_end" in summary:  # a deformed star: mapped back by the ODE's A(t), xi = A^-1 x, rho det A
             from toystar.analysis.affine import undeformed
             x, rho = undeformed(x, state.m, rho, np.array(summary["affine_A_end"]))
-            title += ", mapped back by the ODE's A(t): ρ det A against |A⁻¹x|"
+            title += " (ρ det A at |A⁻¹x|)"
         radial_density_plot(out / "radial_density.png", x, state.m, rho,
                             run.scene.star, run.profile, state.t, title,
                             summary.get("density_rms_error"))
