@@ -12,7 +12,9 @@ import pytest
 from scenes import scene
 
 from toystar.analysis.affine import compare_affine, moments_history, ode_moments
+from toystar.analysis.diagnostics import density_error
 from toystar.io.diagnostics_file import read_columns
+from toystar.io.snapshots import load_snapshot
 from toystar.physics.affine import (
     JZ,
     affine_acceleration,
@@ -246,8 +248,12 @@ def test_affine_scenes_run_and_state_their_ode_error(in_tmp, name):
     # pair forces along the pair and a central gravity: leapfrog keeps L to round-off
     _, _, L = moments_history(read_columns(in_tmp / "out" / "diagnostics.csv"))
     assert np.max(np.abs(L - L[0])) < 1e-9 * max(np.max(np.abs(L[0])), 1e-3)
-    # the sphere would be far off: the deformed star against the undeformed profile
-    assert summary["density_rms_error"] < 0.1
+    # against the affine solution, not the sphere, which is further off (measured at
+    # N = 500 after 10 steps: rms 3.7 % against 5.1, 15.3 and 4.9 % for the three scenes;
+    # the rest is the small lattice's own smoothing error)
+    final = load_snapshot(in_tmp / "out" / "final.hdf5")
+    sphere, _ = density_error(final["Coordinates"], final["Masses"], final["Density"], final.profile, 0.6)
+    assert summary["density_rms_error"] < 0.85 * sphere
 
 
 def test_rotate_auto_starts_the_steady_spheroid():

@@ -13,8 +13,10 @@ from toystar.physics.affine import solve_affine
 # the diagnostics columns of I (per unit mass) and of L (total), in this order
 MOMENT_COLUMNS = ("Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
 SPIN_COLUMNS = ("Lx", "Ly", "Lz")
-# two eigenvalues closer than this (relatively) have no well-defined axes of their own
-DEGENERATE = 1e-2
+# two eigenvalues closer than this (relatively) have no well-defined axes of their own: an
+# eigenvalue error e tilts the axes by about e / gap, so with errors of 1 % a gap of 1 %
+# would show angles of tens of degrees that say nothing of the dynamics
+DEGENERATE = 5e-2
 
 
 def moments_history(columns):
