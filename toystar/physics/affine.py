@@ -48,10 +48,9 @@ def affine_energy(A, Adot, lam, gamma):
 
 
 def affine_angular_momentum(A, Adot):
-    """A' A^T - A A'^T, antisymmetric and conserved (for nu = 0). For an isotropic
-    equilibrium (sum m xi xi^T = M s I) the star's angular momentum sum m x cross v has
-    L_z = M s (A A'^T - A' A^T)[0, 1], L_x = [...][1, 2], L_y = [...][2, 0]: M s times
-    minus this matrix's (y, x), (z, y), (x, z) entries."""
+    """Lambda = A' A^T - A A'^T, antisymmetric and conserved (for nu = 0). For an
+    isotropic equilibrium (sum m xi xi^T = M s I) the star's angular momentum
+    sum m x cross v is M s (Lambda[2, 1], Lambda[0, 2], Lambda[1, 0])."""
     return Adot @ A.T - A @ Adot.T
 
 
