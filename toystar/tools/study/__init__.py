@@ -52,8 +52,8 @@ from toystar.tools.study.scheduling import (  # noqa: F401 - (SchedulerError, St
     _interrupted,
     _run_locally,
     _run_on_cluster,
-    _Stopped,
     _stop_on_signals,
+    _Stopped,
     available_cpus,
 )
 from toystar.tools.study.schema import (  # noqa: F401 - the study's API, for the command line and tests

@@ -7,7 +7,6 @@ import json
 from toystar.io.particles import atomic_write
 from toystar.tools.study.schema import ROW_FIELDS
 
-
 # The study's own record in its folder: the runs and the files it wrote there. --fresh
 # removes only the rows it recorded, and a study.toml it did not write is never replaced.
 RECORD = ".toystar-study.json"

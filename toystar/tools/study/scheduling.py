@@ -166,7 +166,7 @@ def _probe_scheduler(address, timeout=CONNECT_SECONDS):
 
     try:
         reply = asyncio.run(identity())
-    except (asyncio.TimeoutError, TimeoutError):
+    except TimeoutError:
         why = f"no Dask answer within {timeout} s"
     except (_Stopped, KeyboardInterrupt):
         raise

@@ -15,7 +15,6 @@ from toystar.physics import KERNELS
 from toystar.schema import Param, non_negative, one_of, positive, read_table
 from toystar.simulation.scene import apply_overrides, dump_toml, load_scene, parse_scene, read_toml, table_1
 
-
 # The sheet's Table 1 (the built-in toystar scene): every run starts from it.
 _T1 = table_1()
 TABLE_1_STAR = _T1["star"]
