@@ -45,8 +45,8 @@ def radial_density_plot(path, x, m, rho, star, profile, time, title="toy star", 
         ax.plot(grid, profile.density(grid), "k--", lw=1.5, label=profile.label)
     ax.set_xlim(0.0, 2 * R)
     ax.set_ylim(bottom=0.0)
-    ax.set_xlabel("r")
-    ax.set_ylabel("ρ")
+    ax.set_xlabel("r [code units]")
+    ax.set_ylabel("ρ [code units]")
     note = f"t = {time:.4g}, n = {star['n']:g}, K = {star['K']:g}"
     if profile is not None:
         note += f", {profile.note}"
@@ -114,7 +114,7 @@ def diagnostics_plot(path, diag, star, profile, drag_rate, title="toy star"):
         ax.set_title(f"energies (max |E − budget| = {100 * worst:.2g} % of E(0))", fontsize=10)
     else:
         ax.set_title("energies", fontsize=10)
-    ax.set_ylabel("energy")
+    ax.set_ylabel("energy [code units]")
     low, high = ax.get_ylim()
     ax.set_ylim(low, high + 0.35 * (high - low))  # room for the legend above the curves
     ax.legend(fontsize=7.5, frameon=False, ncol=3, loc="upper center")
@@ -129,15 +129,15 @@ def diagnostics_plot(path, diag, star, profile, drag_rate, title="toy star"):
             rho_c = profile.central_density
             ax.axhline(rho_c, color="k", ls="--", lw=1.0, label=f"analytic ρ(0) = {rho_c:.4g}")
         ax.legend(fontsize=8, frameon=False)
-    ax.set_ylabel("ρ")
+    ax.set_ylabel("ρ [code units]")
     ax.set_title("central density", fontsize=10)
 
     ax = axes[1, 0]
     ax.plot(t, diag["r_outer"], color="tab:green", lw=1.1, label="max |xᵢ − x_com|")
     R = star["R"] if profile is None else profile.radius
     ax.axhline(R, color="k", ls="--", lw=1.0, label=f"R = {R:.4g}")
-    ax.set_ylabel("r")
-    ax.set_xlabel("t")
+    ax.set_ylabel("r [code units]")
+    ax.set_xlabel("t [code units]")
     ax.legend(fontsize=8, frameon=False)
     ax.set_title("outer radius", fontsize=10)
 
@@ -151,11 +151,12 @@ def diagnostics_plot(path, diag, star, profile, drag_rate, title="toy star"):
     if positive.size:
         ax.set_ylim(max(positive.min() / 3, 1e-18), positive.max() * 3)
     ax.yaxis.set_major_formatter(LogFormatter())  # "1e-05", not mathtext (see above)
-    ax.set_xlabel("t")
+    ax.set_ylabel("drift [code units]")
+    ax.set_xlabel("t [code units]")
     ax.legend(fontsize=8, frameon=False)
     ax.set_title("centre of mass and momentum", fontsize=10)
 
     fig.suptitle(f"{title}: diagnostics over time", fontsize=11)
-    fig.subplots_adjust(left=0.075, right=0.985, bottom=0.08, top=0.9, hspace=0.22, wspace=0.2)
+    fig.subplots_adjust(left=0.075, right=0.985, bottom=0.08, top=0.9, hspace=0.22, wspace=0.26)
     with atomic_write(path) as tmp:
         fig.savefig(tmp, format="png")

@@ -3,20 +3,32 @@ marked), the integrators' energy error against time step and run time, the
 density error's convergence in h and N, and the breathing mode's error against run
 time and N."""
 
-import itertools
-
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter, NullLocator
 
 from toystar.io.particles import atomic_write
 
 KERNEL_MARKERS = {"cubic_spline": "o", "wendland_c2": "s", "wendland_c4": "D"}
 INTEGRATOR_COLOURS = {"euler": "tab:red", "leapfrog": "tab:blue", "yoshida4": "tab:green"}
 KERNEL_STYLES = {"cubic_spline": "-", "wendland_c2": "--", "wendland_c4": ":"}
+# the Pareto plot's kernels by fill (its markers name the series): full, open, half
+KERNEL_FILLS = {"cubic_spline": "full", "wendland_c2": "none", "wendland_c4": "top"}
+# a colour and a marker for each series, so no two series look alike even past
+# matplotlib's 10-colour cycle (the default study's density figure has 11)
+SERIES_COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+                  "tab:pink", "tab:gray", "tab:olive", "tab:cyan", "navy", "darkgoldenrod", "teal",
+                  "magenta"]
+SERIES_MARKERS = ["o", "s", "D", "^", "v", "<", ">", "p", "h", "P", "X", "d", "8", "H"]
+
+
+def series_styles(names):
+    """{name: (colour, marker)}: each series its own colour and its own marker."""
+    return {n: (SERIES_COLOURS[k % len(SERIES_COLOURS)], SERIES_MARKERS[k % len(SERIES_MARKERS)])
+            for k, n in enumerate(names)}
 
 
 
@@ -29,8 +41,10 @@ def _front_and_targets(ax, front, error_key, targets, x_max):
         ax.step(xs + [x_max], ys + [ys[-1]], where="post", color="k", lw=1.2, label="Pareto front")
     for target in targets:
         ax.axhline(100 * target["target"], color="0.7", lw=0.8, ls=":", zorder=0)
-        ax.text(x_max, 100 * target["target"], f"{100 * target['target']:g} % ", fontsize=7,
+        ax.text(x_max, 100 * target["target"], f"target {100 * target['target']:g} % ", fontsize=7,
                 ha="right", va="bottom", color="0.45")
+    if targets:
+        ax.plot([], [], color="0.7", lw=0.8, ls=":", label="error targets (cheapest run\nto each: findings.md)")
 
 def _save(fig, path):
     fig.tight_layout()
@@ -46,8 +60,12 @@ def _log_axes(ax):
     ax.set_yscale("log")
     for axis, (lo, hi) in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
         decades = np.log10(hi / lo)
-        subs = (1.0, 2.0, 3.0, 5.0) if decades <= 1.2 else (1.0, 2.0, 5.0) if decades <= 3.5 else (1.0,)
-        axis.set_major_locator(LogLocator(subs=subs, numticks=40))
+        if decades <= 1.0:  # within a decade 1, 2, 3, 5 x 10^k can leave one or two ticks
+            axis.set_major_locator(MaxNLocator(nbins=6, steps=[1, 2, 2.5, 5, 10]))
+            axis.set_minor_locator(NullLocator())
+        else:
+            subs = (1.0, 2.0, 3.0, 5.0) if decades <= 1.5 else (1.0, 2.0, 5.0) if decades <= 3.5 else (1.0,)
+            axis.set_major_locator(LogLocator(subs=subs, numticks=40))
         axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         axis.set_minor_formatter(NullFormatter())
 
@@ -66,15 +84,17 @@ def pareto_plot(path, rows, findings):
         _save(fig, path)
         return
     names = list(dict.fromkeys(_first_series(r) for r in density if not r["reference"]))
-    colours = {n: plt.cm.tab10(k % 10) for k, n in enumerate(names)}
+    styles = series_styles(names)
     for name in names:
-        for kernel, marker in KERNEL_MARKERS.items():
+        colour, marker = styles[name]
+        for kernel, fill in KERNEL_FILLS.items():
             sel = [r for r in density if _first_series(r) == name and r["kernel"] == kernel
                    and r["status"] == "ok" and not r["reference"]]
             if sel:
-                ax.scatter([r["time_s"] for r in sel], [100 * r["density_rms"] for r in sel], s=24,
-                           marker=marker, color=colours[name], alpha=0.85, lw=0)
-        ax.scatter([], [], s=24, color=colours[name], label=name)
+                ax.plot([r["time_s"] for r in sel], [100 * r["density_rms"] for r in sel], marker, ls="none",
+                        ms=5, color=colour, fillstyle=fill, mfc=colour if fill != "none" else "white",
+                        mfcalt="white", mew=1.0, alpha=0.85)
+        ax.plot([], [], marker, ls="none", ms=5, color=colour, label=name)
     bad = [r for r in density if r["status"] != "ok" and not r["reference"]]
     if bad:
         ax.scatter([r["time_s"] for r in bad], [100 * r["density_rms"] for r in bad], s=24,
@@ -97,9 +117,10 @@ def pareto_plot(path, rows, findings):
                         xy=(best["time_s"], 100 * best["density_rms"]),
                         xytext=(best["time_s"] * 2.5, 100 * best["density_rms"] * 0.8), fontsize=8,
                         ha="left", va="top", arrowprops={"arrowstyle": "->", "lw": 0.8, "color": "0.3"})
-    for kernel, marker in KERNEL_MARKERS.items():
+    for kernel, fill in KERNEL_FILLS.items():
         if any(r["kernel"] == kernel for r in density):
-            ax.scatter([], [], marker=marker, color="0.3", s=24, label=kernel.replace("_", " "))
+            ax.plot([], [], "o", ls="none", ms=5, color="0.3", fillstyle=fill, mfcalt="white",
+                    mfc="0.3" if fill != "none" else "white", label=f"fill: {kernel.replace('_', ' ')}")
     _log_axes(ax)
     ax.set_xlim(right=x_max)
     ax.set_ylim(bottom=0.6 * min(100 * r["density_rms"] for r in density))
@@ -178,8 +199,9 @@ def convergence_plot(path, rows, findings):
     fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 4.4), dpi=100)
     fits = [f for f in findings["fits"] if f["kind"] == "density"]
     drawn = set()
+    styles = series_styles(range(len(fits)))
     for k, f in enumerate(fits):
-        colour = plt.cm.tab10(k % 10)
+        colour, marker = styles[k]
         members = sorted((r for r in rows if r["kind"] == "density" and r["status"] == "ok"
                           and f["series"] in r["series"].split(" | ")
                           and all(r[g] == v for g, v in f["group"].items())),
@@ -190,7 +212,7 @@ def convergence_plot(path, rows, findings):
             if (f["series"], label, axis) in drawn or len({r[axis] for r in members}) < 2:
                 continue
             drawn.add((f["series"], label, axis))
-            ax.plot([r[axis] for r in members], [100 * r["density_rms"] for r in members], "o-",
+            ax.plot([r[axis] for r in members], [100 * r["density_rms"] for r in members], marker + "-",
                     color=colour, ms=4, lw=1.0, label=label)
         if f["order"] is not None and f["axis"] in ("h", "N"):
             ax = left if f["axis"] == "h" else right
@@ -218,10 +240,10 @@ def convergence_plot(path, rows, findings):
                 right.plot(Ns, [100 * best[n]["density_rms"] for n in Ns], marker + "--", ms=4, lw=1.0,
                            color="0.35", mfc="white",
                            label=f"{s_name}: {kernel.replace('_', ' ')}, best eta at each N")
-    for ax, axis in ((left, "smoothing length h"), (right, "number of particles N")):
+    for ax, axis in ((left, "smoothing length h [code units]"), (right, "number of particles N")):
         _log_axes(ax)
         ax.set_xlabel(axis)
-        ax.set_ylabel("rms density error, r < 0.8 R [%]")
+        ax.set_ylabel("rms density error, r < 0.8 R [% of ρ(0)]")
         ax.grid(True, which="both", color="0.92", lw=0.5)
         ax.legend(fontsize=7, frameon=False)
     left.set_title("Density error against h", fontsize=11)
@@ -234,7 +256,7 @@ def breathing_plot(path, rows, findings):
     series, marker: its kernel), with the Pareto front and the targets. Right: the same
     error against N, one line per series (and kernel, smoothing, start)."""
     runs = [r for r in rows if r["kind"] == "breathing" and r.get("time_s") is not None]
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 4.6), dpi=100)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 6.4), dpi=100)
     if not runs:
         for ax in (left, right):
             ax.text(0.5, 0.5, "no breathing runs", ha="center", transform=ax.transAxes)
@@ -242,27 +264,24 @@ def breathing_plot(path, rows, findings):
         return
     ok = [r for r in runs if r["status"] == "ok"]
     names = list(dict.fromkeys(_first_series(r) for r in runs))
-    colours = {n: plt.cm.tab10(k % 10) for k, n in enumerate(names)}
+    styles = series_styles(names)
     for name in names:
-        for (kernel, marker), lattice in itertools.product(KERNEL_MARKERS.items(), (False, True)):
-            sel = [r for r in ok if _first_series(r) == name and r["kernel"] == kernel
-                   and (r["distribution"] == "lattice") == lattice]
+        colour, marker = styles[name]
+        for lattice in (False, True):
+            sel = [r for r in ok if _first_series(r) == name and (r["distribution"] == "lattice") == lattice]
             if sel:
                 left.plot([r["time_s"] for r in sel], [100 * r["breathing_error"] for r in sel], marker, ls="none",
-                          ms=5.5, color=colours[name], mfc="white" if lattice else colours[name], mew=1.2)
+                          ms=5.5, color=colour, mfc="white" if lattice else colour, mew=1.2)
                 for r in sel:
                     left.annotate(f"{r['N']}", (r["time_s"], 100 * r["breathing_error"]), xytext=(3, 3),
                                   textcoords="offset points", fontsize=6.5, color="0.35")
-        left.scatter([], [], s=30, color=colours[name], label=name)
+        left.plot([], [], marker, ls="none", ms=5.5, color=colour, label=name)
     bad = [r for r in runs if r["status"] != "ok"]
     if bad:
         left.scatter([r["time_s"] for r in bad], [1.0] * len(bad), marker="x", color="0.5",
                      label="unstable (no finite error)")
     x_max = max(r["time_s"] for r in runs) * 1.5
     _front_and_targets(left, findings["breathing_pareto"], "breathing_error", findings["breathing_cheapest"], x_max)
-    for kernel, marker in KERNEL_MARKERS.items():
-        if any(r["kernel"] == kernel for r in runs):
-            left.scatter([], [], marker=marker, color="0.3", s=30, label=kernel.replace("_", " "))
     if any(r["distribution"] == "lattice" for r in runs):
         left.plot([], [], "o", ls="none", color="0.3", mfc="white", mew=1.2, label="open: lattice start")
     lines = {}
@@ -274,20 +293,21 @@ def breathing_plot(path, rows, findings):
         label = f"{name}: {'adaptive' if smoothing == 'adaptive' else 'fixed'} h, {distribution}"
         if kernel != "cubic_spline":
             label += f", {kernel.replace('_', ' ')}"
-        right.plot([r["N"] for r in sel], [100 * r["breathing_error"] for r in sel], KERNEL_MARKERS[kernel],
-                   ls="-" if smoothing == "adaptive" else "--", color=colours[name], ms=5, lw=1.2, mew=1.2,
-                   mfc="white" if distribution == "lattice" else colours[name], label=label)
+        right.plot([r["N"] for r in sel], [100 * r["breathing_error"] for r in sel], styles[name][1],
+                   ls="-" if smoothing == "adaptive" else "--", color=styles[name][0], ms=5, lw=1.2, mew=1.2,
+                   mfc="white" if distribution == "lattice" else styles[name][0], label=label)
     _log_axes(left)
     left.set_xlim(right=x_max)
     left.set_xlabel(findings["time_label"])
     left.set_ylabel("max |R(t)/R0 − ODE| over four periods [% of R0]")
     left.set_title("Breathing mode (stretch 1.15, ν = 0): error against run time\n(numbers: N)", fontsize=10)
     left.grid(True, which="major", color="0.92", lw=0.6)
-    left.legend(fontsize=7, frameon=False)
+    # the legends below the panels, off the data
+    left.legend(fontsize=7, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     _log_axes(right)
     right.set_xlabel("number of particles N")
     right.set_ylabel("max |R(t)/R0 − ODE| [% of R0]")
     right.set_title("… and against N\n(dashed: fixed h, solid: adaptive h, open: lattice start)", fontsize=10)
     right.grid(True, which="major", color="0.92", lw=0.6)
-    right.legend(fontsize=7, frameon=False)
+    right.legend(fontsize=7, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1)
     _save(fig, path)
