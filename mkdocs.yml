@@ -1,0 +1,69 @@
+site_name: toystar
+site_description: A fast, tested SPH simulator of a polytropic toy star
+docs_dir: docs
+# the site is built offline (no fonts or inventories fetched), and checked with --strict
+theme:
+  name: material
+  font: false
+  features:
+    - navigation.sections
+    - navigation.top
+    - content.code.copy
+  palette:
+    primary: indigo
+exclude_docs: |
+  _hooks/
+  *.json
+hooks:
+  - docs/_hooks/parameters.py
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.highlight
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: google
+            show_source: false
+            show_root_heading: true
+            heading_level: 3
+            members_order: source
+            show_signature_annotations: true
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - "Tutorial: the exercise": tutorial.md
+  - User guide:
+      - Scenes and effects: scenes.md
+      - Adaptive smoothing lengths: adaptive-h.md
+      - Artificial viscosity: viscosity.md
+      - Self-gravity: self-gravity.md
+      - What accuracy costs: accuracy.md
+      - Numerical stability: stability.md
+      - Failure modes: failure-modes.md
+      - Performance: performance.md
+      - Snapshots and the field's readers: snapshots.md
+      - Python API: api.md
+  - Reference:
+      - Parameters: parameters.md
+      - Physics: physics.md
+      - API reference: reference.md
+  - Developer guide:
+      - Code layout: developer/code-layout.md
+      - Add an effect: developer/add-an-effect.md
+      - Add a pair term: developer/add-a-pair-term.md
+      - Add a kernel: developer/add-a-kernel.md
+      - Add a scene: developer/add-a-scene.md
+  - Cite and license: cite.md

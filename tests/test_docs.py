@@ -1,0 +1,54 @@
+"""The documentation site builds with --strict: a broken link, a page missing from the
+nav, an unknown anchor or a failing docstring reference fails the tests (and CI). The
+parameter reference is generated from the schema: every key of every table is on it."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+pytest.importorskip("mkdocs", reason="the docs extra (pip install -e '.[docs]')")
+pytest.importorskip("mkdocstrings_handlers.python", reason="the docs extra (pip install -e '.[docs]')")
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    out = tmp_path_factory.mktemp("site")
+    build = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(out)],
+                           cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert build.returncode == 0, build.stdout + build.stderr
+    return out
+
+
+def test_the_parameter_reference_holds_every_key_of_the_schema(site):
+    from toystar.effects import REGISTRY
+    from toystar.simulation import scene
+
+    page = (site / "parameters" / "index.html").read_text()
+    tables = {"[star]": scene.STAR, "[initial]": scene.INITIAL, "[[initial.bodies]]": scene.BODY,
+              "[time]": scene.TIME, "[output]": scene.OUTPUT}
+    tables.update({f"[effects.{name}]": cls.params for name, cls in REGISTRY.items()})
+    for title, params in tables.items():
+        assert f"<code>{title}</code>" in page, title
+        for key, param in params.items():
+            assert f"<code>{key}</code>" in page, (title, key)
+            assert param.help.split()[0] in page, (title, key)
+
+
+def test_adding_an_effect_is_one_click_from_the_front_page(site):
+    front = (site / "index.html").read_text()
+    assert 'href="developer/add-an-effect/"' in front
+
+
+def test_no_file_points_outside_the_repository():
+    """A user of the package has neither the project's shared notes nor its design file."""
+    paths = [*ROOT.glob("docs/**/*.md"), *ROOT.glob("*.md"), *ROOT.glob("*.toml"), *ROOT.glob("*.py"),
+             *ROOT.glob("toystar/**/*.py"), *ROOT.glob("toystar/**/*.toml"), *ROOT.glob("benchmarks/*.py"),
+             *(p for p in ROOT.glob("tests/*.py") if p.name != "test_docs.py")]
+    for path in paths:
+        text = path.read_text()
+        for outside in ("DESIGN.md", "../shared", "shared/"):
+            assert outside not in text, (path, outside)
