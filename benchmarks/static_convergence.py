@@ -1,5 +1,5 @@
 """The relaxed star's interior density error against N, fixed h against adaptive
-smoothing lengths (README, "Adaptive smoothing lengths"): the production scene from the
+smoothing lengths (docs/adaptive-h.md): the production scene from the
 mk_ini ball, relaxed with nu = 2 to t = 6 (dt = 0.01), no snapshots.
 
     python benchmarks/static_convergence.py 4000,fixed 4000,adaptive 32000,adaptive,wendland_c4,3.2

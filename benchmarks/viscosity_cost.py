@@ -1,4 +1,4 @@
-"""The cost of the artificial viscosity (README, "Scenes and effects"): Table 1's run
+"""The cost of the artificial viscosity (docs/viscosity.md): Table 1's run
 with and without [effects.viscosity], stepped in the same process, interleaved; the best
 wall time per leapfrog step of each over the repeats, and the ratio.
 

@@ -46,7 +46,7 @@ GAMMA = 1.825742  # SWIFT's kernel gamma of the cubic spline: h_SWIFT = H / gamm
 
 
 def test_snapshot_is_in_swift_layout_with_the_star_centred_in_its_box(run):
-    """What swiftsimio, yt and pynbody need (../shared/reference/snapshot-readers.md):
+    """What swiftsimio, yt and pynbody need (docs/snapshots.md):
     SWIFT's Header and unit groups as 1-element arrays, unit exponents on every dataset,
     SWIFT's dataset names, and the star in the middle of [0, BoxSize)^3 with two support
     radii of margin."""

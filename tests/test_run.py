@@ -34,7 +34,7 @@ def test_production_run_relaxes_onto_the_analytic_profile(in_tmp):
     """The sheet's production run (seed 42). Measured: interior (r < 0.6) rms error
     3.77 % of the central density (3.86 % before the speed work: the ringing star
     amplifies round-off; initial positions perturbed by 1e-15 give 3.80 +- 0.15 %;
-    DESIGN.md's independent reference: about 4 %);
+    an independent implementation, docs/physics.md §16: about 4 %);
     the bound leaves room for round-off differences between machines, not for a bug."""
     result = run_scene(scene())
     assert result.summary["steps"] == 2000

@@ -55,7 +55,7 @@ def viscous_accelerations(x, v, m, h, alpha=1.0, beta=2.0):
 
 
 def reference_viscosity(x, v, m, h, rho, c, alpha, beta):
-    """DESIGN.md section 1b's formula summed over all pairs, in plain Python."""
+    """docs/physics.md §13's formula summed over all pairs, in plain Python."""
     a = np.zeros_like(x)
     kernel = KERNELS["cubic_spline"]
     for i in range(len(m)):

@@ -14,7 +14,7 @@ import os
 # and waking a sleeping thread costs more than such a loop at N = 1000: a short spin
 # (GOMP_SPINCOUNT = 20000) bridges the gaps. With more busy threads than cores spinning
 # costs instead: for many runs at once set OMP_WAIT_POLICY=PASSIVE or
-# NUMBA_NUM_THREADS=1 (results do not depend on either). README, "Performance", has
+# NUMBA_NUM_THREADS=1 (results do not depend on either). docs/performance.md has
 # the measurements.
 if "OMP_WAIT_POLICY" not in os.environ and "GOMP_SPINCOUNT" not in os.environ:
     os.environ["GOMP_SPINCOUNT"] = "20000"

@@ -28,7 +28,7 @@ EXAMPLES = {
                "(and .mp4 with ffmpeg)\n  toystar animate output -o star.mp4 --fps 10",
     "bundle": "example:\n  toystar bundle output                      # output/toystar_submission.zip, "
               "ready to email",
-    "study": "examples:\n  toystar study                 # the built-in study (README: how long it takes)\n"
+    "study": "examples:\n  toystar study                 # the built-in study (docs/accuracy.md: how long it takes)\n"
              "  toystar study --quick -o quick\n  toystar study my-study.toml -j 2",
     "bench": "examples:\n  toystar bench                  # every figure (a few minutes)\n"
              "  toystar bench --quick          # a smoke test in seconds\n"

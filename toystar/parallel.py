@@ -3,7 +3,7 @@ alone, never on the number of threads, and every parallel loop computes each ele
 by the same expression as its serial twin, so it never changes a result.
 
 Below these sizes a parallel launch costs more than the loop it shares out (the
-README's "Performance" section has the measurements).
+docs/performance.md has the measurements).
 """
 
 # elementwise passes over the particles (kick, drift, gather, scatter)

@@ -1,4 +1,4 @@
-"""Diagnostics of a state: energies (DESIGN.md section 1), centre of mass, momentum,
+"""Diagnostics of a state: energies (docs/physics.md §8), centre of mass, momentum,
 radii, and the density error against an analytic equilibrium."""
 
 import numpy as np

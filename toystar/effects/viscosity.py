@@ -8,7 +8,7 @@ from toystar.schema import Param, non_negative
 
 
 class Viscosity(Effect):
-    """Monaghan's (1997) signal-velocity artificial viscosity (DESIGN.md section 1b):
+    """Monaghan's (1997) signal-velocity artificial viscosity (docs/physics.md §13):
 
     dv_i/dt = -sum_j m_j Pi_ij grad_i W(r_ij, H_ij)   for approaching pairs (w_ij < 0),
     Pi_ij = -(alpha/2) v_sig w_ij / rho_ij,  v_sig = c_i + c_j - beta w_ij,

@@ -1,7 +1,7 @@
 """HDF5 snapshots in SWIFT's layout: swiftsimio, yt and pynbody open them as they are.
 
 Layout of every ``snapshot_NNNN.hdf5`` and ``final.hdf5`` (what each reader needs:
-``../shared/reference/snapshot-readers.md``):
+docs/snapshots.md):
 
   /Header      Code = "SWIFT"; NumPart_ThisFile, NumPart_Total, NumPart_Total_HighWord (all
                particles are gas, type 0); BoxSize (3,); Time, Redshift = 0, Scale-factor = 1,

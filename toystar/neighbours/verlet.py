@@ -391,8 +391,7 @@ def adapted_skin(rate, build_cost=2.0, largest=0.5):
     passes) every s/(2 rate) steps:  cost(s) = (1+s)^3 (1 + c/s), c = 2 build_cost rate.
     Its minimum solves 3 s^2 + 2 c s - c = 0; when even that costs more than
     rebuilding a list of skin 0 every step (1 + build_cost), the skin is 0.
-    build_cost = 2 is what a build measured against the two passes (README,
-    "Performance").
+    build_cost = 2 is what a build measured against the two passes (docs/performance.md).
     """
     if not rate < 1e100:  # a blow-up (inf, NaN, absurd speeds): rebuild every step
         return 0.0

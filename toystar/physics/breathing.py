@@ -1,6 +1,5 @@
 """The breathing mode of the toy star, an exact nonlinear solution of the Euler equations
-with p = K rho^gamma and a = -lambda x - nu v (docs/physics.md, "The breathing mode";
-DESIGN.md section 1b): rho = A(t) (1 - r^2/R(t)^2)^n, v = (R'/R) x, with
+with p = K rho^gamma and a = -lambda x - nu v (docs/physics.md §15): rho = A(t) (1 - r^2/R(t)^2)^n, v = (R'/R) x, with
 
     R'' = lambda R0 (R0/R)^(1 + 3/n) - lambda R - nu R'
 

@@ -1,7 +1,7 @@
 """SPH smoothing kernels W(r, h) and their radial derivatives dW/dr, in 3D.
 
 Every kernel here has compact support radius h (W = 0 for r >= h; the course's
-convention, ``DESIGN.md`` section 1) and is normalised to 1 over that support.
+convention, docs/physics.md §1) and is normalised to 1 over that support.
 Kernels are chosen by an integer id so that one compiled loop serves them all.
 """
 

@@ -2,7 +2,7 @@
 star's and the self-gravitating Lane-Emden star's), and the initial ball of particles
 the course's ``mk_ini.py`` draws.
 
-Conventions: ``../shared/DESIGN.md`` section 1.
+Conventions: docs/physics.md §5, §6 and §12.
 """
 
 from functools import lru_cache

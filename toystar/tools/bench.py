@@ -1,6 +1,6 @@
 """``toystar bench``: how fast toystar is on this machine.
 
-Measures (each figure is explained in README "Performance"):
+Measures (each figure is explained in docs/performance.md):
 
 * the production run (Table 1: N = 1000, h = 0.2, dt = 0.01, 2000 leapfrog steps)
   warm: the time loop as the run reports it (snapshots included), median and best of
