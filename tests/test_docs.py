@@ -52,3 +52,14 @@ def test_no_file_points_outside_the_repository():
         text = path.read_text()
         for outside in ("DESIGN.md", "../shared", "shared/"):
             assert outside not in text, (path, outside)
+
+
+def test_the_readme_gives_the_commands_ci_runs():
+    """The README's two commands are the ones a newcomer types: the test command is
+    exactly what .ci/run runs, and the exercise's command installs and runs params.toml."""
+    import re
+
+    blocks = re.findall(r"```bash\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+    assert blocks[0].strip() == ("python3 -m venv .venv && .venv/bin/pip install -e . && "
+                                 ".venv/bin/toystar run params.toml")
+    assert blocks[1].strip() in (ROOT / ".ci" / "run").read_text()
