@@ -179,7 +179,7 @@ def energy_plot(path, rows, findings):
         right.plot([r["time_s"] for r in front], [r["energy_error"] for r in front], "o-", color=colour,
                    ms=4, lw=1.4, label=f"{integ}: cheapest for each error")
     _log_axes(left)
-    left.set_xlabel("fixed time step dt")
+    left.set_xlabel("fixed time step dt [code units]")
     left.set_ylabel(f"|E(t) − E(0)| / |E(0)| at t = {findings['energy_time']:g}")
     left.set_title("Undamped star: energy error against dt", fontsize=11)
     left.legend(fontsize=7, frameon=False)
