@@ -19,9 +19,10 @@ KERNEL_STYLES = {"cubic_spline": "-", "wendland_c2": "--", "wendland_c4": ":"}
 KERNEL_FILLS = {"cubic_spline": "full", "wendland_c2": "none", "wendland_c4": "top"}
 # a colour and a marker for each series, so no two series look alike even past
 # matplotlib's 10-colour cycle (the default study's density figure has 11)
+# (grey last: the legends' kernel fills and the unsettled runs are grey)
 SERIES_COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
-                  "tab:pink", "tab:gray", "tab:olive", "tab:cyan", "navy", "darkgoldenrod", "teal",
-                  "magenta"]
+                  "tab:pink", "teal", "tab:olive", "tab:cyan", "navy", "darkgoldenrod", "magenta",
+                  "tab:gray"]
 SERIES_MARKERS = ["o", "s", "D", "^", "v", "<", ">", "p", "h", "P", "X", "d", "8", "H"]
 
 
@@ -53,6 +54,12 @@ def _save(fig, path):
     plt.close(fig)
 
 
+def _plain_number(v, _=None):
+    """A tick label without exponents: 0.05, 2, 500, and 20k for 20000 (five digits and
+    more collide on a log axis)."""
+    return f"{v / 1000:g}k" if v >= 10_000 else f"{v:g}"
+
+
 def _log_axes(ax):
     """Log scales on both axes, ticks labelled plainly: at 1, 2, 3, 5 x 10^k within
     about a decade, at 1, 2, 5 x 10^k over a few, at each decade over more."""
@@ -60,13 +67,14 @@ def _log_axes(ax):
     ax.set_yscale("log")
     for axis, (lo, hi) in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
         decades = np.log10(hi / lo)
-        if decades <= 1.0:  # within a decade 1, 2, 3, 5 x 10^k can leave one or two ticks
+        if decades <= 0.5:  # within half a decade 1, 2, 3, 5 x 10^k leave one or two ticks
             axis.set_major_locator(MaxNLocator(nbins=6, steps=[1, 2, 2.5, 5, 10]))
             axis.set_minor_locator(NullLocator())
         else:
-            subs = (1.0, 2.0, 3.0, 5.0) if decades <= 1.5 else (1.0, 2.0, 5.0) if decades <= 3.5 else (1.0,)
+            subs = ((1.0, 1.5, 2.0, 3.0, 5.0, 7.0) if decades <= 1.2 else (1.0, 2.0, 5.0) if decades <= 2
+                    else (1.0, 3.0) if decades <= 3.5 else (1.0,))
             axis.set_major_locator(LogLocator(subs=subs, numticks=40))
-        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_major_formatter(FuncFormatter(_plain_number))
         axis.set_minor_formatter(NullFormatter())
 
 
@@ -196,7 +204,7 @@ def energy_plot(path, rows, findings):
 def convergence_plot(path, rows, findings):
     """rms density error of the settled runs against h (left) and N (right), for each
     density series fitted in h or N, with the fitted slope drawn over its range."""
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 4.4), dpi=100)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 7.4), dpi=100)
     fits = [f for f in findings["fits"] if f["kind"] == "density"]
     drawn = set()
     styles = series_styles(range(len(fits)))
@@ -245,7 +253,8 @@ def convergence_plot(path, rows, findings):
         ax.set_xlabel(axis)
         ax.set_ylabel("rms density error, r < 0.8 R [% of ρ(0)]")
         ax.grid(True, which="both", color="0.92", lw=0.5)
-        ax.legend(fontsize=7, frameon=False)
+        # below the panels, off the data
+        ax.legend(fontsize=7, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1)
     left.set_title("Density error against h", fontsize=11)
     right.set_title("… and against N", fontsize=11)
     _save(fig, path)
