@@ -35,7 +35,7 @@ EXAMPLES = {
                "(and .mp4 with ffmpeg)\n  toystar animate output -o star.mp4 --fps 10",
     "bundle": "example:\n  toystar bundle output                      # output/toystar_submission.zip, "
               "ready to email",
-    "study": "examples:\n  toystar study                 # the built-in study (README: how long it takes)\n"
+    "study": "examples:\n  toystar study                 # the built-in study (docs/accuracy.md: how long it takes)\n"
              "  toystar study --quick -o quick\n  toystar study my-study.toml -j 2\n"
              "  toystar study --quick --set study.seed=7 --set relax.nu=1.0",
     "relax": "example:\n  toystar relax quadrupole -o relaxed.dat     # then [initial] file = \"relaxed.dat\"",
