@@ -14,12 +14,13 @@ import json
 import sys
 import tempfile
 
+from bench_measurements import bench_scene, scaled_h
+
 from toystar.simulation.driver import run_scene
-from toystar.tools.bench import _scene, scaled_h
 
 
 def relaxed(n, smoothing, kernel="cubic_spline", eta=2.2, outdir=None):
-    s = _scene(n=n, h=scaled_h(n), outdir=outdir, snapshot_interval=0.0, t_end=6.0)
+    s = bench_scene(n=n, h=scaled_h(n), outdir=outdir, snapshot_interval=0.0, t_end=6.0)
     s["effects"]["damping"]["nu"] = 2.0
     s["effects"]["pressure"]["kernel"] = kernel
     if smoothing == "adaptive":

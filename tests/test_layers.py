@@ -98,3 +98,30 @@ def test_the_study_package_imports_one_way():
                 backward.append(f"{here} imports {target}")
     assert not backward, backward
     assert all(path.read_text().count("\n") <= 450 for path in modules.values())
+
+
+
+# the bench (benchmarks/, the source repository's, not installed): the script takes the
+# report and the measurements, the report takes neither, the measurements the baseline
+BENCH_IMPORTS = {"bench": {"bench_measurements", "bench_report"}, "bench_report": set(),
+                 "bench_measurements": {"baseline"}, "baseline": set()}
+
+
+def imported_modules(path):
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            yield node.module
+
+
+def test_the_bench_lives_beside_the_package_and_imports_one_way():
+    """benchmarks/: modules of at most 450 lines importing one way; the package imports
+    none of them (toystar bench loads benchmarks/bench.py by its path, where it exists)."""
+    folder = PACKAGE.parent / "benchmarks"
+    for name, allowed in BENCH_IMPORTS.items():
+        path = folder / f"{name}.py"
+        assert set(imported_modules(path)) & set(BENCH_IMPORTS) <= allowed, name
+        assert path.read_text().count("\n") <= 450, name
+    for path in PACKAGE.rglob("*.py"):
+        assert not set(imported_modules(path)) & set(BENCH_IMPORTS), path

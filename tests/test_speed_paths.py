@@ -5,8 +5,12 @@ a resumed run that continues bit for bit, and a benchmark that runs.
 """
 
 import json
+import os
 import shutil
+import subprocess
+import sys
 import tomllib
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -18,7 +22,10 @@ from toystar.io.snapshots import load_snapshot
 from toystar.simulation.driver import Run, resume_run, run_scene
 from toystar.simulation.initial import make_initial_state
 from toystar.simulation.scene import dump_toml, parse_scene
-from toystar.tools.bench import scaled_h
+
+# the bench is the source repository's, beside the package (benchmarks/), not in it
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+from bench_measurements import scaled_h  # noqa: E402
 
 two_threads = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
                                  reason="needs numba to have at least 2 threads")
@@ -103,3 +110,18 @@ def test_bench_quick_runs_and_writes_its_figures(tmp_path, capsys):
     assert figures["scene_cost"]["ratio"] > 0 and figures["adaptive_cost"]["ratio"] > 0
     printed = capsys.readouterr().out
     assert "honest baseline" in printed and "cost follows the scene" in printed
+
+
+def test_bench_without_the_source_repository_says_where_it_lives(tmp_path):
+    """Installed from a wheel (the package without the repository's benchmarks/ beside
+    it), `toystar bench` says in one line where the bench lives and how to run it,
+    exit 2, nothing written."""
+    package = Path(__file__).resolve().parent.parent / "toystar"
+    site = tmp_path / "site-packages"
+    shutil.copytree(package, site / "toystar", ignore=shutil.ignore_patterns("__pycache__"))
+    done = subprocess.run([sys.executable, "-m", "toystar", "bench", "--quick"], cwd=tmp_path, capture_output=True,
+                          text=True, env={**os.environ, "PYTHONPATH": str(site)}, timeout=300)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and done.stderr.startswith("toystar: error: "), done.stderr
+    assert "source repository's benchmarks/" in done.stderr and "python benchmarks/bench.py --quick" in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["site-packages"]

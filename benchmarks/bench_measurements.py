@@ -1,25 +1,10 @@
-"""``toystar bench``: how fast toystar is on this machine.
+"""The bench's measurements (``benchmarks/bench.py`` runs them and prints the table):
+each function times one figure and returns its raw timings, as the JSON holds them.
 
-Measures (each figure is explained in README "Performance"):
-
-* the production run (Table 1: N = 1000, h = 0.2, dt = 0.01, 2000 leapfrog steps)
-  warm: the time loop as the run reports it (snapshots included), median and best of
-  several repeats, and the same run by the honest baseline in the same process
-  (:mod:`toystar.tools.baseline`: a parallel O(N^2) numba loop, what a student who
-  knows numba writes), and their ratio;
-* time per particle-step, neighbours per particle and pair interactions per second
-  for N = 10^3 ... 10^6 with h = 0.2 (1000/N)^(1/3), a few steps each from a
-  mk_ini-style ball, and the time of one neighbour-list build;
-* the whole-process wall time of ``toystar run params.toml``, cold (empty numba
-  cache) and warm, and the time the process spends importing;
-* peak RSS per particle at N = 10^6, in a child process;
-* optionally (``--long``) a full N = 10^5 run to t = 20.
-
-Timings on a shared machine are noisy: every figure is the median (and best) of
-repeats, and the table says how many. The JSON holds every raw timing.
+Run as a script only by :func:`peak_memory`, for the child whose peak RSS it reads:
+``python benchmarks/bench_measurements.py --rss-child N STEPS``.
 """
 
-import argparse
 import json
 import os
 import platform
@@ -30,15 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-# numpy and numba are imported where they are used, so that building the command
-# line (which registers this command's options) stays cheap
-SIZES = (1000, 10_000, 100_000, 1_000_000)
-TARGETS = {
-    "production_s": 0.25, "speedup": 25.0, "flatness": 2.0, "step_1e6_s": 0.5,
-    "long_run_s": 60.0, "process_warm_s": 1.2, "process_cold_s": 20.0, "rss_per_particle": 1024.0,
-    "scene_cost_ratio": 20.0, "adaptive_ratio": 2.0,
-}
-
+# numpy, numba and toystar are imported inside the functions that use them
 
 def scaled_h(n):
     """h = 0.2 (1000/N)^(1/3): the neighbour count stays that of the production run."""
@@ -50,7 +27,7 @@ def _table_1():
     return table_1()
 
 
-def _scene(n=1000, h=0.2, t_end=20.0, neighbours="verlet", snapshot_interval=1.0, outdir="output"):
+def bench_scene(n=1000, h=0.2, t_end=20.0, neighbours="verlet", snapshot_interval=1.0, outdir="output"):
     scene = _table_1()
     scene["initial"] = {"N": n, "seed": 42}  # the mk_ini ball, generated in memory
     scene["time"]["t_end"] = t_end
@@ -69,10 +46,6 @@ def _median_split(splits):
     """Each part of the runs' time splits (summary.json time_split), median over the runs."""
     import numpy as np
     return {what: float(np.median([split[what] for split in splits])) for what in splits[0]}
-
-
-def _split_line(split):
-    return ", ".join(f"{what} {_fmt_s(seconds)}" for what, seconds in split.items())
 
 
 def _pressure_floor(state, steps, repeats=200):
@@ -99,16 +72,17 @@ def _pressure_floor(state, steps, repeats=200):
 
 
 def baseline(steps, repeats):
-    """The honest baseline (toystar.tools.baseline) on the production run's initial state:
+    """The honest baseline (benchmarks/baseline.py) on the production run's initial state:
     `steps` leapfrog steps, best of `repeats` after a warm-up, and the interior density
     error it ends with (after 2000 steps: the production run's figure)."""
     import tomllib
 
+    from baseline import production_run
+
     from toystar.analysis.diagnostics import density_error
     from toystar.simulation.initial import make_initial_state
     from toystar.simulation.scene import dump_toml, parse_scene
-    from toystar.tools.baseline import production_run
-    scene = parse_scene(tomllib.loads(dump_toml(_scene())), "<bench>")
+    scene = parse_scene(tomllib.loads(dump_toml(bench_scene())), "<bench>")
     state = make_initial_state(scene)
     from toystar.physics.polytrope import ToyStarProfile, linear_gravity_constant
     star, pressure = scene.star, scene.effects["pressure"]
@@ -131,8 +105,8 @@ def production(workdir, repeats, baseline_steps, t_end=20.0):
     in the same process."""
     from toystar.simulation.driver import run_scene
     out = Path(workdir) / "production"
-    run_scene(_scene(outdir=out, t_end=t_end), overwrite=True)  # compiles or loads every kernel
-    results = [run_scene(_scene(outdir=out, t_end=t_end), overwrite=True) for _ in range(repeats)]
+    run_scene(bench_scene(outdir=out, t_end=t_end), overwrite=True)  # compiles or loads every kernel
+    results = [run_scene(bench_scene(outdir=out, t_end=t_end), overwrite=True) for _ in range(repeats)]
     runs = [result.summary for result in results]
     fast = _stats([s["compute_seconds"] for s in runs])
     fast.update(steps=runs[0]["steps"], density_rms_error=runs[0]["density_rms_error"],
@@ -156,7 +130,7 @@ def adaptive_cost(workdir, repeats, t_end=20.0):
     runs = {"fixed": [], "adaptive": []}
     for k in range(repeats + 1):  # the first round compiles or loads the loops
         for label, h in (("fixed", 0.2), ("adaptive", "adaptive")):
-            scene = _scene(outdir=Path(workdir) / f"adaptive-cost-{label}", t_end=t_end)
+            scene = bench_scene(outdir=Path(workdir) / f"adaptive-cost-{label}", t_end=t_end)
             scene["effects"]["pressure"]["h"] = h
             summary = run_scene(scene, overwrite=True).summary
             if k:
@@ -188,7 +162,7 @@ def scaling(n, steps):
     from toystar.simulation.initial import make_initial_state
     from toystar.simulation.scene import dump_toml, parse_scene
     h = scaled_h(n)
-    raw = _scene(n=n, h=h)
+    raw = bench_scene(n=n, h=h)
     raw["effects"]["pressure"]["skin"] = 0.0
     scene = parse_scene(tomllib.loads(dump_toml(raw)), "<bench>")
     state = make_initial_state(scene)
@@ -270,7 +244,7 @@ def _rss_child(n, steps):
 
 def peak_memory(n, steps):
     env = dict(os.environ)
-    done = subprocess.run([sys.executable, "-m", "toystar.tools.bench", "--rss-child", str(n), str(steps)],
+    done = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--rss-child", str(n), str(steps)],
                           capture_output=True, text=True, env=env, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"memory child failed: {done.stderr.strip()[-500:]}")
@@ -282,7 +256,7 @@ def long_run(workdir, n=100_000):
     """A full run to t = 20 at N = 1e5 (h scaled), snapshots every 1.0 included."""
     from toystar.simulation.driver import run_scene
     t0 = time.perf_counter()
-    summary = run_scene(_scene(n=n, h=scaled_h(n), outdir=Path(workdir) / "long"), overwrite=True).summary
+    summary = run_scene(bench_scene(n=n, h=scaled_h(n), outdir=Path(workdir) / "long"), overwrite=True).summary
     return {"N": n, "wall": time.perf_counter() - t0, "compute_seconds": summary["compute_seconds"],
             "steps": summary["steps"], "neighbour_list_builds": summary["neighbour_list_builds"],
             "density_rms_error": summary["density_rms_error"], "time_split": summary["time_split"]}
@@ -408,11 +382,11 @@ def machine():
     except OSError:
         pass
     return {"cpu": cpu, "cores": os.cpu_count(), "numba_threads": numba.get_num_threads(),
-            "threading_layer": _threading_layer(), "python": platform.python_version(),
+            "threading_layer": threading_layer(), "python": platform.python_version(),
             "numba": numba.__version__, "numpy": np.__version__, "platform": platform.platform()}
 
 
-def _threading_layer():
+def threading_layer():
     import numba
     try:
         return numba.threading_layer()
@@ -420,221 +394,7 @@ def _threading_layer():
         return "not initialised"
 
 
-def _fmt_s(t):
-    return f"{t * 1e3:.1f} ms" if t < 1 else f"{t:.2f} s"
-
-
-def report(results):
-    """The table the command prints (and the README shows)."""
-    m = results["machine"]
-    out = []
-    add = out.append
-    add(f"machine: {m['cpu']}, {m['cores']} cores, numba {m['numba']} with "
-        f"{m['numba_threads']} threads ({m['threading_layer']}), Python {m['python']}")
-    if "speed_check_us" in results:
-        before, after = results["speed_check_us"]
-        add(f"speed check (one serial density pass, N = 1000; lower is faster): {before:.0f} us before, "
-            f"{after:.0f} us after")
-    if "production" in results:
-        p = results["production"]
-        f, b = p["fast"], p["baseline"]
-        scaled = f" (from {b['steps']} steps, scaled)" if b["steps"] != f["steps"] else ""
-        add("")
-        add(f"production run (N = 1000, {f['steps']} steps), time loop incl. snapshots, warm"
-            + (" (--quick: shortened)" if results.get("quick") else "") + ":")
-        add(f"  toystar (Verlet list)   median {_fmt_s(f['median'])}, best {_fmt_s(f['best'])} "
-            f"of {f['repeats']}   (target <= {TARGETS['production_s']} s)")
-        add(f"  honest baseline         {_fmt_s(b['seconds'])}{scaled}, best of {b['repeats']}: parallel O(N^2) "
-            f"numba loop (toystar/tools/baseline.py)")
-        add(f"  toystar / baseline      {p['speedup']:.1f}x faster   (target >= {TARGETS['speedup']:g}x)")
-        base_error = (f"baseline {100 * b['density_rms_error']:.2f} %" if b["steps"] == f["steps"]
-                      else f"baseline after {b['steps']} steps {100 * b['density_rms_error']:.2f} %")
-        add(f"  interior density error  {100 * f['density_rms_error']:.2f} % rms "
-            f"({base_error}), {f['neighbour_list_builds']} list builds")
-        add(f"  where the time goes (medians): {_split_line(f['time_split'])}")
-        add(f"  floor: {f['steps']} pressure evaluations at the final state on a list without "
-            f"skin ({f['floor']['entries_per_particle']:.1f} neighbours each), no list builds, "
-            f"no outputs: {_fmt_s(f['floor']['seconds'])}")
-    if results.get("scaling"):
-        add("")
-        add("scaling, h = 0.2 (1000/N)^(1/3), mk_ini ball, list rebuilt every step, medians:")
-        add(f"  {'N':>9} {'step':>10} {'per particle-step':>18} {'of which list build':>20} "
-            f"{'neighbours':>10} {'pair terms/s':>13}")
-        for s in results["scaling"]:
-            build = s["list_build"]["median"]
-            add(f"  {s['N']:>9} {_fmt_s(s['step']['median']):>10} "
-                f"{s['per_particle_step'] * 1e9:>15.0f} ns {build / s['N'] * 1e9:>17.0f} ns "
-                f"{s['neighbours_per_particle']:>10.1f} {s['pair_terms_per_second']:>13.3g}")
-        big = [s["per_particle_step"] for s in results["scaling"] if s["N"] >= 10_000]
-        if len(big) >= 2:
-            add(f"  cost per particle-step, max/min over N >= 1e4: {max(big) / min(big):.2f} "
-                f"(target <= {TARGETS['flatness']:g})")
-    if "scene_cost" in results:
-        sc = results["scene_cost"]
-        full, light = sc["per_step"]["full"]["best"], sc["per_step"]["gravity_damping"]["best"]
-        add("")
-        add(f"cost follows the scene, N = {sc['N']}, best of {sc['per_step']['full']['repeats']} "
-            f"x {sc['steps']} steps:")
-        add(f"  pressure + gravity + damping  {_fmt_s(full)} per step")
-        add(f"  gravity + damping             {_fmt_s(light)} per step")
-        add(f"  ratio                         {sc['ratio']:.0f}x   (target >= {TARGETS['scene_cost_ratio']:g}x)")
-    if results.get("gravity_cost"):
-        add("")
-        add("what self-gravity costs: one force evaluation (mk_ini ball, softening = h scaled), and a "
-            "whole step of the star (pressure + gravity + damping):")
-        add(f"  {'N':>7} {'a = -lambda x':>13} {'tree':>10} {'direct sum':>12} {'tree error':>10} "
-            f"{'step, linear':>13} {'step, self':>11} {'self/linear':>11}")
-        for g in results["gravity_cost"]:
-            direct = _fmt_s(g["direct_s"]) + ("" if g["direct_measured"] else "*")
-            error = f"{100 * g['tree_rms_error']:.2f} %" if "tree_rms_error" in g else "-"
-            add(f"  {g['N']:>7} {g['linear_s'] * 1e6:>10.0f} us {_fmt_s(g['tree_s']):>10} {direct:>12} {error:>10} "
-                f"{_fmt_s(g['step_linear_s']):>13} {_fmt_s(g['step_self_s']):>11} "
-                f"{g['step_self_s'] / g['step_linear_s']:>10.1f}x")
-        add("  (tree: theta = 0.5; error: rms |a_tree - a_direct| / rms |a|; * scaled as N^2 from the "
-            "largest N measured)")
-    if "adaptive_cost" in results:
-        ad = results["adaptive_cost"]
-        f, a = ad["fixed"], ad["adaptive"]
-        add("")
-        add(f"adaptive smoothing lengths, the production run, alternating, median (best) of {f['repeats']}:")
-        add(f"  h = 0.2                {_fmt_s(f['median'])} ({_fmt_s(f['best'])}), interior density error "
-            f"{100 * f['density_rms_error']:.2f} %")
-        add(f"  h = \"adaptive\"         {_fmt_s(a['median'])} ({_fmt_s(a['best'])}), interior density error "
-            f"{100 * a['density_rms_error']:.2f} %")
-        add(f"  ratio                  {ad['ratio']:.2f}x, median of the rounds' ratios (of the medians: "
-            f"{ad.get('ratio_of_medians', ad['ratio']):.2f}x)   (target <= {TARGETS['adaptive_ratio']:g}x)")
-        add(f"  where the adaptive run's time goes: {_split_line(a['time_split'])}")
-    if "process" in results:
-        q = results["process"]
-        add("")
-        add("`toystar run params.toml`, whole process (plot and HDF5 included):")
-        if q["cold"] is not None:
-            add(f"  cold (empty numba cache) {_fmt_s(q['cold'])}   "
-                f"(target <= {TARGETS['process_cold_s']:g} s)")
-        add(f"  warm  median {_fmt_s(q['warm']['median'])}, best {_fmt_s(q['warm']['best'])} of "
-            f"{q['warm']['repeats']}   (target <= {TARGETS['process_warm_s']:g} s)")
-        parts = {"interpreter start": q["interpreter"]["median"],
-                 "importing numpy, numba, h5py and toystar": q["import"]["median"]}
-        if q.get("set_up_seconds_last_warm") is not None:
-            parts["before the loop (initial state, first force: numba loads the cached loops)"] = \
-                q["set_up_seconds_last_warm"]
-        parts["time loop"] = q["compute_seconds_last_warm"]
-        outputs = q.get("final_outputs_last_warm") or {}
-        figures = [what for what in outputs if what.endswith(".png")]
-        for what, seconds in outputs.items():
-            parts[what + (" (importing matplotlib too)" if figures and what == figures[0] else "")] = seconds
-        # (the imports are timed in processes of their own: the parts need not add up to the whole)
-        add("  of which (the last warm run): " + ", ".join(f"{what} {_fmt_s(t)}" for what, t in parts.items()))
-    if "memory" in results:
-        mem = results["memory"]
-        add("")
-        add(f"peak RSS at N = {mem['N']}: {mem['peak_rss_bytes'] / 2 ** 20:.0f} MiB = "
-            f"{mem['bytes_per_particle']:.0f} bytes per particle   (target <= {TARGETS['rss_per_particle']:g})")
-    if "long_run" in results:
-        lr = results["long_run"]
-        add("")
-        add(f"full run N = {lr['N']} to t = 20 ({lr['steps']} steps, {lr['neighbour_list_builds']} list "
-            f"builds): {_fmt_s(lr['wall'])} wall, time loop {_fmt_s(lr['compute_seconds'])}   "
-            f"(target <= {TARGETS['long_run_s']:g} s)")
-        add(f"  where the time goes: {_split_line(lr['time_split'])}")
-    return "\n".join(out)
-
-
-def scaling_plot(results, path):
-    """Log-log plot of the time per step against N, with the O(N) line through N = 1e4."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-    rows = results["scaling"]
-    n = np.array([s["N"] for s in rows], dtype=float)
-    step = np.array([s["step"]["median"] for s in rows])
-    force = np.array([s["force_evaluation"]["median"] for s in rows])
-    fig, ax = plt.subplots(figsize=(5.5, 4.0), dpi=110)
-    ax.loglog(n, step, "o-", label="leapfrog step, list rebuilt (median)")
-    ax.loglog(n, force, "s--", ms=4, label="force evaluation on a standing list")
-    anchor = n.tolist().index(10_000) if 10_000 in n else 0
-    ax.loglog(n, step[anchor] * n / n[anchor], "k:", label="O(N) through N = 1e4")
-    ax.plot([1e6], [TARGETS["step_1e6_s"]], "rv", label="target: one step at N = 1e6")
-    if "production" in results:
-        p = results["production"]
-        steps = p["fast"]["steps"]
-        ax.plot([1000], [p["baseline"]["seconds"] / steps], "s", color="tab:red",
-                label=f"parallel O(N²) baseline, N = 1000 ({p['speedup']:.0f}x slower)")
-    ax.set_xlabel("N particles (h = 0.2 (1000/N)^(1/3))")
-    ax.set_ylabel("wall time per leapfrog step [s]")
-    m = results["machine"]
-    ax.set_title(f"{m['cores']} cores, {m['numba_threads']} numba threads", fontsize=9)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-
-
-def run_bench(args):
-    results = {"machine": machine(), "quick": args.quick,
-               "when": time.strftime("%Y-%m-%d %H:%M:%S"), "speed_check_us": [speed_check()]}
-    sizes = [int(float(s)) for s in args.sizes.split(",")] if args.sizes else (
-        [1000, 10_000] if args.quick else list(SIZES))
-    with tempfile.TemporaryDirectory(prefix="toystar-bench-") as work:
-        say = (lambda *a: None) if args.json_only else (lambda msg: print(msg, file=sys.stderr, flush=True))
-        say("production run ...")
-        if args.quick:  # 200 steps, and 20 of the baseline
-            results["production"] = production(work, 1, 20, t_end=2.0)
-        else:
-            results["production"] = production(work, args.repeats, 2000)
-        results["machine"]["threading_layer"] = _threading_layer()
-        results["scaling"] = []
-        for n in sizes:
-            say(f"N = {n} ...")
-            results["scaling"].append(scaling(n, 2 if args.quick else args.steps))
-        n_cost = 10_000 if args.quick else 100_000
-        say(f"cost of a scene without pressure, N = {n_cost} ...")
-        results["scene_cost"] = scene_cost(work, n_cost, 5 if args.quick else 20, 1 if args.quick else 3)
-        say("adaptive smoothing lengths against fixed h ...")
-        results["adaptive_cost"] = adaptive_cost(work, 1 if args.quick else 7, t_end=2.0 if args.quick else 20.0)
-        say("self-gravity against linear gravity ...")
-        results["gravity_cost"] = gravity_cost([1000, 10_000] if args.quick else [1000, 10_000, 100_000],
-                                               2 if args.quick else 5)
-        if not args.no_process:
-            say("whole process, cold and warm ...")
-            results["process"] = whole_process(work, 1 if args.quick else 3, cold=not args.quick)
-        if not args.no_memory:
-            n_mem = 20_000 if args.quick else 1_000_000
-            say(f"peak memory at N = {n_mem} ...")
-            results["memory"] = peak_memory(n_mem, 2)
-        if args.long:
-            say("full N = 1e5 run to t = 20 ...")
-            results["long_run"] = long_run(work)
-    results["speed_check_us"].append(speed_check())
-    Path(args.out).write_text(json.dumps(results, indent=2) + "\n")
-    if args.plot:
-        scaling_plot(results, args.plot)
-    if not args.json_only:
-        print(report(results))
-        print(f"raw figures in {args.out}" + (f", plot in {args.plot}" if args.plot else ""))
-    return 0
-
-
-def add_arguments(p):
-    p.add_argument("--quick", action="store_true",
-                   help="a smoke test in seconds (N = 1e3 and 1e4, few steps): not the real figures")
-    p.add_argument("-o", "--out", default="bench.json", help="JSON file for every raw figure (default bench.json)")
-    p.add_argument("--plot", metavar="PNG", help="also draw the time per step against N (log-log)")
-    p.add_argument("--repeats", type=int, default=5, help="repeats of the production run (default 5)")
-    p.add_argument("--steps", type=int, default=5, help="timed steps at each N (default 5)")
-    p.add_argument("--sizes", help="comma-separated N (default 1e3,1e4,1e5,1e6)")
-    p.add_argument("--long", action="store_true", help="also a full N = 1e5 run to t = 20 (about a minute)")
-    p.add_argument("--no-process", action="store_true", help="skip the cold/warm `toystar run` timings")
-    p.add_argument("--no-memory", action="store_true", help="skip the peak-memory child at N = 1e6")
-    p.add_argument("--json-only", action="store_true", help="print nothing; write only the JSON")
-
-
 if __name__ == "__main__":
-    if len(sys.argv) == 4 and sys.argv[1] == "--rss-child":
-        _rss_child(int(sys.argv[2]), int(sys.argv[3]))
-    else:
-        parser = argparse.ArgumentParser(prog="python -m toystar.tools.bench")
-        add_arguments(parser)
-        sys.exit(run_bench(parser.parse_args()))
+    if len(sys.argv) != 4 or sys.argv[1] != "--rss-child":
+        sys.exit("usage: python benchmarks/bench_measurements.py --rss-child N STEPS (peak_memory's child)")
+    _rss_child(int(sys.argv[2]), int(sys.argv[3]))
