@@ -11,11 +11,14 @@ import shutil
 import signal
 import subprocess
 import sys
+from contextlib import nullcontext
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
+from fault_launcher import command as fault_command
+from fault_launcher import fault as injected
 from test_resume import assert_same_outputs
 
 from toystar.cli import main
@@ -63,9 +66,10 @@ def cli(capsys, *argv):
 
 
 def toystar_process(*argv, fault=None, cwd=None):
-    env = dict(ENV, **({"TOYSTAR_FAULT": fault} if fault else {}))
-    return subprocess.run([sys.executable, "-m", "toystar", *argv], capture_output=True, text=True, env=env,
-                          cwd=cwd, timeout=300)
+    """`toystar ARGV` in a process of its own; with `fault` ("KILL@final.dat"), through
+    tests/fault_launcher.py: the process sends itself the signal right after writing the file."""
+    args = fault_command(fault, *argv) if fault else [sys.executable, "-m", "toystar", *argv]
+    return subprocess.run(args, capture_output=True, text=True, env=ENV, cwd=cwd, timeout=300)
 
 
 @pytest.fixture(scope="module")
@@ -85,8 +89,8 @@ def reference(tmp_path_factory):
     "INT@radial_density.png", "TERM@diagnostics.png", "KILL@summary.json"])
 def test_a_signal_at_any_moment_leaves_a_folder_that_resume_completes_bit_for_bit(reference, tmp_path, capsys,
                                                                                 fault):
-    """The process sends itself the signal right after writing the named file (the
-    TOYSTAR_FAULT hook): in the time loop, and at each step of the final writes."""
+    """The process sends itself the signal right after writing the named file
+    (tests/fault_launcher.py): in the time loop, and at each step of the final writes."""
     scene_path, whole = reference
     out = tmp_path / "out"
     done = toystar_process("run", str(scene_path), "-q", "-o", str(out), fault=fault)
@@ -880,7 +884,7 @@ def _steps(tmp_path, out):
 
 
 @pytest.mark.parametrize("name", WRITTEN + [TEMPORARY])
-def test_no_command_follows_a_link_out_of_the_output_folder(tmp_path, capsys, monkeypatch, victim, name):
+def test_no_command_follows_a_link_out_of_the_output_folder(tmp_path, capsys, victim, name):
     """Rule 1 of issue 28: toystar never follows a symbolic link out of its output
     folder when it writes, truncates or removes. A link to the user's file is planted
     under each name toystar writes (again before every command, in place of what the
@@ -893,10 +897,8 @@ def test_no_command_follows_a_link_out_of_the_output_folder(tmp_path, capsys, mo
     for what, argv, fault in _steps(tmp_path, out):
         for planted in names:
             _plant(out, planted, victim)
-        if fault:
-            monkeypatch.setenv("TOYSTAR_FAULT", fault)
-        code, err = cli(capsys, *argv)
-        monkeypatch.delenv("TOYSTAR_FAULT", raising=False)
+        with injected(fault) if fault else nullcontext():
+            code, err = cli(capsys, *argv)
         assert code in (0, 2, 130), (what, err)
         assert "Traceback" not in err and len(err.strip().splitlines()) <= 1, (what, err)
         victim.untouched()
@@ -910,7 +912,7 @@ USERS = {"notes.txt": "mine", ".draft.tmp2024": "draft", ".final.hdf5.tmp77": "n
          "final.hdf5.bak": "a copy", "summary.json~": "an editor's backup", "sub/final.hdf5": "in a sub-folder"}
 
 
-def test_no_command_removes_a_file_toystar_did_not_create(tmp_path, capsys, monkeypatch):
+def test_no_command_removes_a_file_toystar_did_not_create(tmp_path, capsys):
     """Rule 2 of issue 28: toystar removes only files it created itself, named in its
     manifest. Files of the user's beside a run (some with names like toystar's) survive
     every command; the run's own files do not survive --overwrite (the movie made by
@@ -923,10 +925,8 @@ def test_no_command_removes_a_file_toystar_did_not_create(tmp_path, capsys, monk
         (out / name).parent.mkdir(exist_ok=True)
         (out / name).write_text(text)
     for what, argv, fault in steps:
-        if fault:
-            monkeypatch.setenv("TOYSTAR_FAULT", fault)
-        code, err = cli(capsys, *argv)
-        monkeypatch.delenv("TOYSTAR_FAULT", raising=False)
+        with injected(fault) if fault else nullcontext():
+            code, err = cli(capsys, *argv)
         assert code == (130 if fault else 0), (what, err)
         assert {name: (out / name).read_text() for name in USERS} == USERS, what
     assert not (out / "animation.gif").exists() and not (out / "toystar_submission.zip").exists()

@@ -14,6 +14,7 @@ from pathlib import Path
 import numba
 import numpy as np
 import pytest
+from fault_launcher import command as fault_command
 from scenes import ROOT_PARAMS, scene
 
 import mk_ini
@@ -220,8 +221,8 @@ def test_set_is_kept_in_the_scene_copy_and_a_resume_continues_that_run(in_tmp):
     short_params(in_tmp)
     sets = ["--set", "initial.N=300", "--set", "time.t_end=0.2", "--set", "output.snapshot_interval=0.05",
             "--set", "effects.damping.nu=0.3", "--regenerate"]
-    killed = cli(in_tmp, "run", "-q", *sets, "-o", "cut",
-                 env={**ENV, "TOYSTAR_FAULT": "KILL@snapshot_0002.hdf5"})
+    killed = subprocess.run(fault_command("KILL@snapshot_0002.hdf5", "run", "-q", *sets, "-o", "cut"), cwd=in_tmp,
+                            capture_output=True, text=True, timeout=600, env=ENV)
     assert killed.returncode == -9
     copy = load_scene(in_tmp / "cut" / "scene.toml")
     assert copy.initial["N"] == 300 and copy.effects["damping"]["nu"] == 0.3 and copy.time["t_end"] == 0.2

@@ -12,7 +12,6 @@ outputs after the time loop are a phase of their own that --resume completes.
 import json
 import logging
 import math
-import os
 import signal
 import time as wallclock
 import tomllib
@@ -103,14 +102,11 @@ class Run:
         self.writer = SnapshotWriter(scene, scene_text, self.attributes)
         self.output_seconds = 0.0  # wall time in snapshots and diagnostics (_output_timed)
         self.manifest = Manifest(self.outdir, scene_digest(scene_text))  # (a resume puts the folder's here)
-        # for the fault-injection tests only (tests/test_faults.py): TOYSTAR_FAULT = "KILL@final.dat"
-        # sends the process SIGKILL (or TERM, INT, ...) right after it wrote that file
-        fault = os.environ.get("TOYSTAR_FAULT", "")
-        self._fault = fault.split("@", 1) if "@" in fault else None
 
     def _wrote(self, name):
-        if self._fault is not None and self._fault[1] == name:
-            os.kill(os.getpid(), getattr(signal, "SIG" + self._fault[0]))
+        """Called right after each output file (`name`, in the output folder) is written
+        and closed: an extension point, a no-op here. The fault-injection tests hook it
+        (tests/fault_launcher.py) to stop the process at that chosen moment."""
 
     # -- outputs -----------------------------------------------------------------
     @_output_timed
