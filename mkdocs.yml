@@ -50,6 +50,7 @@ nav:
       - Adaptive smoothing lengths: adaptive-h.md
       - Artificial viscosity: viscosity.md
       - Self-gravity: self-gravity.md
+      - Affine toy stars: affine.md
       - What accuracy costs: accuracy.md
       - Numerical stability: stability.md
       - Failure modes: failure-modes.md
