@@ -16,6 +16,16 @@ from toystar.effects.viscosity import Viscosity
 REGISTRY = {cls.name: cls for cls in (Pressure, LinearGravity, SelfGravity, Damping, Viscosity)}
 
 
+def equilibrium_profile(star, attributes):
+    """The analytic equilibrium of a run whose effects report `attributes`: the one that
+    the one effect which knows its equilibrium gives (Effect.equilibrium), or None
+    where the run has no single known one (no such effect, two, or one that knows none)."""
+    from toystar.effects.base import NO_KNOWN_EQUILIBRIUM
+
+    given = [p for cls in REGISTRY.values() if (p := cls.equilibrium(star, attributes)) is not None]
+    return given[0] if len(given) == 1 and given[0] is not NO_KNOWN_EQUILIBRIUM else None
+
+
 def build_effects(effects_config, star):
     """Instantiate the effects a scene names, in a fixed order (the registry's), and let
     each meet the others (Effect.join)."""

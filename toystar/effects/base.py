@@ -16,6 +16,10 @@ and checking a scene never imports numba.
 
 from toystar.errors import ConfigError
 
+# what Effect.equilibrium gives for a run the effect is in but whose equilibrium it
+# does not know (self-gravity with an n that has no surface): the run then has none
+NO_KNOWN_EQUILIBRIUM = "no known equilibrium"
+
 
 def constant_for_star(where, key, formula, star, hint=""):
     """The constant formula(M, R, K, n) of [star] that a parameter = "auto" stands for
@@ -53,6 +57,15 @@ class Effect:
     def __init__(self, values, star):
         # the defaults of the keys a caller left out (a scene's values come complete)
         self.values = {**{k: p.default for k, p in self.params.items()}, **values}
+
+    @staticmethod
+    def equilibrium(star, attributes):
+        """The analytic equilibrium (a profile of physics.polytrope) in which this effect,
+        alone with the pressure, holds [star]: from `attributes`, what the run's effects'
+        attributes() gave (or a finished run's outputs saved). None when the run has not
+        this effect; NO_KNOWN_EQUILIBRIUM when it has, but no equilibrium is known. The
+        linear gravity's is the toy star's, self-gravity's the Lane-Emden star's."""
+        return None
 
     @staticmethod
     def requires(values):

@@ -38,6 +38,13 @@ class LinearGravity(Effect):
     def attributes(self):
         return {"lambda": self.lam}
 
+    @staticmethod
+    def equilibrium(star, attributes):
+        from toystar.physics.polytrope import ToyStarProfile
+
+        lam = attributes.get("lambda")
+        return None if lam is None else ToyStarProfile(star, lam)
+
     def energies(self, state):
         x = state.x
         # the plain sum over particles in order: the same figure on any number of threads

@@ -114,6 +114,19 @@ class SelfGravity(Effect):
     def attributes(self):
         return {"G": self.G}
 
+    @staticmethod
+    def equilibrium(star, attributes):
+        from toystar.effects.base import NO_KNOWN_EQUILIBRIUM
+        from toystar.physics.polytrope import LaneEmdenProfile
+
+        G = attributes.get("G")
+        if G is None:
+            return None
+        try:
+            return LaneEmdenProfile(star, G)
+        except (ValueError, ArithmeticError):  # an n without a surface
+            return NO_KNOWN_EQUILIBRIUM
+
     def summary_entries(self, state):
         return {"G": self.G, "self_gravity_method": self.method, "theta": self.theta,
                 "softening": self.softening}

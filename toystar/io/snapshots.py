@@ -57,6 +57,7 @@ import numpy as np
 from toystar.errors import InputError
 from toystar.io.particles import atomic_write
 from toystar.io.source import source_digest
+from toystar.physics.smoothing_kernels import BY_NAME
 from toystar.version import __version__
 
 UNIT_NAMES = ("Unit mass in cgs (U_M)", "Unit length in cgs (U_L)", "Unit time in cgs (U_t)",
@@ -70,8 +71,9 @@ EXPONENTS = {"Coordinates": (0, 1, 0), "Velocities": (0, 1, -1), "Acceleration":
 # SWIFT's names for toystar's datasets (soft links: pynbody maps only these)
 SWIFT_NAMES = {"Densities": "Density", "Pressures": "Pressure", "SoundSpeeds": "SoundSpeed",
                "InternalEnergies": "InternalEnergy", "Accelerations": "Acceleration"}
-# SWIFT's kernel gamma = H / h (support radius over SWIFT's smoothing length)
-KERNEL_GAMMA = {"cubic_spline": 1.825742, "wendland_c2": 1.936492, "wendland_c4": 2.018932}
+# SWIFT's kernel gamma = H / h (support radius over SWIFT's smoothing length): each
+# kernel's own (physics/smoothing_kernels)
+KERNEL_GAMMA = {name: kernel.gamma for name, kernel in BY_NAME.items()}
 
 
 def _flatten(prefix, table, out):
@@ -384,7 +386,7 @@ class Snapshot:
     def profile(self):
         """The run's analytic equilibrium (physics.polytrope), or None: the toy star's for a
         linear gravity, the Lane-Emden star's for self-gravity."""
-        from toystar.physics.polytrope import equilibrium_profile
+        from toystar.effects import equilibrium_profile
 
         star = self.star
         if star is None:

@@ -30,10 +30,7 @@ always was. Loading it first makes a cold-cache run and a resumed one agree bit 
 bit (tests/test_resume.py).
 """
 
-import hashlib
-import types
 from math import sqrt
-from pathlib import Path
 
 import numpy as np
 from numba import njit, prange
@@ -41,6 +38,7 @@ from numba import njit, prange
 from toystar.parallel import PARALLEL_MIN_PARTICLES, PARALLEL_SUMS_MIN_PARTICLES
 from toystar.physics import SIMD_FASTMATH
 from toystar.physics.particles import Particles
+from toystar.physics.specialise import specialise
 from toystar.physics.sph import (
     density_term,
     pressure_from_density,
@@ -117,26 +115,6 @@ def _parallel_rows(x, y, z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gam
     for q in prange((n + _CHUNK - 1) // _CHUNK):
         ROWS(q * _CHUNK, min(n, (q + 1) * _CHUNK), x, y, z, m, inv_h, rho, p, c,  # noqa: F821
              pressure_factor, kernel, K, gamma, vx, vy, vz, avx, avy, avz, alpha, beta, start, end, index, out)
-
-
-def _physics_digest():
-    folder = Path(__file__).resolve().parent.parent / "physics"
-    digest = hashlib.sha256()
-    for path in sorted(folder.glob("*.py")):
-        digest.update(path.read_bytes())
-    return digest.hexdigest()[:12]
-
-
-_DIGEST = _physics_digest()
-
-
-def specialise(template, name, fastmath=False, parallel=False, **bound):
-    """A compiled copy of `template` whose globals `bound` are the given functions."""
-    code = template.__code__
-    copy = types.FunctionType(code, {**template.__globals__, **bound}, name)
-    copy.__qualname__ = f"{name}_{_DIGEST}"
-    copy.__doc__ = template.__doc__
-    return njit(fastmath=fastmath, cache=True, parallel=parallel)(copy)
 
 
 class PairLoop:

@@ -35,10 +35,10 @@ from math import sqrt
 
 from numba import njit, prange
 
-from toystar.neighbours.loops import specialise
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
-from toystar.physics import SIMD_FASTMATH
+from toystar.physics import KERNELS, SIMD_FASTMATH
 from toystar.physics.eos import polytrope
+from toystar.physics.specialise import specialise
 from toystar.physics.sph import density_and_dh_term
 
 TOLERANCE = 1e-4  # relative change of H at which the iteration stops (Phantom's default)
@@ -63,8 +63,29 @@ def _row_density(k, inv_h, X, Y, Z, m, start, end, index):
     return rho, drho
 
 
-_ROW_DENSITY_0, _ROW_DENSITY_1, _ROW_DENSITY_2 = (
-    specialise(_row_density, f"row_density_k{kernel}", fastmath=SIMD_FASTMATH, KERNEL=kernel) for kernel in range(3))
+def _select_row_density(kernel, k, inv_h, X, Y, Z, m, start, end, index):
+    if kernel == ID:  # noqa: F821
+        return ROWS(k, inv_h, X, Y, Z, m, start, end, index)  # noqa: F821
+    return OTHERWISE(kernel, k, inv_h, X, Y, Z, m, start, end, index)  # noqa: F821
+
+
+def _last_row_density(kernel, k, inv_h, X, Y, Z, m, start, end, index):
+    return ROWS(k, inv_h, X, Y, Z, m, start, end, index)  # noqa: F821
+
+
+def _row_density_by_kernel():
+    """_row_density(kernel, k, ...) of the kernel with that id: one compiled copy per
+    kernel of the registry, behind a chain of ``if kernel == id`` (as physics/kernels.py)."""
+    rows = [specialise(_row_density, f"row_density_k{kernel}", fastmath=SIMD_FASTMATH, KERNEL=kernel)
+            for kernel in range(len(KERNELS))]
+    chain = specialise(_last_row_density, f"row_density_select{len(rows) - 1}", inline="always", ROWS=rows[-1])
+    for kernel in range(len(rows) - 2, -1, -1):
+        chain = specialise(_select_row_density, f"row_density_select{kernel}", inline="always", ID=kernel,
+                           ROWS=rows[kernel], OTHERWISE=chain)
+    return chain
+
+
+_ROW_DENSITY = _row_density_by_kernel()
 
 
 @njit(cache=True, inline="always")
@@ -76,12 +97,7 @@ def _solve_one(k, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamm
     hi_known = False
     status[k] = FAILED
     for _ in range(MAX_ITERATIONS):
-        if kernel == 0:  # (KERNELS: cubic spline, Wendland C2, Wendland C4)
-            rho_k, drho = _ROW_DENSITY_0(k, 1.0 / hk, X, Y, Z, m, start, end, index)
-        elif kernel == 1:
-            rho_k, drho = _ROW_DENSITY_1(k, 1.0 / hk, X, Y, Z, m, start, end, index)
-        else:
-            rho_k, drho = _ROW_DENSITY_2(k, 1.0 / hk, X, Y, Z, m, start, end, index)
+        rho_k, drho = _ROW_DENSITY(kernel, k, 1.0 / hk, X, Y, Z, m, start, end, index)
         target = m[k] * eta3 / (hk * hk * hk)
         f = rho_k - target
         if f < 0.0:

@@ -1,20 +1,17 @@
 """The physics of the sheet, free of any loop machinery: kernels, the equation of
 state, the pair terms of the SPH sums, the polytrope, and the O(N^2) references.
 
-The kernels' names are here (not in ``kernels.py``, which compiles them) so that a
-scene can be read and checked without importing numba.
+The kernels' names are here (from the registry in ``smoothing_kernels``, not from
+``kernels.py``, which compiles them) so that a scene can be read and checked without
+importing numba.
 """
 
-CUBIC_SPLINE = 0
-WENDLAND_C2 = 1
-WENDLAND_C4 = 2
+from toystar.physics.smoothing_kernels import REGISTRY as _KERNEL_REGISTRY
 
-KERNELS = {"cubic_spline": CUBIC_SPLINE, "wendland_c2": WENDLAND_C2, "wendland_c4": WENDLAND_C4}
-KERNEL_HELP = {
-    "cubic_spline": "cubic B-spline, support h (the sheet's kernel)",
-    "wendland_c2": "Wendland C2, support h: free of the pairing instability",
-    "wendland_c4": "Wendland C4, support h: smoother, more neighbours per particle",
-}
+# a kernel's id is its place in the registry (physics/smoothing_kernels/__init__.py)
+KERNELS = {kernel.name: k for k, kernel in enumerate(_KERNEL_REGISTRY)}
+KERNEL_HELP = {kernel.name: kernel.help for kernel in _KERNEL_REGISTRY}
+CUBIC_SPLINE = KERNELS["cubic_spline"]  # the sheet's kernel
 
 # fastmath flags of the compiled SPH loops: reassociation lets LLVM add a particle's
 # terms in SIMD lanes (results change at round-off), contraction fuses multiply-adds.

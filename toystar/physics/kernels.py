@@ -1,105 +1,80 @@
-"""SPH smoothing kernels W(r, h) and their radial derivatives dW/dr, in 3D.
+"""The smoothing kernels compiled: W(r, h), dW/dr and their branch-free forms, of any
+kernel in the registry (toystar/physics/smoothing_kernels), chosen by its id.
 
-Every kernel here has compact support radius h (W = 0 for r >= h; the course's
-convention, ``DESIGN.md`` section 1) and is normalised to 1 over that support.
-Kernels are chosen by an integer id so that one compiled loop serves them all.
+A kernel is one object in a file of its own (``smoothing_kernels/kernel.py`` says what
+it gives); nothing here names one. Each function below takes the kernel's id and
+selects that kernel's form: a chain of compiled ``if kernel == id`` links (made from
+the registry with ``specialise``), which numba inlines. In the pair loops the id is a
+compile-time constant (neighbours/loops.py), so the chain folds to the one kernel's
+arithmetic: the same machine code a hand-written branch gives.
+
+The pair terms call kernel_value and kernel_gradient, which take 1/h (a multiplication
+per pair instead of a division), and read the branch-free shapes: W(r, h) =
+KERNEL_NORM[kernel] / h^3 * kernel_shape(q) and dW/dr = KERNEL_NORM[kernel] / h^4 *
+kernel_shape_dq(q), q = r/h. tests/test_kernels.py checks them against the textbook
+kernel_w / kernel_dwdr for every kernel in the registry.
 """
-
-from math import pi
 
 from numba import njit
 
-from toystar.physics import CUBIC_SPLINE, KERNEL_HELP, KERNELS, WENDLAND_C2, WENDLAND_C4  # noqa: F401
+from toystar.physics import CUBIC_SPLINE, KERNEL_HELP, KERNELS  # noqa: F401
+from toystar.physics.smoothing_kernels import REGISTRY
+from toystar.physics.specialise import specialise
+
+KERNEL_NORM = tuple(kernel.norm for kernel in REGISTRY)
+
+
+# -- the chain's links: ID, FORM and OTHERWISE are bound per kernel --------------------
+
+def _select_q(q, kernel):
+    if kernel == ID:  # noqa: F821
+        return FORM(q)  # noqa: F821
+    return OTHERWISE(q, kernel)  # noqa: F821
+
+
+def _last_q(q, kernel):
+    return FORM(q)  # noqa: F821
+
+
+def _select_rh(r, h, kernel):
+    if kernel == ID:  # noqa: F821
+        return FORM(r, h)  # noqa: F821
+    return OTHERWISE(r, h, kernel)  # noqa: F821
+
+
+def _last_rh(r, h, kernel):
+    return FORM(r, h)  # noqa: F821
+
+
+def _by_kernel(form, select, last):
+    """form(kernel) of every kernel in the registry, behind one function of the id (the
+    last kernel's form where no id matched: ids outside the registry are never made)."""
+    inline = {"inline": "always"}
+    forms = [njit(cache=True, **inline)(getattr(kernel, form)) for kernel in REGISTRY]
+    chain = specialise(last, f"{form}_k{len(forms) - 1}", FORM=forms[-1], **inline)
+    for k in range(len(forms) - 2, -1, -1):
+        chain = specialise(select, f"{form}_k{k}", ID=k, FORM=forms[k], OTHERWISE=chain, **inline)
+    return chain
+
+
+_W = _by_kernel("w", _select_rh, _last_rh)
+_DW_DR = _by_kernel("dw_dr", _select_rh, _last_rh)
+kernel_shape = _by_kernel("shape", _select_q, _last_q)
+kernel_shape.__doc__ = "kernel_shape(q, kernel): W h^3 / norm as a function of q = r/h, branch-free."
+kernel_shape_dq = _by_kernel("shape_dq", _select_q, _last_q)
+kernel_shape_dq.__doc__ = "kernel_shape_dq(q, kernel): d kernel_shape / dq, branch-free."
 
 
 @njit(cache=True)
 def kernel_w(r, h, kernel):
-    """W(r, h).
-
-    cubic spline, sigma = 8/(pi h^3), q = r/h:
-        sigma (6q^3 - 6q^2 + 1) for q <= 1/2, 2 sigma (1 - q)^3 for 1/2 < q <= 1.
-    Wendland C2: 21/(2 pi h^3) (1 - q)^4 (1 + 4q).
-    Wendland C4: 495/(32 pi h^3) (1 - q)^6 (1 + 6q + 35/3 q^2).
-    """
-    q = r / h
-    if q >= 1.0:
-        return 0.0
-    if kernel == CUBIC_SPLINE:
-        sigma = 8.0 / (pi * h * h * h)
-        if q <= 0.5:
-            return sigma * (6.0 * q * q * q - 6.0 * q * q + 1.0)
-        return 2.0 * sigma * (1.0 - q) ** 3
-    if kernel == WENDLAND_C2:
-        return 21.0 / (2.0 * pi * h * h * h) * (1.0 - q) ** 4 * (1.0 + 4.0 * q)
-    return 495.0 / (32.0 * pi * h * h * h) * (1.0 - q) ** 6 * (1.0 + 6.0 * q + 35.0 / 3.0 * q * q)
+    """W(r, h), the textbook form (the O(N^2) references use it)."""
+    return _W(r, h, kernel)
 
 
 @njit(cache=True)
 def kernel_dwdr(r, h, kernel):
-    """dW/dr (r, h); the gradient is grad_i W_ij = dW/dr (x_i - x_j) / r.
-
-    cubic spline: (6 sigma/h)(3q^2 - 2q) for q <= 1/2, -(6 sigma/h)(1 - q)^2 beyond.
-    Wendland C2: -21/(2 pi h^3) 20 q (1 - q)^3 / h.
-    Wendland C4: -495/(32 pi h^3) 56/3 q (1 - q)^5 (1 + 5q) / h.
-    """
-    q = r / h
-    if q >= 1.0:
-        return 0.0
-    if kernel == CUBIC_SPLINE:
-        sigma = 8.0 / (pi * h * h * h)
-        if q <= 0.5:
-            return 6.0 * sigma / h * (3.0 * q * q - 2.0 * q)
-        return -6.0 * sigma / h * (1.0 - q) ** 2
-    if kernel == WENDLAND_C2:
-        return -21.0 / (2.0 * pi * h * h * h) * 20.0 * q * (1.0 - q) ** 3 / h
-    return -495.0 / (32.0 * pi * h * h * h) * 56.0 / 3.0 * q * (1.0 - q) ** 5 * (1.0 + 5.0 * q) / h
-
-
-# -- the same kernels without branches, for the pair terms ---------------------------
-# W(r, h) = KERNEL_NORM[kernel] / h^3 * kernel_shape(q) and
-# dW/dr = KERNEL_NORM[kernel] / h^4 * kernel_shape_dq(q), with q = r/h. They use
-# (1 - q)+ = max(1 - q, 0), so they vanish for q >= 1 without an `if`: a loop over a
-# neighbour list that also holds particles beyond h then has no unpredictable branch
-# and vectorises. The pair terms call kernel_value and kernel_gradient, which take 1/h
-# (a multiplication per pair instead of a division). tests/test_kernels.py checks them
-# against kernel_w / kernel_dwdr for every kernel in KERNELS: a new kernel needs a
-# shape here too.
-
-KERNEL_NORM = (8.0 / pi, 21.0 / (2.0 * pi), 495.0 / (32.0 * pi))
-
-
-@njit(cache=True, inline="always")
-def kernel_shape(q, kernel):
-    """W h^3 / norm as a function of q = r/h.
-
-    cubic spline: 2 (1-q)+^3 - 8 (1/2-q)+^3 (= 6q^3 - 6q^2 + 1 for q <= 1/2);
-    Wendland C2: (1-q)+^4 (1 + 4q); Wendland C4: (1-q)+^6 (1 + 6q + 35/3 q^2).
-    """
-    a = max(1.0 - q, 0.0)
-    if kernel == CUBIC_SPLINE:
-        b = max(0.5 - q, 0.0)
-        return 2.0 * a * a * a - 8.0 * b * b * b
-    a2 = a * a
-    if kernel == WENDLAND_C2:
-        return a2 * a2 * (1.0 + 4.0 * q)
-    return a2 * a2 * a2 * (1.0 + 6.0 * q + 35.0 / 3.0 * q * q)
-
-
-@njit(cache=True, inline="always")
-def kernel_shape_dq(q, kernel):
-    """d kernel_shape / dq.
-
-    cubic spline: -6 (1-q)+^2 + 24 (1/2-q)+^2 (= 18q^2 - 12q for q <= 1/2);
-    Wendland C2: -20 q (1-q)+^3; Wendland C4: -56/3 q (1-q)+^5 (1 + 5q).
-    """
-    a = max(1.0 - q, 0.0)
-    if kernel == CUBIC_SPLINE:
-        b = max(0.5 - q, 0.0)
-        return 24.0 * b * b - 6.0 * a * a
-    a2 = a * a
-    if kernel == WENDLAND_C2:
-        return -20.0 * q * a2 * a
-    return -56.0 / 3.0 * q * a2 * a2 * a * (1.0 + 5.0 * q)
+    """dW/dr (r, h), the textbook form; the gradient is grad_i W_ij = dW/dr (x_i - x_j) / r."""
+    return _DW_DR(r, h, kernel)
 
 
 @njit(cache=True, inline="always")

@@ -161,18 +161,3 @@ class LaneEmdenProfile:
     def centre(self, x, m):
         """The centre of mass: a self-gravitating star has no fixed centre."""
         return (m[:, None] * x).sum(axis=0) / m.sum() if m.size else np.zeros(3)
-
-
-def equilibrium_profile(star, attributes):
-    """The analytic equilibrium of a run whose effects report `attributes` ({"lambda": ..}
-    from linear gravity, {"G": ..} from self-gravity), or None where the run has no single
-    known one (neither gravity, both, or a self-gravitating n without a surface)."""
-    lam, G = attributes.get("lambda"), attributes.get("G")
-    if lam is not None and G is None:
-        return ToyStarProfile(star, lam)
-    if G is not None and lam is None:
-        try:
-            return LaneEmdenProfile(star, G)
-        except (ValueError, ArithmeticError):
-            return None
-    return None

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from toystar.analysis.diagnostics import density_error, energies, moments
-from toystar.effects import build_effects
+from toystar.effects import build_effects, equilibrium_profile
 from toystar.effects.system import System
 from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
 from toystar.integrators import integrator
@@ -31,7 +31,6 @@ from toystar.io.diagnostics_file import DiagnosticsFile, read_columns
 from toystar.io.particles import atomic_write, write_particles
 from toystar.io.snapshots import SnapshotWriter, load_snapshot
 from toystar.io.source import source_digest
-from toystar.physics.polytrope import equilibrium_profile
 from toystar.simulation.folder import (
     SCENE_COPY,
     SNAPSHOT_NAME,
@@ -92,11 +91,9 @@ class Run:
         self.diagnostics = DiagnosticsFile(self.outdir / DIAGNOSTICS)
         self.diagnostics_every = None  # steps between diagnostics rows, fixed for the whole run
         self.stop_signal = None
-        # what the effects say of the run: h (the kernel's support), lambda (a linear
-        # gravity), G (self-gravity), and from them the equilibrium to compare with
+        # what the effects say of the run, and the equilibrium to compare with, which
+        # the effect that knows it gives (Effect.equilibrium)
         self.attributes = self.system.attributes()
-        self.h = self.attributes.get("h")
-        self.lam = self.attributes.get("lambda")
         self.profile = equilibrium_profile(scene.star, self.attributes)
         self.writer = SnapshotWriter(scene, scene_text, self.attributes)
         self.output_seconds = 0.0  # wall time in snapshots and diagnostics (_output_timed)
@@ -501,7 +498,7 @@ def summarize(run, state, compute, steps, split=None):
         # the step actually taken, on average over the whole run ("auto", and the steps
         # that land on snapshot times, make it differ from the scene's dt)
         "dt_used": state.t / state.step if state.step else None,
-        "effects": list(scene.effects), "lambda": run.lam, "h": run.h,
+        "effects": list(scene.effects), "lambda": run.attributes.get("lambda"), "h": run.attributes.get("h"),
         "energy": e, "centre_of_mass": com.tolist(), "momentum": momentum.tolist(),
         "outer_radius": outer, "force_passes": run.system.force_passes,
         "code_version": __version__, "source_digest": source_digest(),

@@ -268,7 +268,7 @@ class RunFolder:
     @property
     def profile(self):
         """The run's analytic equilibrium (as its effects determine it), or None."""
-        from toystar.physics.polytrope import equilibrium_profile
+        from toystar.effects import equilibrium_profile
 
         attributes = {}
         for effect in self.effects:

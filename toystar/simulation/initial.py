@@ -11,7 +11,8 @@ import numpy as np
 from toystar.effects import build_effects
 from toystar.errors import ConfigError
 from toystar.io.particles import read_particles, write_particles
-from toystar.physics.polytrope import ToyStarProfile, equilibrium_profile, sample_ball
+from toystar.effects import equilibrium_profile
+from toystar.physics.polytrope import ToyStarProfile, sample_ball
 from toystar.physics.sampling import lattice_profile, sample_profile
 from toystar.state import State
 

@@ -496,7 +496,7 @@ def _density_bias(state, summary):
     import numpy as np
 
     from toystar.analysis.diagnostics import density_residuals
-    from toystar.physics.polytrope import equilibrium_profile
+    from toystar.effects import equilibrium_profile
     attributes = {k: summary[k] for k in ("lambda", "G") if summary.get(k) is not None}
     err = density_residuals(state.x, state.m, state.fields["density"], equilibrium_profile(TABLE_1_STAR, attributes),
                             summary["density_error_radius"])
