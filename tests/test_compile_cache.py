@@ -1,31 +1,32 @@
-"""numba's on-disk cache of the specialised loops (toystar/physics/specialise.py): a
-second process loads every copy from the cache and compiles none of them."""
+"""numba's on-disk cache of the generated pair passes (toystar/neighbours/pair_passes.py)
+and of the kernels' specialised copies (toystar/physics/specialise.py): a second
+process loads every one from the cache and compiles none of them."""
 
 import json
 import os
 import subprocess
 import sys
 
-import pytest
-
-# a pair loop's row loop (a copy bound to its terms and kernel) and a kernel chain's
-# link (a copy bound to the kernel's forms), run once each in a fresh process
+# a pass composed from two terms and a kernel chain's link, run once each in a fresh
+# process
 SCRIPT = """
 import json
 import numpy as np
-from toystar.neighbours import loops
+from toystar.neighbours.pair_passes import empty_particles, pair_pass
 from toystar.physics import KERNELS
 from toystar.physics.kernels import _W
-from toystar.physics.particles import empty_particles
+from toystar.physics.sph import DENSITY, PRESSURE_FORCE
 
 n = 4
-P = empty_particles(n, KERNELS["wendland_c2"], 1.0, 2.0)
-P.x[:], P.y[:], P.z[:], P.m[:], P.inv_h[:] = 0.0, 0.0, 0.0, 1.0, 5.0
+P = empty_particles((DENSITY, PRESSURE_FORCE), n, {"kernel": KERNELS["wendland_c2"], "K": 1.0, "gamma": 2.0})
+for f in ("x", "y", "z"):
+    getattr(P, f)[:] = np.arange(n) * 0.05
+P.m[:], P.inv_h[:] = 1.0, 5.0
 start = np.zeros(n, dtype=np.int64)
-rows = loops.density_pass.rows_for(KERNELS["wendland_c2"])
-rows(0, n, *P, start, start, np.zeros(0, dtype=np.int64), None)
+density = pair_pass((DENSITY,), P)
+density.rows(0, n, *P, start, start, np.zeros(0, dtype=np.uint32))
 w = _W(0.1, 0.2, KERNELS["wendland_c4"])
-stats = [f.stats for f in (rows, _W)]
+stats = [f.stats for f in (density.rows, _W)]
 print(json.dumps({"hits": sum(sum(s.cache_hits.values()) for s in stats),
                   "misses": sum(sum(s.cache_misses.values()) for s in stats), "rho": float(P.rho[0]), "w": w}))
 """
@@ -36,11 +37,11 @@ def _run(env):
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.slow
-def test_a_second_process_loads_the_specialised_loops_from_the_cache(tmp_path):
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+def test_a_second_process_loads_the_pair_passes_from_the_cache(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"), TOYSTAR_CACHE_DIR=str(tmp_path / "toystar"))
     first = _run(env)
     second = _run(env)
-    assert first["misses"] == 2 and first["hits"] == 0  # an empty cache: both compiled
+    assert first["misses"] == 2 and first["hits"] == 0  # empty caches: both compiled
     assert second["misses"] == 0 and second["hits"] == 2  # both loaded, none compiled
     assert second["rho"] == first["rho"] > 0.0 and second["w"] == first["w"] > 0.0
+    assert len(list((tmp_path / "toystar" / "pair_passes").glob("*.py"))) == 1  # the one generated source

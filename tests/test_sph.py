@@ -7,10 +7,11 @@ from scenes import TABLE_1
 
 from toystar.effects.pressure import Pressure
 from toystar.neighbours import loops
+from toystar.neighbours.pair_passes import empty_particles, pair_pass
+from toystar.physics.sph import DENSITY, PRESSURE_FORCE
 from toystar.neighbours.verlet import VerletList
 from toystar.physics import KERNELS
 from toystar.physics.eos import equation_of_state
-from toystar.physics.particles import empty_particles
 from toystar.physics.polytrope import sample_ball
 from toystar.physics.reference import density_all_pairs, pressure_acceleration_all_pairs
 from toystar.state import State
@@ -28,12 +29,12 @@ def fast_sums(x, m, h, kernel, skin=0.25, K=0.1, gamma=2.0):
     nl = VerletList(skin)
     nl.update(x, h, m)
     n = len(m)
-    P = empty_particles(n, kernel, K, gamma)._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
-    loops.density_pass(P, nl, None)
-    a_s = np.empty_like(x)
-    loops.pressure_force_pass(P, nl, a_s)
+    P = empty_particles((DENSITY, PRESSURE_FORCE), n, {"kernel": kernel, "K": K, "gamma": gamma})
+    P = P._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
+    pair_pass((DENSITY,), P)(P, nl)
+    pair_pass((PRESSURE_FORCE,), P)(P, nl)
     rho, p, c, a = np.empty(n), np.empty(n), np.empty(n), np.zeros_like(x)
-    loops.scatter_sorted(nl.perm, P, a_s, rho, p, c, a)
+    loops.scatter_sorted(nl.perm, P, rho, p, c, a)
     return rho, p, c, a
 
 

@@ -17,12 +17,12 @@ from test_bad_input import GOOD_PARTICLE, fails_cleanly, scene_text
 
 from toystar.cli import main
 from toystar.io.snapshots import load_snapshot
-from toystar.neighbours import loops
+from toystar.neighbours.pair_passes import empty_particles, pair_pass
 from toystar.neighbours.velocities import gather_velocities
 from toystar.neighbours.verlet import VerletList
 from toystar.physics import KERNELS
 from toystar.physics.kernels import kernel_gradient
-from toystar.physics.particles import empty_particles
+from toystar.physics.sph import DENSITY, PRESSURE_FORCE, VISCOSITY
 from toystar.physics.polytrope import sample_ball
 from toystar.simulation.driver import run_scene
 from toystar.simulation.scene import builtin_scenes
@@ -35,9 +35,10 @@ def sorted_particles(x, v, m, h, alpha, beta):
     gathered: what the pressure effect hands the force pass."""
     nl = VerletList(0.25)
     nl.update(x, h, m)
-    P = empty_particles(len(m), KERNELS["cubic_spline"], K, GAMMA, alpha, beta, viscous=True)
+    P = empty_particles((DENSITY, PRESSURE_FORCE, VISCOSITY), len(m), {
+        "kernel": KERNELS["cubic_spline"], "K": K, "gamma": GAMMA, "alpha": alpha, "beta": beta})
     P = P._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
-    loops.density_pass(P, nl, None)
+    pair_pass((DENSITY,), P)(P, nl)
     gather_velocities(nl.perm, v, P.vx, P.vy, P.vz, P.avx, P.avy, P.avz)
     return nl, P
 
@@ -46,11 +47,12 @@ def viscous_accelerations(x, v, m, h, alpha=1.0, beta=2.0):
     """(a_visc from the fused pass minus the pressure-only pass, a_visc the term booked
     apart, rho, c), all in the particles' own order."""
     nl, P = sorted_particles(x, v, m, h, alpha, beta)
-    fused, pressure = np.empty_like(x), np.empty_like(x)
-    loops.pressure_viscosity_force_pass(P, nl, fused)
-    loops.pressure_force_pass(P, nl, pressure)
-    order = np.argsort(nl.perm)
+    pair_pass((PRESSURE_FORCE, VISCOSITY), P)(P, nl)
+    fused = np.stack([P.ax, P.ay, P.az], axis=1)
     booked = np.stack([P.avx, P.avy, P.avz], axis=1)
+    pair_pass((PRESSURE_FORCE,), P)(P, nl)
+    pressure = np.stack([P.ax, P.ay, P.az], axis=1)
+    order = np.argsort(nl.perm)
     return (fused - pressure)[order], booked[order], P.rho[order], P.c[order]
 
 
@@ -189,22 +191,23 @@ def test_the_energy_viscosity_removes_closes_the_budget(collisions):
 # -- cost and options ------------------------------------------------------------------
 
 def test_a_scene_without_viscosity_pays_nothing(in_tmp):
-    """The sheet's scene, a few steps: the viscosity's passes are never imported, the
-    fused loop is never compiled or run, and the sorted particles carry no velocities."""
+    """The sheet's scene, a few steps: the viscosity's passes are never imported, no
+    pass with its term is composed, and the sorted particles carry no velocities."""
     code = ("import sys, json\n"
             "from toystar.simulation.driver import run_scene\n"
             "from scenes import scene\n"
-            "from toystar.neighbours import loops\n"
+            "from toystar.neighbours.pair_passes import passes_made\n"
             "s = scene(time={'t_end': 0.05}, output={'dir': 'out'})\n"
             "result = run_scene(s)\n"
-            "print(json.dumps({'fused': loops.pressure_viscosity_force_pass.compiled(),\n"
-            "                  'plain': loops.pressure_force_equal_h_pass.compiled(),\n"
-            "                  'velocities': 'toystar.neighbours.velocities' in sys.modules}))\n")
+            "made = {' + '.join(p.names): p.compiled() for p in passes_made()}\n"
+            "print(json.dumps({'passes': made, 'velocities': 'toystar.neighbours.velocities' in sys.modules\n"
+            "                  or any('vx' in p.fields for p in passes_made())}))\n")
     root = Path(__file__).resolve().parents[1]
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                           env={**os.environ, "PYTHONPATH": f"{root / 'tests'}{os.pathsep}{root}"})
     seen = json.loads(done.stdout.strip().splitlines()[-1])
-    assert seen == {"fused": 0, "plain": 2, "velocities": False}  # plain: its row and parallel loops
+    # the density and the force passes, each its row and its parallel loop
+    assert seen == {"passes": {"density_term": 2, "pressure_term_equal_h": 2}, "velocities": False}
 
 
 @pytest.fixture

@@ -73,6 +73,22 @@ class Effect:
         (self-gravity's softening = "auto" takes the pressure effect's h)."""
         return {}
 
+    def pair_terms(self):
+        """{stage: (PairTerm, ...)} this effect adds to the passes over the neighbour
+        list ("density": summed with eq. (1); "force": with eq. (2)), which the effect
+        that runs them (pressure) composes into one pass per stage: the viscosity's
+        term in the force pass. Its declarations (physics/pair_term.py) say what it
+        reads and sums."""
+        return {}
+
+    def pair_constants(self):
+        """{name: value} of the constants this effect's pair terms read (alpha, beta)."""
+        return {}
+
+    def before_pass(self, stage, state, nl, P):
+        """Before a pass that runs this effect's terms: ready what they read in the
+        list's cell order P (the viscosity gathers the velocities)."""
+
     def join(self, effects):
         """Meet the scene's other effects, once all are built (the viscosity hands
         itself to the pressure effect, whose pass runs its term)."""

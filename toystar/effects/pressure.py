@@ -39,8 +39,9 @@ class Pressure(Effect):
 
     K and n come from [star]. Every particle has its own support radius H_i
     (state.h); with ``h`` a number, all are h (the sheet's fixed smoothing length), and
-    H_ij = H. The pair terms are in toystar/physics/sph.py, the loops that run them in
-    toystar/neighbours/loops.py.
+    H_ij = H. The pair terms are in toystar/physics/sph.py; the passes that run them
+    (toystar/neighbours/pair_passes.py) are composed from them and from the terms the
+    scene's other effects register (Effect.pair_terms), which this effect's passes run.
 
     With ``h = "adaptive"`` each H_i follows the density, H_i = eta (m_i/rho_i)^(1/3)
     (about 4 pi/3 eta^3 neighbours), solved together with rho_i every step
@@ -70,12 +71,12 @@ class Pressure(Effect):
         super().__init__(values, star)
         values = self.values
         # the compiled parts, imported only when a scene with pressure runs
-        from toystar.neighbours import loops
+        from toystar.neighbours import loops, pair_passes
         from toystar.neighbours.smoothing import TOLERANCE
         from toystar.neighbours.verlet import VerletList
-        from toystar.physics import reference
+        from toystar.physics import reference, sph
 
-        self._loops, self._reference = loops, reference
+        self._loops, self._passes, self._sph, self._reference = loops, pair_passes, sph, reference
         self.h = values["h"]
         self.adaptive = self.h == "adaptive"
         self.eta = values["eta"]
@@ -100,12 +101,31 @@ class Pressure(Effect):
         self.verlet = (VerletList(values["skin"], fixed_h=not self.adaptive) if values["neighbours"] == "verlet"
                        else None)
         self.rho = self.p = self.c = None
-        self.viscosity = None  # the viscosity effect, when the scene names one (its join sets it)
+        # {stage: [(effect, its pair terms)]} of the scene's other effects whose terms
+        # join this effect's passes over the list (join sets it)
+        self._joined = {}
         self.pair_evaluations = 0  # (i, j) terms visited, density and force passes together
         # wall seconds in the neighbour search (a Verlet list only), eq. (1) with the EOS, and
         # eq. (2)
         self.seconds = dict.fromkeys((["neighbour lists"] if self.verlet is not None else [])
                                      + ["density (eq. 1)", "pressure force (eq. 2)"], 0.0)
+
+    def join(self, effects):
+        """The pair terms the scene's other effects register (Effect.pair_terms) join
+        this effect's passes: the density stage's or the force stage's."""
+        joined = [e for e in effects if e is not self and e.pair_terms()]
+        if joined and self.verlet is None:
+            raise ConfigError(f"[effects.{joined[0].name}] needs [effects.pressure] neighbours = \"verlet\" (its "
+                              "pair terms run in the neighbour list's passes; the all-pairs reference runs none)")
+        self._joined = {}
+        for effect in joined:
+            for stage, terms in effect.pair_terms().items():
+                self._joined.setdefault(stage, []).append((effect, tuple(terms)))
+
+    def _own_terms(self):
+        sph = self._sph
+        return (sph.PRESSURE_FORCE_GRAD_H,) if self.adaptive else (sph.DENSITY, sph.PRESSURE_FORCE,
+                                                                  sph.PRESSURE_FORCE_EQUAL_H)
 
     def prepare(self, state):
         """Every particle's support radius is h (a resumed run brings its own); adaptive,
@@ -120,14 +140,17 @@ class Pressure(Effect):
 
     def _allocate(self, state):
         if self.rho is None or self.rho.shape[0] != state.n:
-            from toystar.physics.particles import empty_particles
-
             self.rho, self.p, self.c = (np.empty(state.n) for _ in range(3))
-            # the particles in the neighbour list's cell order, and their acceleration
-            visc = self.viscosity
-            self._sorted = empty_particles(state.n, self.kernel, self.K, self.gamma, *(
-                (visc.alpha, visc.beta, True) if visc is not None else ()))
-            self._a_sorted = np.empty((state.n, 3))
+            # the particles in the neighbour list's cell order: the fields every term of
+            # the scene declares (the density's and the EOS's even where the adaptive
+            # solve computes them)
+            terms = (self._sph.DENSITY,) + self._own_terms() + tuple(
+                t for stage in self._joined.values() for _, ts in stage for t in ts)
+            constants = {"kernel": self.kernel, "K": self.K, "gamma": self.gamma}
+            for stage in self._joined.values():
+                for effect, _ in stage:
+                    constants.update(effect.pair_constants())
+            self._sorted = self._passes.empty_particles(terms, state.n, constants)
             self.omega = np.ones(state.n)
             self._h_sorted, self._limit = np.empty(state.n), np.empty(state.n)
             self._omega_sorted, self._status = np.ones(state.n), np.empty(state.n, dtype=np.int64)
@@ -140,7 +163,7 @@ class Pressure(Effect):
             self._allocate(state)
         if self.verlet is None:
             return self._accelerate_all_pairs(state, a)
-        nl, P, loops = self.verlet, self._sorted, self._loops
+        nl, P, sph = self.verlet, self._sorted, self._sph
         t0 = perf_counter()
         resumed = self.adaptive and self._same_state
         if self.adaptive and not resumed:
@@ -150,23 +173,29 @@ class Pressure(Effect):
         if self.adaptive:
             P = self._solve_adaptive(state, resumed)
             t1 += self._rebuild_seconds
-            force = loops.pressure_force_grad_h_pass
+            density, force = (), sph.PRESSURE_FORCE_GRAD_H
         else:
-            loops.density_pass(P, nl, None)
             # one H for all (fixed h): the term that need not read H_j (the same terms)
-            force = loops.pressure_force_equal_h_pass if nl.equal_h else loops.pressure_force_pass
+            density, force = (sph.DENSITY,), sph.PRESSURE_FORCE_EQUAL_H if nl.equal_h else sph.PRESSURE_FORCE
+        self._run_stage("density", density, state, nl, P)
         t2 = perf_counter()
-        if self.viscosity is not None:  # its term in the same pass, on the velocities in cell order
-            self.viscosity.sort_velocities(state, nl, P)
-            force = (loops.pressure_grad_h_viscosity_force_pass if self.adaptive
-                     else loops.pressure_viscosity_force_pass)
-        force(P, nl, self._a_sorted)
-        loops.scatter_sorted(nl.perm, P, self._a_sorted, self.rho, self.p, self.c, a)
+        self._run_stage("force", (force,), state, nl, P)
+        self._loops.scatter_sorted(nl.perm, P, self.rho, self.p, self.c, a)
         t3 = perf_counter()
         self.seconds["neighbour lists"] += t1 - t0
         self.seconds["density (eq. 1)"] += t2 - t1
         self.seconds["pressure force (eq. 2)"] += t3 - t2
         self.pair_evaluations += 2 * nl.entries
+
+    def _run_stage(self, stage, own, state, nl, P):
+        """One pass over the list: this effect's terms of the stage and those the other
+        effects join to it (each effect first readies what its terms read, before_pass)."""
+        terms = own
+        for effect, joined in self._joined.get(stage, ()):
+            effect.before_pass(stage, state, nl, P)
+            terms += joined
+        if terms:
+            self._passes.pair_pass(terms, P)(P, nl)
 
     def _update_list(self, state, rebuild=False):
         """The list valid for state.x and state.h (built again with `rebuild`), and the

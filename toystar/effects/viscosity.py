@@ -3,7 +3,6 @@
 import numpy as np
 
 from toystar.effects.base import Effect
-from toystar.errors import ConfigError
 from toystar.schema import Param, non_negative
 
 
@@ -47,16 +46,17 @@ class Viscosity(Effect):
     def requires(values):
         return {"pressure": "the viscosity (it runs in the pressure force's pass)"}
 
-    def join(self, effects):
-        pressure = next(e for e in effects if e.name == "pressure")
-        if pressure.verlet is None:
-            raise ConfigError('[effects.viscosity] needs [effects.pressure] neighbours = "verlet" (the all-pairs '
-                              "reference has no viscosity)")
-        pressure.viscosity = self
+    def pair_terms(self):
+        from toystar.physics.sph import VISCOSITY
 
-    def sort_velocities(self, state, nl, P):
-        """Before the pressure pass: the velocities into the list's cell order, the
-        viscous accelerations zeroed (the pass sums them)."""
+        return {"force": (VISCOSITY,)}
+
+    def pair_constants(self):
+        return {"alpha": self.alpha, "beta": self.beta}
+
+    def before_pass(self, stage, state, nl, P):
+        """Before the force pass: the velocities into the list's cell order (the viscous
+        accelerations zeroed: the pass writes them)."""
         self._passes.gather_velocities(nl.perm, state.v, P.vx, P.vy, P.vz, P.avx, P.avy, P.avz)
         self._nl, self._sorted = nl, P
 

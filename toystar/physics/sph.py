@@ -1,8 +1,10 @@
 """The pair terms of the sheet's SPH sums: each is one small compiled function of a
 particle i and one neighbour j, as SWIFT's ``runner_iact_*`` or PySPH's
-``Equation.loop``. The loops over the neighbour list that call them are in
-:mod:`toystar.neighbours.loops`; the particle data they read is
-:class:`toystar.physics.particles.Particles` (``P``).
+``Equation.loop``, and its declaration (``PairTerm``: what it reads and what it sums,
+toystar/physics/pair_term.py), from which the passes over the neighbour list are
+composed (:mod:`toystar.neighbours.pair_passes`). The particle data they read is the
+container ``P`` (a named tuple, in the list's cell order), whose fields the
+declarations name.
 
 A term takes (i, j, dx, dy, dz, r, P) with (dx, dy, dz) = x_i - x_j and r = |x_i - x_j|,
 and returns its contribution to particle i's sum: a number for a scalar sum, (ax, ay,
@@ -17,6 +19,7 @@ from numba import njit
 from toystar.physics import SIMD_FASTMATH
 from toystar.physics.eos import polytrope
 from toystar.physics.kernels import KERNEL_NORM, kernel_gradient, kernel_shape, kernel_shape_dq, kernel_value
+from toystar.physics.pair_term import PairTerm
 
 # guards 1/r at r = 0 (coincident particles): every kernel's dW/dq is 0 there, so the
 # term is 0, as grad W is defined to be
@@ -30,11 +33,11 @@ def density_term(i, j, dx, dy, dz, r, P):
 
 
 @njit(fastmath=SIMD_FASTMATH, cache=True, inline="always")
-def pressure_from_density(i, rho, P):
+def pressure_from_density(i, P):
     """After eq. (1): p_i = K rho_i^gamma, c_i = sqrt(gamma p_i / rho_i), and the
     factor p_i / rho_i^2 of eq. (2)."""
+    rho = P.rho[i]
     p, c = polytrope(rho, P.K, P.gamma)
-    P.rho[i] = rho
     P.p[i] = p
     P.c[i] = c
     P.pressure_factor[i] = p / (rho * rho)
@@ -99,15 +102,29 @@ def viscosity_term(i, j, dx, dy, dz, r, P):
 
     Pi_ij = 0 for receding pairs (w_ij >= 0). Pi_ij is symmetric and grad W (the
     pressure term's, with H_ij) antisymmetric: the pair forces are equal and opposite.
-    The term also adds its acceleration to P.avx[i], ... (zeroed before the pass), the
-    viscous acceleration apart, from which the energy it dissipates is booked; only
-    row i's loop writes them."""
+    It returns its acceleration twice: for the pass's acceleration and for the viscous
+    acceleration apart (P.avx, ...), from which the energy it dissipates is booked."""
     w = min((P.vx[i] - P.vx[j]) * dx + (P.vy[i] - P.vy[j]) * dy + (P.vz[i] - P.vz[j]) * dz, 0.0) / max(r, R_TINY)
     pi_ij = -P.alpha * (P.c[i] + P.c[j] - P.beta * w) * w / (P.rho[i] + P.rho[j])
     inv_h = 0.5 * (P.inv_h[i] + P.inv_h[j])
     f = -P.m[j] * pi_ij * kernel_gradient(r, inv_h, P.kernel) / max(r, R_TINY)
     ax, ay, az = f * dx, f * dy, f * dz
-    P.avx[i] += ax
-    P.avy[i] += ay
-    P.avz[i] += az
-    return ax, ay, az
+    return ax, ay, az, ax, ay, az
+
+
+# -- the declarations ----------------------------------------------------------------
+
+ACCELERATION = ("ax", "ay", "az")  # the force pass's sum, added to the state's a
+_EOS = ("rho", "p", "c", "pressure_factor")
+# eq. (1) and the EOS
+DENSITY = PairTerm(density_term, sums=("rho",), arrays=("m", "inv_h") + _EOS, constants=("kernel", "K", "gamma"),
+                   self_pair=True, finish=pressure_from_density)
+# eq. (2); for lists whose particles share one support radius (VerletList.equal_h); with
+# adaptive smoothing lengths (each particle's own H and the grad-h factors)
+PRESSURE_FORCE, PRESSURE_FORCE_EQUAL_H, PRESSURE_FORCE_GRAD_H = (
+    PairTerm(term, sums=(ACCELERATION,), arrays=("m", "inv_h", "pressure_factor") + ACCELERATION,
+             constants=("kernel",)) for term in (pressure_term, pressure_term_equal_h, pressure_term_grad_h))
+# the artificial viscosity (toystar/effects/viscosity.py), in the force pass
+VISCOSITY = PairTerm(viscosity_term, sums=(ACCELERATION, ("avx", "avy", "avz")),
+                     arrays=("m", "inv_h", "rho", "c", "vx", "vy", "vz") + ACCELERATION + ("avx", "avy", "avz"),
+                     constants=("kernel", "alpha", "beta"))

@@ -378,20 +378,22 @@ def speed_check(repeats=300):
     while it ran."""
     import numpy as np
 
-    from toystar.neighbours.loops import density_pass
+    from toystar.neighbours.pair_passes import empty_particles, pair_pass
     from toystar.neighbours.verlet import VerletList
-    from toystar.physics.particles import empty_particles
     from toystar.physics.polytrope import sample_ball
+    from toystar.physics.sph import DENSITY
     x, _, m = sample_ball(1000, 0.75, 2.0, seed=42)
     nl = VerletList(0.0)
     nl.update(x, np.full(1000, 0.2), m)
-    P = empty_particles(1000, 0, 0.1, 2.0)._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
-    args = (0, 1000, *P, nl.start, nl.end, nl.index, None)
-    density_pass.rows_for(0)(*args)
+    P = empty_particles((DENSITY,), 1000, {"kernel": 0, "K": 0.1, "gamma": 2.0})
+    P = P._replace(x=nl.X, y=nl.Y, z=nl.Z, m=nl.m, inv_h=nl.inv_h)
+    rows = pair_pass((DENSITY,), P).rows
+    args = (0, 1000, *P, nl.start, nl.end, nl.index)
+    rows(*args)
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
-        density_pass.rows_for(0)(*args)
+        rows(*args)
         best = min(best, time.perf_counter() - t0)
     return best * 1e6
 
