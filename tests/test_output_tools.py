@@ -127,7 +127,7 @@ def test_snapshots_written_from_the_layouts_image_equal_what_hdf5_writes(run, tm
         hdf5.write(tmp_path / f"hdf5_{k}.hdf5", state, fields, restart)
         snap = load_snapshot(tmp_path / f"patched_{k}.hdf5")
         assert np.array_equal(snap["Coordinates"], x) and (snap.time, snap.step) == (t, step)
-        assert np.array_equal(snap["Density"], fields["Density"])
+        assert np.array_equal(snap["Density"], fields["density"])
         patched, plain = (tmp_path / f"patched_{k}.hdf5").read_bytes(), (tmp_path / f"hdf5_{k}.hdf5").read_bytes()
         assert patched == plain, f"state {k}: the patched file differs from HDF5's"
 

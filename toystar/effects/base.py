@@ -68,9 +68,19 @@ class Effect:
         return None
 
     @staticmethod
-    def requires(values):
-        """{effect name: why} of the other effects these checked values need in the scene
-        (self-gravity's softening = "auto" takes the pressure effect's h)."""
+    def provides(values):
+        """{field: what it is} of the per-particle quantities an effect with these
+        checked values computes for the others, by the one name the code gives each
+        (state.fields, snapshot_fields; the snapshots' names: io/snapshots.py
+        DATASET_NAMES): the pressure's density, pressure, sound_speed, ..."""
+        return {}
+
+    @staticmethod
+    def needs(values):
+        """{field: why} of the per-particle quantities an effect with these checked
+        values reads, which another effect of the scene must provide (the viscosity
+        reads sound_speed; self-gravity's softening = "auto" the smoothing_length). A
+        need that no effect of the scene provides is an error when the scene is read."""
         return {}
 
     def pair_terms(self):
@@ -140,4 +150,4 @@ class Effect:
 
     def restore(self, data, state, fields):
         """Take back restart_data() from a snapshot, for the resumed `state`; `fields`
-        are the snapshot's particle datasets (what snapshot_fields() wrote)."""
+        are the snapshot's particle fields by the code's names (what snapshot_fields() wrote)."""

@@ -287,16 +287,24 @@ class Pressure(Effect):
     def energies(self, state):
         return {"internal": float(np.sum(state.m * self.internal_energy()))}
 
+    @staticmethod
+    def provides(values):
+        fields = {"density": "rho_i, eq. (1)", "pressure": "p_i = K rho_i^gamma", "sound_speed": "c_i",
+                  "smoothing_length": "the kernel's support radius H_i (state.h)"}
+        if values["h"] == "adaptive":
+            fields["omega"] = "the grad-h factor Omega_i"
+        return fields
+
     def attributes(self):
         return {"h": self.h, "eta": self.eta} if self.adaptive else {"h": self.h}
 
     def snapshot_fields(self, state):
         if self.rho is None:
             return {}
-        fields = {"Density": self.rho, "Pressure": self.p, "SoundSpeed": self.c,
-                  "InternalEnergy": self.internal_energy(), "SmoothingLength": state.h}
+        fields = {"density": self.rho, "pressure": self.p, "sound_speed": self.c,
+                  "internal_energy": self.internal_energy(), "smoothing_length": state.h}
         if self.adaptive:  # the grad-h factor of the force
-            fields["Omega"] = self.omega
+            fields["omega"] = self.omega
         return fields
 
     def summary_entries(self, state):
@@ -331,13 +339,13 @@ class Pressure(Effect):
         self.prepare(state)
         if self.adaptive and "smoothing_lengths_before" in data:
             self._h_before = np.array(data["smoothing_lengths_before"], dtype=np.float64)
-            # the snapshot's H, rho and Omega (its Density and Omega fields) were solved at
+            # the snapshot's H, rho and Omega (its density and omega fields) were solved at
             # its positions: the resumed run's first force takes them, as the uninterrupted
             # run's next step does (a solve again from a one-step Newton H need not stop
             # there, neighbours/smoothing.py); a file without them solves again from its H
             self._same_state = True
-            if "Density" in fields and "Omega" in fields:
-                solution = tuple(np.array(fields[k], dtype=np.float64) for k in ("Density", "Omega"))
+            if "density" in fields and "omega" in fields:
+                solution = tuple(np.array(fields[k], dtype=np.float64) for k in ("density", "omega"))
                 if all(a.shape == (state.n,) for a in solution):
                     self._saved_solution = solution
         if self.verlet is not None and "reference_positions" in saved:

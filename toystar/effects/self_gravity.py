@@ -61,8 +61,9 @@ class SelfGravity(Effect):
         self._eps = None
 
     @staticmethod
-    def requires(values):
-        return {"pressure": 'softening = "auto" (the SPH support radius H)'} if values["softening"] == "auto" else {}
+    def needs(values):
+        return ({"smoothing_length": 'softening = "auto" (the SPH support radius H)'} if values["softening"] == "auto"
+                else {})
 
     def _softening(self, state):
         if self.softening == "auto":

@@ -3,7 +3,7 @@
 import numpy as np
 
 from toystar.effects.base import Effect
-from toystar.schema import Param, non_negative
+from toystar.schema import Param, non_negative, one_of
 
 
 class Viscosity(Effect):
@@ -31,6 +31,9 @@ class Viscosity(Effect):
         "alpha": Param("float", 1.0, "strength alpha of the viscosity (0 turns it off)", non_negative),
         "beta": Param("float", 2.0, "beta: the signal velocity's term in the approach speed, "
                       "v_sig = c_i + c_j - beta w_ij", non_negative),
+        "switch": Param("str", "none", "'balsara': Pi_ij scaled by the Balsara (1995) switch (f_i + f_j)/2, "
+                        "f = |div v|/(|div v| + |curl v| + 1e-4 c/H), off in shear flows; 'none': no switch",
+                        one_of("none", "balsara")),
     }
     def __init__(self, values, star):
         super().__init__(values, star)
@@ -38,15 +41,22 @@ class Viscosity(Effect):
 
         self._passes = velocities
         self.alpha, self.beta = values["alpha"], values["beta"]
+        self.balsara = values["switch"] == "balsara"
         self.lost_energy = 0.0  # the kinetic energy the viscous force has removed so far
         self._power = None  # sum m v . a_visc at the end of the last step (v synchronous)
         self._nl = self._sorted = None  # the list and the particles of the last force pass
 
     @staticmethod
-    def requires(values):
-        return {"pressure": "the viscosity (it runs in the pressure force's pass)"}
+    def needs(values):
+        why = "the viscosity (its term reads {} in the pressure force's pass)"
+        return {"sound_speed": why.format("c_i"), "density": why.format("rho_i"),
+                "smoothing_length": why.format("H_i")}
 
     def pair_terms(self):
+        if self.balsara:  # div v and curl v in the density pass, the switched term in the force pass
+            from toystar.physics.balsara import SWITCHED_VISCOSITY, VELOCITY_DERIVATIVES
+
+            return {"density": (VELOCITY_DERIVATIVES,), "force": (SWITCHED_VISCOSITY,)}
         from toystar.physics.sph import VISCOSITY
 
         return {"force": (VISCOSITY,)}
@@ -55,8 +65,10 @@ class Viscosity(Effect):
         return {"alpha": self.alpha, "beta": self.beta}
 
     def before_pass(self, stage, state, nl, P):
-        """Before the force pass: the velocities into the list's cell order (the viscous
-        accelerations zeroed: the pass writes them)."""
+        """Before the first pass with its terms: the velocities into the list's cell
+        order (the viscous accelerations zeroed: the pass writes them)."""
+        if self.balsara and stage == "force":  # gathered for the density pass already
+            return
         self._passes.gather_velocities(nl.perm, state.v, P.vx, P.vy, P.vz, P.avx, P.avy, P.avz)
         self._nl, self._sorted = nl, P
 

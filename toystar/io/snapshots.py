@@ -71,6 +71,11 @@ EXPONENTS = {"Coordinates": (0, 1, 0), "Velocities": (0, 1, -1), "Acceleration":
 # SWIFT's names for toystar's datasets (soft links: pynbody maps only these)
 SWIFT_NAMES = {"Densities": "Density", "Pressures": "Pressure", "SoundSpeeds": "SoundSpeed",
                "InternalEnergies": "InternalEnergy", "Accelerations": "Acceleration"}
+# the dataset of each per-particle quantity the effects compute, by the one name the
+# code gives it (state.fields, Effect.snapshot_fields, Effect.provides): the snapshot's
+# names are mapped here alone
+DATASET_NAMES = {"density": "Density", "pressure": "Pressure", "sound_speed": "SoundSpeed",
+                 "internal_energy": "InternalEnergy", "smoothing_length": "SmoothingLength", "omega": "Omega"}
 # SWIFT's kernel gamma = H / h (support radius over SWIFT's smoothing length): each
 # kernel's own (physics/smoothing_kernels)
 KERNEL_GAMMA = {name: kernel.gamma for name, kernel in BY_NAME.items()}
@@ -237,9 +242,10 @@ class SnapshotWriter:
         # the star at the centre of the box [0, L)^3, as SWIFT's readers expect
         datasets = {f"PartType0/{name}": np.asarray(values) for name, values in {
             "Coordinates": state.x + 0.5 * box, "Velocities": state.v, "Acceleration": state.a,
-            "Masses": state.m, "ParticleIDs": state.ids, **fields}.items()}
-        if "SmoothingLength" in fields and self._gamma is not None:
-            datasets["PartType0/SmoothingLengths"] = np.asarray(fields["SmoothingLength"]) / self._gamma
+            "Masses": state.m, "ParticleIDs": state.ids,
+            **{DATASET_NAMES.get(k, k): v for k, v in fields.items()}}.items()}
+        if "smoothing_length" in fields and self._gamma is not None:
+            datasets["PartType0/SmoothingLengths"] = np.asarray(fields["smoothing_length"]) / self._gamma
         # the positions in toystar's own frame, bit for bit (x + L/2 - L/2 is not x):
         # what toystar's readers and a resumed run use
         datasets["Toystar/Coordinates"] = state.x
@@ -295,8 +301,8 @@ class SnapshotWriter:
         return image, offsets
 
     def write(self, path, state, fields, restart):
-        """Write `state` to `path` atomically, with `fields` {PartType0 dataset name: (N,)
-        array} (the effects' snapshot_fields) and `restart` {name: array} (what a resumed
+        """Write `state` to `path` atomically, with `fields` {quantity: (N,) array} (the
+        effects' snapshot_fields, by the code's names: DATASET_NAMES) and `restart` {name: array} (what a resumed
         run needs)."""
         if self.box_size is None:
             self.box_size = box_size_for(state)
@@ -337,6 +343,12 @@ class Snapshot:
 
     def __getitem__(self, name):
         return self.data[name]
+
+    @property
+    def fields(self):
+        """{quantity: (N,) array} of the effects' fields in the file, by the code's names
+        (DATASET_NAMES): what Effect.restore reads."""
+        return {k: self.data[v] for k, v in DATASET_NAMES.items() if v in self.data}
 
     def centred(self):
         """The snapshot with positions relative to the particles' centre of mass (the

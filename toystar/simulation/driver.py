@@ -426,14 +426,14 @@ def _resume(outdir, scene_path, progress, plot, started):
     # a snapshot at t_end without final.hdf5 (the disk filled as it was written): the
     # run goes on from there to its final outputs, as if interrupted after that snapshot
     state = State(x=snap["Coordinates"], v=snap["Velocities"], m=snap["Masses"],
-                  ids=snap["ParticleIDs"], t=snap.time, step=snap.step, h=snap.data.get("SmoothingLength"))
+                  ids=snap["ParticleIDs"], t=snap.time, step=snap.step, h=snap.fields.get("smoothing_length"))
     run = Run(scene, text, outdir, progress)
     run.manifest = manifest
     run.writer.box_size = snap.box_size  # the same box as the snapshots before (None: a new one)
     run.system.prepare(state)
     try:
         for effect in run.effects:
-            effect.restore(snap.restart, state, snap.data)
+            effect.restore(snap.restart, state, snap.fields)
         saved_every = snap.restart.get("diagnostics_every")
         if saved_every is not None and not 1 <= int(saved_every) <= MOST_STEPS:
             raise ValueError(f"diagnostics_every = {saved_every}")

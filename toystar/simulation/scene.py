@@ -197,13 +197,24 @@ def parse_scene(raw, source="<scene>"):
     for name, cls in REGISTRY.items():  # the registry's order, whatever the file's
         if name in effects_raw:
             effects[name] = read_table(effects_raw[name], cls.params, f"[effects.{name}]", source)
-    for name, values in effects.items():  # what an effect's values need of the other effects
-        for needed, why in REGISTRY[name].requires(values).items():
-            if needed not in effects:
-                raise ConfigError(f"{source}: [effects.{name}] {why} needs [effects.{needed}]")
+    _check_fields(effects, source)
     return Scene(source=source, title=raw.get("title", Path(source).stem),
                  description=raw.get("description", ""), star=star, initial=initial,
                  bodies=bodies, time=time, output=output, effects=effects, raw=raw)
+
+
+def _check_fields(effects, source):
+    """Every per-particle field an effect of the scene needs is one another provides
+    (Effect.needs, Effect.provides); else a one-line error naming the effect that would."""
+    provided = {f for name, values in effects.items() for f in REGISTRY[name].provides(values)}
+    for name, values in effects.items():
+        for field, why in REGISTRY[name].needs(values).items():
+            if field not in provided:
+                givers = [n for n, cls in REGISTRY.items()
+                          if field in cls.provides({k: p.default for k, p in cls.params.items()})]
+                where = f"[effects.{givers[0]}]" if givers else "an effect that provides it"
+                raise ConfigError(f"{source}: [effects.{name}] {why} needs {where} (the per-particle {field}, "
+                                  "which no effect of the scene provides)")
 
 
 def _toml_value(value):
