@@ -5,17 +5,16 @@ uninterrupted run bit for bit, its energies are finite, and its cost follows the
 (a scene without it runs none of its passes)."""
 
 import math
-import shutil
 
 import pytest
 
 from toystar.effects import REGISTRY
 from toystar.errors import ConfigError
 from toystar.neighbours.pair_passes import passes_made
-from toystar.simulation.driver import resume_run, run_scene
+from toystar.simulation.driver import run_scene
 from toystar.simulation.scene import load_scene
 
-from test_resume import assert_same_outputs, output_files
+from test_resume import assert_resumed_after_snapshot_equals
 
 BASE = {"pressure": {"h": "0.3"}, "linear_gravity": {}}
 # what each effect needs beside it (self-gravity replaces the linear gravity: two
@@ -73,13 +72,7 @@ def test_stopped_and_resumed_equals_uninterrupted_with_finite_energies(name, tmp
     result = run_scene(str(path), outdir=whole)
     energies = result.summary["energy"]
     assert energies and all(math.isfinite(v) for v in energies.values()), energies
-    cut = tmp_path / "cut"
-    shutil.copytree(whole, cut)
-    for f in output_files(cut):
-        if f.startswith("snapshot_") and int(f[9:13]) > 2 or f.startswith(("final", "summary")):
-            (cut / f).unlink()
-    resume_run(cut)
-    assert_same_outputs(cut, whole)
+    assert_resumed_after_snapshot_equals(whole, 2, tmp_path / "cut")
 
 
 # the effects of a full scene (self-gravity apart: not beside the linear gravity)

@@ -167,10 +167,15 @@ def test_resume_from_a_mid_run_snapshot_is_bit_identical(tmp_path, dt, gravity):
     path.write_text(text)
     whole = tmp_path / "whole"
     run_scene(str(path), outdir=whole)
-    cut = tmp_path / "cut"
+    assert_resumed_after_snapshot_equals(whole, 17, tmp_path / "cut")
+
+
+def assert_resumed_after_snapshot_equals(whole, k, cut):
+    """The finished run in `whole` copied to `cut` as if stopped right after snapshot k
+    (everything later removed), resumed: the same files bit for bit."""
     shutil.copytree(whole, cut)
     for name in output_files(cut):
-        if name.startswith("snapshot_") and int(name[9:13]) > 17 or name.startswith(("final", "summary")):
+        if name.startswith("snapshot_") and int(name[9:13]) > k or name.startswith(("final", "summary")):
             (cut / name).unlink()
     resume_run(cut)
     assert_same_outputs(cut, whole)

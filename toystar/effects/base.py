@@ -100,8 +100,8 @@ class Effect:
         list's cell order P (the viscosity gathers the velocities)."""
 
     def join(self, effects):
-        """Meet the scene's other effects, once all are built (the viscosity hands
-        itself to the pressure effect, whose pass runs its term)."""
+        """Meet the scene's other effects, once all are built (the pressure effect takes
+        the pair terms the others register into its passes)."""
 
     def prepare(self, state):
         """Set up what the effect keeps in the state before the first step (the

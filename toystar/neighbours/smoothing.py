@@ -50,7 +50,7 @@ _CHUNK = 512
 def _row_density(k, inv_h, X, Y, Z, m, start, end, index):
     """(rho_k, sum_j m_j dW/dH) at the trial support 1/inv_h, over row k and k itself.
     A template: KERNEL is bound per kernel (below), a constant, so that the kernel's
-    branches are compiled away (as in the pair loops, neighbours/loops.py)."""
+    branches are compiled away (as in the pair passes, neighbours/pair_passes.py)."""
     rho, drho = density_and_dh_term(0.0, inv_h, m[k], KERNEL)  # noqa: F821
     for t in range(start[k], end[k]):
         j = index[t]
@@ -183,7 +183,7 @@ def solve_smoothing_lengths(P, nl, h_state, omega_state, eta, h, limit, omega, s
             omega_state, h, limit,
             float(eta) ** 3, tolerance, omega, status)
     if h.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
-        if not _rows_loaded[0]:  # the row loop first, as the pair loops (neighbours/loops.py)
+        if not _rows_loaded[0]:  # the row loop first, as the pair passes (neighbours/pair_passes.py)
             _solve_rows(0, 0, *args)
             _rows_loaded[0] = True
         _solve_parallel(*args)

@@ -5,7 +5,7 @@ A kernel is one object in a file of its own (``smoothing_kernels/kernel.py`` say
 it gives); nothing here names one. Each function below takes the kernel's id and
 selects that kernel's form: a chain of compiled ``if kernel == id`` links (made from
 the registry with ``specialise``), which numba inlines. In the pair loops the id is a
-compile-time constant (neighbours/loops.py), so the chain folds to the one kernel's
+compile-time constant (neighbours/pair_passes.py), so the chain folds to the one kernel's
 arithmetic: the same machine code a hand-written branch gives.
 
 The pair terms call kernel_value and kernel_gradient, which take 1/h (a multiplication
