@@ -41,7 +41,7 @@ class Viscosity(Effect):
 
         self._passes = velocities
         self.alpha, self.beta = values["alpha"], values["beta"]
-        self.balsara = values["switch"] == "balsara"
+        self.balsara = self.values["switch"] == "balsara"
         self.lost_energy = 0.0  # the kinetic energy the viscous force has removed so far
         self._power = None  # sum m v . a_visc at the end of the last step (v synchronous)
         self._nl = self._sorted = None  # the list and the particles of the last force pass
