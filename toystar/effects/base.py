@@ -16,6 +16,10 @@ and checking a scene never imports numba.
 
 from toystar.errors import ConfigError
 
+# what Effect.equilibrium gives for a run the effect is in but whose equilibrium it
+# does not know (self-gravity with an n that has no surface): the run then has none
+NO_KNOWN_EQUILIBRIUM = "no known equilibrium"
+
 
 def constant_for_star(where, key, formula, star, hint=""):
     """The constant formula(M, R, K, n) of [star] that a parameter = "auto" stands for
@@ -55,14 +59,49 @@ class Effect:
         self.values = {**{k: p.default for k, p in self.params.items()}, **values}
 
     @staticmethod
-    def requires(values):
-        """{effect name: why} of the other effects these checked values need in the scene
-        (self-gravity's softening = "auto" takes the pressure effect's h)."""
+    def equilibrium(star, attributes):
+        """The analytic equilibrium (a profile of physics.polytrope) in which this effect,
+        alone with the pressure, holds [star]: from `attributes`, what the run's effects'
+        attributes() gave (or a finished run's outputs saved). None when the run has not
+        this effect; NO_KNOWN_EQUILIBRIUM when it has, but no equilibrium is known. The
+        linear gravity's is the toy star's, self-gravity's the Lane-Emden star's."""
+        return None
+
+    @staticmethod
+    def provides(values):
+        """{field: what it is} of the per-particle quantities an effect with these
+        checked values computes for the others, by the one name the code gives each
+        (state.fields, snapshot_fields; the snapshots' names: io/snapshots.py
+        DATASET_NAMES): the pressure's density, pressure, sound_speed, ..."""
         return {}
 
+    @staticmethod
+    def needs(values):
+        """{field: why} of the per-particle quantities an effect with these checked
+        values reads, which another effect of the scene must provide (the viscosity
+        reads sound_speed; self-gravity's softening = "auto" the smoothing_length). A
+        need that no effect of the scene provides is an error when the scene is read."""
+        return {}
+
+    def pair_terms(self):
+        """{stage: (PairTerm, ...)} this effect adds to the passes over the neighbour
+        list ("density": summed with eq. (1); "force": with eq. (2)), which the effect
+        that runs them (pressure) composes into one pass per stage: the viscosity's
+        term in the force pass. Its declarations (physics/pair_term.py) say what it
+        reads and sums."""
+        return {}
+
+    def pair_constants(self):
+        """{name: value} of the constants this effect's pair terms read (alpha, beta)."""
+        return {}
+
+    def before_pass(self, stage, state, nl, P):
+        """Before a pass that runs this effect's terms: ready what they read in the
+        list's cell order P (the viscosity gathers the velocities)."""
+
     def join(self, effects):
-        """Meet the scene's other effects, once all are built (the viscosity hands
-        itself to the pressure effect, whose pass runs its term)."""
+        """Meet the scene's other effects, once all are built (the pressure effect takes
+        the pair terms the others register into its passes)."""
 
     def prepare(self, state):
         """Set up what the effect keeps in the state before the first step (the
@@ -111,4 +150,4 @@ class Effect:
 
     def restore(self, data, state, fields):
         """Take back restart_data() from a snapshot, for the resumed `state`; `fields`
-        are the snapshot's particle datasets (what snapshot_fields() wrote)."""
+        are the snapshot's particle fields by the code's names (what snapshot_fields() wrote)."""

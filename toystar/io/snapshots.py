@@ -58,6 +58,7 @@ import numpy as np
 from toystar.errors import InputError
 from toystar.io.particles import atomic_write
 from toystar.io.source import source_digest
+from toystar.physics.smoothing_kernels import BY_NAME
 from toystar.version import __version__
 
 UNIT_NAMES = ("Unit mass in cgs (U_M)", "Unit length in cgs (U_L)", "Unit time in cgs (U_t)",
@@ -71,8 +72,14 @@ EXPONENTS = {"Coordinates": (0, 1, 0), "Velocities": (0, 1, -1), "Acceleration":
 # SWIFT's names for toystar's datasets (soft links: pynbody maps only these)
 SWIFT_NAMES = {"Densities": "Density", "Pressures": "Pressure", "SoundSpeeds": "SoundSpeed",
                "InternalEnergies": "InternalEnergy", "Accelerations": "Acceleration"}
-# SWIFT's kernel gamma = H / h (support radius over SWIFT's smoothing length)
-KERNEL_GAMMA = {"cubic_spline": 1.825742, "wendland_c2": 1.936492, "wendland_c4": 2.018932}
+# the dataset of each per-particle quantity the effects compute, by the one name the
+# code gives it (state.fields, Effect.snapshot_fields, Effect.provides): the snapshot's
+# names are mapped here alone
+DATASET_NAMES = {"density": "Density", "pressure": "Pressure", "sound_speed": "SoundSpeed",
+                 "internal_energy": "InternalEnergy", "smoothing_length": "SmoothingLength", "omega": "Omega"}
+# SWIFT's kernel gamma = H / h (support radius over SWIFT's smoothing length): each
+# kernel's own (physics/smoothing_kernels)
+KERNEL_GAMMA = {name: kernel.gamma for name, kernel in BY_NAME.items()}
 
 
 def _flatten(prefix, table, out):
@@ -237,9 +244,10 @@ class SnapshotWriter:
         # the star at the centre of the box [0, L)^3, as SWIFT's readers expect
         datasets = {f"PartType0/{name}": np.asarray(values) for name, values in {
             "Coordinates": state.x + 0.5 * box, "Velocities": state.v, "Acceleration": state.a,
-            "Masses": state.m, "ParticleIDs": state.ids, **fields}.items()}
-        if "SmoothingLength" in fields and self._gamma is not None:
-            datasets["PartType0/SmoothingLengths"] = np.asarray(fields["SmoothingLength"]) / self._gamma
+            "Masses": state.m, "ParticleIDs": state.ids,
+            **{DATASET_NAMES.get(k, k): v for k, v in fields.items()}}.items()}
+        if "smoothing_length" in fields and self._gamma is not None:
+            datasets["PartType0/SmoothingLengths"] = np.asarray(fields["smoothing_length"]) / self._gamma
         # the positions in toystar's own frame, bit for bit (x + L/2 - L/2 is not x):
         # what toystar's readers and a resumed run use
         datasets["Toystar/Coordinates"] = state.x
@@ -295,8 +303,8 @@ class SnapshotWriter:
         return image, offsets
 
     def write(self, path, state, fields, restart):
-        """Write `state` to `path` atomically, with `fields` {PartType0 dataset name: (N,)
-        array} (the effects' snapshot_fields) and `restart` {name: array} (what a resumed
+        """Write `state` to `path` atomically, with `fields` {quantity: (N,) array} (the
+        effects' snapshot_fields, by the code's names: DATASET_NAMES) and `restart` {name: array} (what a resumed
         run needs)."""
         if self.box_size is None:
             self.box_size = box_size_for(state)
@@ -337,6 +345,12 @@ class Snapshot:
 
     def __getitem__(self, name):
         return self.data[name]
+
+    @property
+    def fields(self):
+        """{quantity: (N,) array} of the effects' fields in the file, by the code's names
+        (DATASET_NAMES): what Effect.restore reads."""
+        return {k: self.data[v] for k, v in DATASET_NAMES.items() if v in self.data}
 
     def centred(self):
         """The snapshot with positions relative to the particles' centre of mass (the
@@ -386,7 +400,7 @@ class Snapshot:
     def profile(self):
         """The run's analytic equilibrium (physics.polytrope), or None: the toy star's for a
         linear gravity, the Lane-Emden star's for self-gravity."""
-        from toystar.physics.polytrope import equilibrium_profile
+        from toystar.effects import equilibrium_profile
 
         star = self.star
         if star is None:

@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 from toystar.analysis.diagnostics import density_error, energies, moments, second_moments
-from toystar.effects import build_effects
+from toystar.effects import build_effects, equilibrium_profile
 from toystar.effects.system import System
 from toystar.errors import ConfigError, InputError, NumericalError, ToystarError
 from toystar.integrators import integrator
@@ -32,7 +32,6 @@ from toystar.io.own_files import own_temp_files, remove_own
 from toystar.io.particles import atomic_write, write_particles
 from toystar.io.snapshots import SnapshotWriter, load_snapshot
 from toystar.io.source import source_digest
-from toystar.physics.polytrope import equilibrium_profile
 from toystar.simulation.affine_start import affine_summary
 from toystar.simulation.folder import (
     SCENE_COPY,
@@ -94,11 +93,9 @@ class Run:
         self.diagnostics = DiagnosticsFile(self.outdir / DIAGNOSTICS)
         self.diagnostics_every = None  # steps between diagnostics rows, fixed for the whole run
         self.stop_signal = None
-        # what the effects say of the run: h (the kernel's support), lambda (a linear
-        # gravity), G (self-gravity), and from them the equilibrium to compare with
+        # what the effects say of the run, and the equilibrium to compare with, which
+        # the effect that knows it gives (Effect.equilibrium)
         self.attributes = self.system.attributes()
-        self.h = self.attributes.get("h")
-        self.lam = self.attributes.get("lambda")
         self.profile = equilibrium_profile(scene.star, self.attributes)
         self.writer = SnapshotWriter(scene, scene_text, self.attributes)
         self.output_seconds = 0.0  # wall time in snapshots and diagnostics (_output_timed)
@@ -435,14 +432,14 @@ def _resume(outdir, scene_path, progress, plot, started):
     # a snapshot at t_end without final.hdf5 (the disk filled as it was written): the
     # run goes on from there to its final outputs, as if interrupted after that snapshot
     state = State(x=snap["Coordinates"], v=snap["Velocities"], m=snap["Masses"],
-                  ids=snap["ParticleIDs"], t=snap.time, step=snap.step, h=snap.data.get("SmoothingLength"))
+                  ids=snap["ParticleIDs"], t=snap.time, step=snap.step, h=snap.fields.get("smoothing_length"))
     run = Run(scene, text, outdir, progress)
     run.manifest = manifest
     run.writer.box_size = snap.box_size  # the same box as the snapshots before (None: a new one)
     run.system.prepare(state)
     try:
         for effect in run.effects:
-            effect.restore(snap.restart, state, snap.data)
+            effect.restore(snap.restart, state, snap.fields)
         saved_every = snap.restart.get("diagnostics_every")
         if saved_every is not None and not 1 <= int(saved_every) <= MOST_STEPS:
             raise ValueError(f"diagnostics_every = {saved_every}")
@@ -509,7 +506,7 @@ def summarize(run, state, compute, steps, split=None):
         # the step actually taken, on average over the whole run ("auto", and the steps
         # that land on snapshot times, make it differ from the scene's dt)
         "dt_used": state.t / state.step if state.step else None,
-        "effects": list(scene.effects), "lambda": run.lam, "h": run.h,
+        "effects": list(scene.effects), "lambda": run.attributes.get("lambda"), "h": run.attributes.get("h"),
         "energy": e, "centre_of_mass": com.tolist(), "momentum": momentum.tolist(),
         "outer_radius": outer, "force_passes": run.system.force_passes, "threads": numba.get_num_threads(),
         "code_version": __version__, "source_digest": source_digest(),

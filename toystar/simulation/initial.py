@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from toystar.effects import build_effects
+from toystar.effects import build_effects, equilibrium_profile
 from toystar.errors import ConfigError
 from toystar.io.particles import read_particles, read_record, write_particles
-from toystar.physics.polytrope import ToyStarProfile, equilibrium_profile, sample_ball
+from toystar.physics.polytrope import ToyStarProfile, sample_ball
 from toystar.physics.sampling import lattice_profile, sample_profile
 from toystar.simulation.affine_start import deform_particles
 from toystar.state import State

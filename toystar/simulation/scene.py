@@ -300,10 +300,7 @@ def parse_scene(raw, source="<scene>"):
     for name, cls in REGISTRY.items():  # the registry's order, whatever the file's
         if name in effects_raw:
             effects[name] = read_table(effects_raw[name], cls.params, f"[effects.{name}]", source)
-    for name, values in effects.items():  # what an effect's values need of the other effects
-        for needed, why in REGISTRY[name].requires(values).items():
-            if needed not in effects:
-                raise ConfigError(f"{source}: [effects.{name}] {why} needs [effects.{needed}]")
+    _check_fields(effects, source)
     rotate = initial["rotate"]
     if rotate is not None and rotate["omega"] == "auto" and "linear_gravity" not in effects:
         raise ConfigError(f"{source}: [initial.rotate] omega = \"auto\" (the steady spheroid's rate) needs "
@@ -359,6 +356,20 @@ def _read_rotate(rotate_raw, initial_raw, bodies, source):
             raise ConfigError(f"{source}: [initial] give either {key} or [initial.rotate] (which sets A(0) and "
                               f"A'(0)), not both")
     return read_table(rotate_raw, ROTATE, "[initial.rotate]", source)
+
+
+def _check_fields(effects, source):
+    """Every per-particle field an effect of the scene needs is one another provides
+    (Effect.needs, Effect.provides); else a one-line error naming the effect that would."""
+    provided = {f for name, values in effects.items() for f in REGISTRY[name].provides(values)}
+    for name, values in effects.items():
+        for field, why in REGISTRY[name].needs(values).items():
+            if field not in provided:
+                givers = [n for n, cls in REGISTRY.items()
+                          if field in cls.provides({k: p.default for k, p in cls.params.items()})]
+                where = f"[effects.{givers[0]}]" if givers else "an effect that provides it"
+                raise ConfigError(f"{source}: [effects.{name}] {why} needs {where} (the per-particle {field}, "
+                                  "which no effect of the scene provides)")
 
 
 def _toml_value(value, where="<scene>"):
