@@ -363,12 +363,12 @@ def _check_fields(effects, source):
     (Effect.needs, Effect.provides); else a one-line error naming the effect that would."""
     provided = {f for name, values in effects.items() for f in REGISTRY[name].provides(values)}
     for name, values in effects.items():
-        for field, why in REGISTRY[name].needs(values).items():
-            if field not in provided:
+        for needed, why in REGISTRY[name].needs(values).items():
+            if needed not in provided:
                 givers = [n for n, cls in REGISTRY.items()
-                          if field in cls.provides({k: p.default for k, p in cls.params.items()})]
+                          if needed in cls.provides({k: p.default for k, p in cls.params.items()})]
                 where = f"[effects.{givers[0]}]" if givers else "an effect that provides it"
-                raise ConfigError(f"{source}: [effects.{name}] {why} needs {where} (the per-particle {field}, "
+                raise ConfigError(f"{source}: [effects.{name}] {why} needs {where} (the per-particle {needed}, "
                                   "which no effect of the scene provides)")
 
 
