@@ -125,3 +125,17 @@ def test_the_bench_lives_beside_the_package_and_imports_one_way():
         assert path.read_text().count("\n") <= 450, name
     for path in PACKAGE.rglob("*.py"):
         assert not set(imported_modules(path)) & set(BENCH_IMPORTS), path
+
+
+def test_the_fast_lanes_slow_list_names_tests_that_exist():
+    """tests/conftest.py's SLOW keeps long tests out of `pytest -m "not slow"`: a name
+    that no longer exists there would quietly put a renamed long test back in the lane."""
+    from conftest import KIND_OF, SLOW
+
+    tests = Path(__file__).parent
+    for name in SLOW:
+        assert name in KIND_OF, name
+        text = (tests / name).read_text()
+        for function in SLOW[name]:
+            assert f"def {function}(" in text, f"{name}::{function}"
+    assert sorted(KIND_OF) == sorted(p.name for p in tests.glob("test_*.py"))

@@ -481,23 +481,24 @@ def test_watchdog_stops_an_energy_that_overflows_while_positions_stay_finite(in_
     assert not (in_tmp / "out" / "final.hdf5").exists()
 
 
-def test_watchdog_stops_a_collapsing_time_step(in_tmp, capsys):
+def test_a_time_step_collapsed_from_the_start_is_refused_up_front(in_tmp, capsys):
     """dt = "auto" with one particle at |v| = 1e100 among a star at rest: the sound
-    crossing h/(c+|v|) gives dt ~ 1e-101, which could never reach t_end: exit code 3
-    naming dt and the time scale that set it, the state kept (it is still finite)."""
+    crossing h/(c+|v|) gives dt ~ 1e-101, which could never reach t_end. The first step's
+    estimate says so before anything is written: exit 2, the estimate and the time scale
+    that set it, no output folder. (A dt that collapses later, during the run, is the
+    watchdog's: tests/test_faults.py::test_a_dt_auto_that_collapses_during_the_run_stops_with_exit_3.)"""
     x, v, m = sample_ball(50, 0.75, 2.0, 3)
     v[7, 0] = 1e100
     s = from_particles(in_tmp, x, v, m, effects={"pressure": {"h": 0.3}},
                        time={"t_end": 1.0, "dt": "auto"})
     (in_tmp / "s.toml").write_text(dump_toml(s))
     capsys.readouterr()
-    assert main(["run", "s.toml"]) == 3
+    assert main(["run", "s.toml"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert "Traceback" not in "\n".join(err)
-    assert err[-1].startswith("toystar: error: time step dt = ")
-    assert "steps from t_end, more than 1e+09 (set by sound crossing h/(c+|v|))" in err[-1]
-    good = load_snapshot(in_tmp / "out" / "last_good.hdf5")
-    assert good.step == 0 and np.all(np.isfinite(good["Velocities"]))
+    assert len(err) == 1 and "Traceback" not in err[0]
+    assert err[0].startswith('toystar: error: s.toml: [time] t_end = 1 with dt = "auto" means about ')
+    assert "sound crossing h/(c+|v|)" in err[0] and "more than 1e+09 are refused" in err[0]
+    assert not (in_tmp / "out").exists()
 
 
 def test_an_initial_energy_that_overflows_is_refused_before_any_output(in_tmp, capsys):
