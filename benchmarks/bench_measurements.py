@@ -158,7 +158,7 @@ def scaling(n, steps):
     import numpy as np
 
     from toystar.neighbours.verlet import count_pairs_within
-    from toystar.simulation.driver import Run
+    from toystar.simulation.run import Run
     from toystar.simulation.initial import make_initial_state
     from toystar.simulation.scene import dump_toml, parse_scene
     h = scaled_h(n)

@@ -8,7 +8,7 @@ process SIGKILL right after the run wrote ``final.dat`` (``TERM@``, ``INT@``, ..
 signal, ``@`` any output file's name). In a test's own process, ``with
 fault("INT@snapshot_0002.hdf5"): main([...])`` does the same.
 
-It hooks ``Run._wrote(name)``, the driver's extension point called after each output
+It hooks ``Run._wrote(name)`` (simulation/run.py), the run's extension point called after each output
 file is written (a no-op there). A fault whose file is never written sends nothing,
 and the test that expected the signal fails.
 """
@@ -18,7 +18,7 @@ import signal
 import sys
 from contextlib import contextmanager
 
-from toystar.simulation.driver import Run
+from toystar.simulation.run import Run
 
 
 def parse_fault(text):

@@ -473,10 +473,10 @@ def test_a_dt_auto_with_too_many_steps_is_refused_up_front_like_a_fixed_dt(in_tm
 def test_a_dt_auto_that_collapses_during_the_run_stops_with_exit_3(in_tmp, capsys, monkeypatch):
     """A Courant step that collapses after the start (as in a blow-up): the watchdog stops
     the run with the state before it. The collapse is injected from step 3 on."""
-    from toystar.simulation import driver
+    from toystar.simulation import time_loop
 
-    real = driver.choose_dt
-    monkeypatch.setattr(driver, "choose_dt", lambda scene, effects, state:
+    real = time_loop.choose_dt
+    monkeypatch.setattr(time_loop, "choose_dt", lambda scene, effects, state:
                         real(scene, effects, state) if state.step < 3 else 1e-300)
     (in_tmp / "s.toml").write_text(SCENE.replace("dt = 0.01", 'dt = "auto"'))
     code, err = cli(capsys, "run", "s.toml", "-q", "-o", "out")

@@ -101,6 +101,25 @@ def test_the_study_package_imports_one_way():
 
 
 
+# the run's modules in toystar/simulation/, lowest first: each imports only those before it
+RUN_ORDER = ["toystar.simulation.watchdog", "toystar.simulation.time_loop", "toystar.simulation.run",
+             "toystar.simulation.final_outputs", "toystar.simulation.resume", "toystar.simulation.driver"]
+
+
+def test_the_run_modules_import_one_way():
+    """watchdog (the checks, the signals, Interrupted) <- time_loop (evolve, one step) <-
+    run (the Run: the two as its parts, and its outputs) <- final_outputs (the summary,
+    the files after the time loop) <- resume (--resume) <- driver (run_scene, the entry)."""
+    backward = []
+    for here in RUN_ORDER:
+        path = PACKAGE.parent / (here.replace(".", "/") + ".py")
+        for target in toystar_imports(path):
+            if target in RUN_ORDER and RUN_ORDER.index(target) >= RUN_ORDER.index(here):
+                backward.append(f"{here} imports {target}")
+        assert path.read_text().count("\n") <= 450, here
+    assert not backward, backward
+
+
 # the bench (benchmarks/, the source repository's, not installed): the script takes the
 # report and the measurements, the report takes neither, the measurements the baseline
 BENCH_IMPORTS = {"bench": {"bench_measurements", "bench_report"}, "bench_report": set(),

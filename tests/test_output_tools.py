@@ -102,7 +102,7 @@ def test_snapshots_written_from_the_layouts_image_equal_what_hdf5_writes(run, tm
     bytes): every snapshot must be, byte for byte, the file HDF5 itself writes for that
     state, and read back the state's own values."""
     from toystar.io.snapshots import SnapshotWriter
-    from toystar.simulation.driver import Run
+    from toystar.simulation.run import Run
     from toystar.simulation.scene import load_scene
 
     root, result = run

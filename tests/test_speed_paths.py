@@ -19,8 +19,9 @@ from scenes import scene
 
 from toystar.cli import main
 from toystar.io.snapshots import load_snapshot
-from toystar.simulation.driver import Run, resume_run, run_scene
+from toystar.simulation.driver import resume_run, run_scene
 from toystar.simulation.initial import make_initial_state
+from toystar.simulation.run import Run
 from toystar.simulation.scene import dump_toml, parse_scene
 
 # the bench is the source repository's, beside the package (benchmarks/), not in it

@@ -18,8 +18,9 @@ from pathlib import Path
 
 from toystar.errors import ConfigError
 from toystar.io.snapshots import load_snapshot
-from toystar.simulation.driver import RunResult, run_scene
+from toystar.simulation.driver import run_scene
 from toystar.simulation.progress import ProgressBar
+from toystar.simulation.run import RunResult
 from toystar.simulation.runtime import numba_threads
 from toystar.simulation.scene import Scene
 

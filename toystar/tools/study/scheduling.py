@@ -84,7 +84,7 @@ def _interrupted(signum, done, total, runs):
 
 
 def _run_locally(specs, jobs, study, outdir, args, finished, total, runs):
-    from toystar.simulation.driver import Interrupted
+    from toystar.simulation.watchdog import Interrupted
 
     cpus = available_cpus()
     jobs = max(1, min(jobs or cpus, len(specs)))
