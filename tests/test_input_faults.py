@@ -44,7 +44,8 @@ def test_a_run_past_the_memory_limit_is_one_line_and_writes_nothing(tmp_path):
 
     done = subprocess.run([sys.executable, "-m", "toystar", "run", "s.toml", "-o", "out"], cwd=tmp_path,
                           capture_output=True, text=True, timeout=300, preexec_fn=limit)
-    lines = done.stderr.strip().splitlines()
+    # (a first run on an empty numba cache says it compiles, before it gets that far)
+    lines = [line for line in done.stderr.strip().splitlines() if "compiling the kernels" not in line]
     assert done.returncode == 1 and len(lines) == 1, done.stderr
     assert lines[0].startswith("toystar: error: out of memory")
     assert not (tmp_path / "out").exists()

@@ -130,11 +130,16 @@ def second_moments(x, v, m):
     star has I = A I_xi A^T (analysis.affine); L is conserved under linear gravity."""
     with np.errstate(over="ignore", invalid="ignore"):  # a run blowing up records inf or nan, as for the others
         M = np.sum(m)
-        d = x - np.sum(m[:, None] * x, axis=0) / M
-        u = v - np.sum(m[:, None] * v, axis=0) / M
-        md = m[:, None] * d
-        I = np.einsum("ij,ik->jk", md, d) / M  # (not BLAS: the same figures on any number of threads)
-        L = np.sum(np.cross(md, u), axis=0)
+        # columns as contiguous rows, and each entry one pairwise sum of products: 10x
+        # faster than einsum's loop at N = 1e5, and the same figures on any number of threads
+        d = (x - np.sum(m[:, None] * x, axis=0) / M).T.copy()
+        u = (v - np.sum(m[:, None] * v, axis=0) / M).T.copy()
+        md = m * d
+        I = np.empty((3, 3))
+        for j, k in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
+            I[j, k] = I[k, j] = np.sum(md[j] * d[k]) / M
+        L = np.array([np.sum(md[1] * u[2] - md[2] * u[1]), np.sum(md[2] * u[0] - md[0] * u[2]),
+                      np.sum(md[0] * u[1] - md[1] * u[0])])
     return {"Ixx": float(I[0, 0]), "Iyy": float(I[1, 1]), "Izz": float(I[2, 2]), "Ixy": float(I[0, 1]),
             "Ixz": float(I[0, 2]), "Iyz": float(I[1, 2]), "Lx": float(L[0]), "Ly": float(L[1]), "Lz": float(L[2])}
 
