@@ -223,7 +223,7 @@ def test_a_full_disk_during_the_final_writes_names_the_file_and_resume_completes
     file, exit 1; once there is room, --resume completes the outputs bit for bit."""
     import matplotlib.figure
 
-    from toystar.io import snapshots
+    from toystar.io import snapshot_writer
     scene_path, whole = reference
     out = tmp_path / "out"
 
@@ -236,7 +236,7 @@ def test_a_full_disk_during_the_final_writes_names_the_file_and_resume_completes
         monkeypatch.setattr(np, "savetxt", only("final.dat", np.savetxt))
     elif writer == "final.hdf5":
         # h5py (errno only inside a message of several lines) writes a layout's first
-        # file; the later ones are its image written as bytes (io/snapshots.py): both fail
+        # file; the later ones are its image written as bytes (io/snapshot_writer.py): both fail
         h5py_file = h5py.File
 
         def h5py_full(target, *a, **k):
@@ -244,7 +244,7 @@ def test_a_full_disk_during_the_final_writes_names_the_file_and_resume_completes
                 raise OSError(None, "Unable to synchronously create file (write to backing store failed:\n"
                                     ", errno = 28, error message = 'No space left on device')")
             return h5py_file(target, *a, **k)
-        monkeypatch.setattr(snapshots.h5py, "File", h5py_full)
+        monkeypatch.setattr(snapshot_writer.h5py, "File", h5py_full)
         monkeypatch.setattr(Path, "write_bytes", only("final.hdf5", Path.write_bytes))
     elif writer == "summary.json":
         monkeypatch.setattr(Path, "write_text", only("summary.json", Path.write_text))

@@ -125,3 +125,20 @@ def test_the_bench_lives_beside_the_package_and_imports_one_way():
         assert path.read_text().count("\n") <= 450, name
     for path in PACKAGE.rglob("*.py"):
         assert not set(imported_modules(path)) & set(BENCH_IMPORTS), path
+
+
+# the snapshots (toystar/io/): the layout both sides share, the writer and the reader
+# apart, and the front (snapshots) the rest of toystar imports them through
+SNAPSHOT_IMPORTS = {"toystar.io.snapshot_layout": set(),
+                    "toystar.io.snapshot_writer": {"toystar.io.snapshot_layout"},
+                    "toystar.io.snapshot_reader": {"toystar.io.snapshot_layout"},
+                    "toystar.io.snapshots": {"toystar.io.snapshot_writer", "toystar.io.snapshot_reader"}}
+
+
+def test_the_snapshot_writer_and_reader_are_apart():
+    """snapshot_layout (the names and units) imports neither side; the writer and the
+    reader take the layout only, not each other; each module at most 300 lines."""
+    for name, allowed in SNAPSHOT_IMPORTS.items():
+        path = PACKAGE.parent / (name.replace(".", "/") + ".py")
+        assert set(toystar_imports(path)) & set(SNAPSHOT_IMPORTS) == allowed, name
+        assert path.read_text().count("\n") <= 300, name

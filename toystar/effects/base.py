@@ -71,7 +71,7 @@ class Effect:
     def provides(values):
         """{field: what it is} of the per-particle quantities an effect with these
         checked values computes for the others, by the one name the code gives each
-        (state.fields, snapshot_fields; the snapshots' names: io/snapshots.py
+        (state.fields, snapshot_fields; the snapshots' names: io/snapshot_layout.py
         DATASET_NAMES): the pressure's density, pressure, sound_speed, ..."""
         return {}
 
