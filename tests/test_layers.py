@@ -158,3 +158,20 @@ def test_the_fast_lanes_slow_list_names_tests_that_exist():
         for function in SLOW[name]:
             assert f"def {function}(" in text, f"{name}::{function}"
     assert sorted(KIND_OF) == sorted(p.name for p in tests.glob("test_*.py"))
+
+
+# the snapshots (toystar/io/): the layout both sides share, the writer and the reader
+# apart, and the front (snapshots) the rest of toystar imports them through
+SNAPSHOT_IMPORTS = {"toystar.io.snapshot_layout": set(),
+                    "toystar.io.snapshot_writer": {"toystar.io.snapshot_layout"},
+                    "toystar.io.snapshot_reader": {"toystar.io.snapshot_layout"},
+                    "toystar.io.snapshots": {"toystar.io.snapshot_writer", "toystar.io.snapshot_reader"}}
+
+
+def test_the_snapshot_writer_and_reader_are_apart():
+    """snapshot_layout (the names and units) imports neither side; the writer and the
+    reader take the layout only, not each other; each module at most 300 lines."""
+    for name, allowed in SNAPSHOT_IMPORTS.items():
+        path = PACKAGE.parent / (name.replace(".", "/") + ".py")
+        assert set(toystar_imports(path)) & set(SNAPSHOT_IMPORTS) == allowed, name
+        assert path.read_text().count("\n") <= 300, name
