@@ -123,25 +123,38 @@ def rms_radius(x, m, centre):
         return float(np.sqrt(np.sum(m * np.einsum("ij,ij->i", d, d)) / np.sum(m)))
 
 
+@njit(cache=True)
+def _second_moment_rows(x, v, m, centre, drift):
+    """sum m d d^T (xx, yy, zz, xy, xz, yz) and sum m d x u, with d = x - centre and
+    u = v - drift: one serial pass (the same figures on any number of threads)."""
+    out = np.zeros(9)
+    for i in range(x.shape[0]):
+        dx, dy, dz = x[i, 0] - centre[0], x[i, 1] - centre[1], x[i, 2] - centre[2]
+        ux, uy, uz = v[i, 0] - drift[0], v[i, 1] - drift[1], v[i, 2] - drift[2]
+        mi = m[i]
+        out[0] += mi * dx * dx
+        out[1] += mi * dy * dy
+        out[2] += mi * dz * dz
+        out[3] += mi * dx * dy
+        out[4] += mi * dx * dz
+        out[5] += mi * dy * dz
+        out[6] += mi * (dy * uz - dz * uy)
+        out[7] += mi * (dz * ux - dx * uz)
+        out[8] += mi * (dx * uy - dy * ux)
+    return out
+
+
 def second_moments(x, v, m):
     """{Ixx, Iyy, Izz, Ixy, Ixz, Iyz, Lx, Ly, Lz}: the second-moment tensor
     I = sum m d d^T / M per unit mass and the angular momentum L = sum m d x (v - V),
     both about the centre of mass (d = x - X, V the centre-of-mass velocity). An affine
     star has I = A I_xi A^T (analysis.affine); L is conserved under linear gravity."""
-    with np.errstate(over="ignore", invalid="ignore"):  # a run blowing up records inf or nan, as for the others
-        M = np.sum(m)
-        # columns as contiguous rows, and each entry one pairwise sum of products: 10x
-        # faster than einsum's loop at N = 1e5, and the same figures on any number of threads
-        d = (x - np.sum(m[:, None] * x, axis=0) / M).T.copy()
-        u = (v - np.sum(m[:, None] * v, axis=0) / M).T.copy()
-        md = m * d
-        I = np.empty((3, 3))
-        for j, k in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
-            I[j, k] = I[k, j] = np.sum(md[j] * d[k]) / M
-        L = np.array([np.sum(md[1] * u[2] - md[2] * u[1]), np.sum(md[2] * u[0] - md[0] * u[2]),
-                      np.sum(md[0] * u[1] - md[1] * u[0])])
-    return {"Ixx": float(I[0, 0]), "Iyy": float(I[1, 1]), "Izz": float(I[2, 2]), "Ixy": float(I[0, 1]),
-            "Ixz": float(I[0, 2]), "Iyz": float(I[1, 2]), "Lx": float(L[0]), "Ly": float(L[1]), "Lz": float(L[2])}
+    com, momentum = _mass_moments(x, v, m)[:2]
+    M = float(np.sum(m))
+    s = _second_moment_rows(x, v, m, com, momentum / M)
+    names = ("Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
+    return {**{k: float(s[j]) / M for j, k in enumerate(names)}, "Lx": float(s[6]), "Ly": float(s[7]),
+            "Lz": float(s[8])}
 
 
 def density_residuals(x, m, rho, profile, r_max):
