@@ -45,3 +45,47 @@ def test_a_second_process_loads_the_pair_passes_from_the_cache(tmp_path):
     assert second["misses"] == 0 and second["hits"] == 2  # both loaded, none compiled
     assert second["rho"] == first["rho"] > 0.0 and second["w"] == first["w"] > 0.0
     assert len(list((tmp_path / "toystar" / "pair_passes").glob("*.py"))) == 1  # the one generated source
+
+
+# the chunked dispatch (toystar/physics/chunked.py) of an elementwise pass, of a pass
+# that returns the first row found and of a generated pair pass, each run in parallel
+CHUNKED = """
+import json
+import numpy as np
+from toystar.integrators.passes import _kick
+from toystar.neighbours.pair_passes import empty_particles, pair_pass
+from toystar.parallel import PARALLEL_MIN_PARTICLES, PARALLEL_SUMS_MIN_PARTICLES
+from toystar.physics import KERNELS
+from toystar.physics.external import _linear, add_linear_force
+from toystar.physics.sph import DENSITY
+
+n = PARALLEL_MIN_PARTICLES
+x = np.random.default_rng(1).random((n, 3))
+a = np.zeros((n, 3))
+add_linear_force(a, x, 2.0)
+bad = _kick(x, np.zeros((n, 3)), a, 1.0, 0.5)
+m = PARALLEL_SUMS_MIN_PARTICLES
+P = empty_particles((DENSITY,), m, {"kernel": KERNELS["wendland_c2"], "K": 1.0, "gamma": 2.0})
+for f in ("x", "y", "z", "m", "inv_h"):
+    getattr(P, f)[:] = 1.0
+none = np.zeros(m, dtype=np.int64)
+density = pair_pass((DENSITY,), P)
+density._loop(*P, none, none, np.zeros(0, dtype=np.uint32))
+stats = [f.stats for loop in (_linear, _kick, density._loop) for f in (loop.rows, loop.parallel)]
+print(json.dumps({"hits": sum(sum(s.cache_hits.values()) for s in stats),
+                  "misses": sum(sum(s.cache_misses.values()) for s in stats),
+                  "a": float(a.sum()), "rho": float(P.rho.sum()), "bad": int(bad)}))
+"""
+
+
+def test_a_second_process_loads_the_chunked_loops_from_the_cache(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"), TOYSTAR_CACHE_DIR=str(tmp_path / "toystar"))
+    runs = []
+    for _ in range(2):
+        done = subprocess.run([sys.executable, "-c", CHUNKED], capture_output=True, text=True, env=env, check=True)
+        runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
+    first, second = runs
+    assert first["misses"] == 6 and first["hits"] == 0  # empty caches: each row loop and its chunks compiled
+    assert second["misses"] == 0 and second["hits"] == 6  # all loaded, none compiled
+    assert second["a"] == first["a"] < 0.0 and second["rho"] == first["rho"] > 0.0
+    assert second["bad"] == first["bad"] == -1

@@ -7,16 +7,14 @@ element is computed by the same expression either way, so the choice never chang
 result.
 """
 
-import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from toystar.parallel import PARALLEL_MIN_PARTICLES
-
-_CHUNK = 4096
+from toystar.physics.chunked import chunked
 
 
 @njit(cache=True)
-def _kick_drift_rows(x, v, a, drift_before, decay, weight, drift_after, x_saved, v_saved, save, lo, hi):
+def _kick_drift_rows(lo, hi, x, v, a, drift_before, decay, weight, drift_after, x_saved, v_saved, save):
     for i in range(lo, hi):
         for d in range(3):
             if save:
@@ -28,12 +26,7 @@ def _kick_drift_rows(x, v, a, drift_before, decay, weight, drift_after, x_saved,
             x[i, d] = xi + drift_after * vi
 
 
-@njit(parallel=True, cache=True)
-def _kick_drift_parallel(x, v, a, drift_before, decay, weight, drift_after, x_saved, v_saved, save):
-    n = x.shape[0]
-    for c in prange((n + _CHUNK - 1) // _CHUNK):
-        _kick_drift_rows(x, v, a, drift_before, decay, weight, drift_after, x_saved, v_saved, save,
-                         c * _CHUNK, min(n, (c + 1) * _CHUNK))
+_kick_drift = chunked(_kick_drift_rows, 4096, PARALLEL_MIN_PARTICLES)
 
 
 def kick_drift(state, drift_before, decay, weight, drift_after, saved=None):
@@ -41,15 +34,11 @@ def kick_drift(state, drift_before, decay, weight, drift_after, saved=None):
     one pass. With `saved` (a State), x and v are first copied into saved.x, saved.v."""
     save = saved is not None
     xs, vs = (saved.x, saved.v) if save else (state.x, state.v)
-    args = (state.x, state.v, state.a, drift_before, decay, weight, drift_after, xs, vs, save)
-    if state.n >= PARALLEL_MIN_PARTICLES:
-        _kick_drift_parallel(*args)
-    else:
-        _kick_drift_rows(*args, 0, state.n)
+    _kick_drift(state.x, state.v, state.a, drift_before, decay, weight, drift_after, xs, vs, save)
 
 
 @njit(cache=True)
-def _kick_rows(x, v, a, decay, weight, lo, hi):
+def _kick_rows(lo, hi, x, v, a, decay, weight):
     """v <- decay v + weight a; the first row with a non-finite x, v or a, or one whose
     x^2 or v^2 overflows (its kinetic or potential energy would), or -1."""
     for i in range(lo, hi):
@@ -65,23 +54,11 @@ def _kick_rows(x, v, a, decay, weight, lo, hi):
     return -1
 
 
-@njit(parallel=True, cache=True)
-def _kick_parallel(x, v, a, decay, weight):
-    n = x.shape[0]
-    nchunks = (n + _CHUNK - 1) // _CHUNK
-    bad = np.empty(nchunks, dtype=np.int64)
-    for c in prange(nchunks):
-        bad[c] = _kick_rows(x, v, a, decay, weight, c * _CHUNK, min(n, (c + 1) * _CHUNK))
-    for c in range(nchunks):
-        if bad[c] >= 0:
-            return bad[c]
-    return -1
+_kick = chunked(_kick_rows, 4096, PARALLEL_MIN_PARTICLES, first_found=True)
 
 
 def kick(state, decay, weight):
     """v <- decay v + weight a, in one pass that also returns the first particle with a
     non-finite x, v or a, or an overflowing x^2 or v^2 (-1 if none): the watchdog's
     check."""
-    if state.n >= PARALLEL_MIN_PARTICLES:
-        return _kick_parallel(state.x, state.v, state.a, decay, weight)
-    return _kick_rows(state.x, state.v, state.a, decay, weight, 0, state.n)
+    return _kick(state.x, state.v, state.a, decay, weight)

@@ -2,14 +2,15 @@
 (into it: the list's update, toystar/neighbours/verlet.py; the pair passes
 themselves: toystar/neighbours/pair_passes.py)."""
 
-from numba import njit, prange
+from numba import njit
 
 from toystar.parallel import PARALLEL_MIN_PARTICLES
+from toystar.physics.chunked import chunked
 
 # -- into and out of cell order ------------------------------------------------------
 
 @njit(cache=True)
-def _scatter_rows(perm, rho_s, p_s, c_s, ax_s, ay_s, az_s, rho, p, c, a, lo, hi):
+def _scatter_rows(lo, hi, perm, rho_s, p_s, c_s, ax_s, ay_s, az_s, rho, p, c, a):
     for k in range(lo, hi):
         i = perm[k]
         rho[i] = rho_s[k]
@@ -20,12 +21,7 @@ def _scatter_rows(perm, rho_s, p_s, c_s, ax_s, ay_s, az_s, rho, p, c, a, lo, hi)
         a[i, 2] += az_s[k]
 
 
-@njit(parallel=True, cache=True)
-def _scatter_parallel(perm, rho_s, p_s, c_s, ax_s, ay_s, az_s, rho, p, c, a):
-    n = perm.shape[0]
-    chunk = 4096
-    for q in prange((n + chunk - 1) // chunk):
-        _scatter_rows(perm, rho_s, p_s, c_s, ax_s, ay_s, az_s, rho, p, c, a, q * chunk, min(n, (q + 1) * chunk))
+_scatter = chunked(_scatter_rows, 4096, PARALLEL_MIN_PARTICLES)
 
 
 def scatter_sorted(perm, P, rho, p, c, a):
@@ -34,8 +30,4 @@ def scatter_sorted(perm, P, rho, p, c, a):
     A loop of its own: random writes inside the force loop would slow it down at large
     N. In parallel chunks from PARALLEL_MIN_PARTICLES on (perm is a permutation: no two
     writes meet)."""
-    args = (perm, P.rho, P.p, P.c, P.ax, P.ay, P.az, rho, p, c, a)
-    if perm.shape[0] >= PARALLEL_MIN_PARTICLES:
-        _scatter_parallel(*args)
-    else:
-        _scatter_rows(*args, 0, perm.shape[0])
+    _scatter(perm, P.rho, P.p, P.c, P.ax, P.ay, P.az, rho, p, c, a)

@@ -43,6 +43,7 @@ import numpy as np
 
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
 from toystar.physics import SIMD_FASTMATH
+from toystar.physics.chunked import chunked
 from toystar.physics.specialise import DIGEST
 
 # the neighbour list's arrays in its cell order, which every container starts with
@@ -88,13 +89,13 @@ def _import_from(func):
 
 
 def _source(terms, fields, kernel):
-    """The module text of one pass: rows(first, last, *fields, start, end, index) and
-    parallel_rows(*fields, start, end, index)."""
+    """The module text of one pass: rows(first, last, *fields, start, end, index) (its
+    parallel chunks: toystar/physics/chunked.py)."""
     args = ", ".join(fields)
     ctor = ", ".join(str(int(kernel)) if f == "kernel" else f for f in fields)
     lines = [f"# toystar pair pass, generated (toystar/neighbours/pair_passes.py); physics {DIGEST}",
              "from collections import namedtuple", "from math import sqrt", "",
-             "from numba import njit, prange", ""]
+             "from numba import njit", ""]
     for k, term in enumerate(terms):
         lines.append("from {} import {} as T{}".format(*_import_from(term.function), k))
         if term.finish is not None:
@@ -137,11 +138,7 @@ def _source(terms, fields, kernel):
     lines += [f"            {acc[c]} += {' + '.join(parts[c])}" for c in components]
     lines += [f"        P.{c}[i] = {acc[c]}" for c in components]
     lines += [f"        F{k}(i, P)" for k, term in enumerate(terms) if term.finish is not None]
-    lines += ["", "", "@njit(parallel=True, cache=True)",
-              f"def parallel_rows({args}, start, end, index):",
-              "    n = x.shape[0]",
-              f"    for q in prange((n + {_CHUNK - 1}) // {_CHUNK}):",
-              f"        rows(q * {_CHUNK}, min(n, (q + 1) * {_CHUNK}), {args}, start, end, index)", ""]
+    lines.append("")
     return "\n".join(lines)
 
 
@@ -177,8 +174,9 @@ class PairPass:
         self.terms, self.fields, self.kernel = tuple(terms), tuple(fields), int(kernel)
         self.source = _source(self.terms, self.fields, self.kernel)
         module = _load(self.source)
-        self.rows, self.parallel_rows = module.rows, module.parallel_rows
-        self._rows_loaded = False
+        self.rows = module.rows
+        self._loop = chunked(module.rows, _CHUNK, PARALLEL_SUMS_MIN_PARTICLES)
+        self.parallel_rows = self._loop.parallel
         self.runs = 0
 
     @property
@@ -193,13 +191,7 @@ class PairPass:
         # the container's fields one by one: numba checks the types of plain array
         # arguments faster than those of a named tuple, and builds the tuple inside
         self.runs += 1
-        if P.x.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
-            if not self._rows_loaded:  # the row loop before the parallel one (module docstring)
-                self.rows(0, 0, *P, nl.start, nl.end, nl.index)
-                self._rows_loaded = True
-            self.parallel_rows(*P, nl.start, nl.end, nl.index)
-        else:
-            self.rows(0, P.x.shape[0], *P, nl.start, nl.end, nl.index)
+        self._loop(*P, nl.start, nl.end, nl.index)
 
 
 _PASSES = {}

@@ -33,9 +33,10 @@ GROW; the caller rebuilds the list for the new guesses and solves again.
 
 from math import sqrt
 
-from numba import njit, prange
+from numba import njit
 
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
+from toystar.physics.chunked import chunked
 from toystar.physics import KERNELS, SIMD_FASTMATH
 from toystar.physics.eos import polytrope
 from toystar.physics.specialise import specialise
@@ -154,18 +155,7 @@ def _solve_rows(first, last, X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kern
         omega_state[i] = omega[k]
 
 
-@njit(parallel=True, cache=True)
-def _solve_parallel(X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel, K, gamma, start, end, index, perm,
-                    h_state, h_ref, x_ref, skin, moved, omega_state, h, limit, eta3, tolerance, omega, status):
-    n = X.shape[0]
-    for q in prange((n + _CHUNK - 1) // _CHUNK):
-        _solve_rows(q * _CHUNK, min(n, (q + 1) * _CHUNK), X, Y, Z, m, inv_h, rho, p, c, pressure_factor, kernel,
-                    K, gamma, start, end, index, perm, h_state, h_ref, x_ref, skin, moved, omega_state, h, limit,
-                    eta3,
-                    tolerance, omega, status)
-
-
-_rows_loaded = [False]
+_solve = chunked(_solve_rows, _CHUNK, PARALLEL_SUMS_MIN_PARTICLES)
 
 
 def solve_smoothing_lengths(P, nl, h_state, omega_state, eta, h, limit, omega, status, tolerance=TOLERANCE):
@@ -182,13 +172,7 @@ def solve_smoothing_lengths(P, nl, h_state, omega_state, eta, h, limit, omega, s
             nl.start, nl.end, nl.index, nl.perm, h_state, nl.h_ref, nl.x_ref, float(nl.skin), float(nl.moved),
             omega_state, h, limit,
             float(eta) ** 3, tolerance, omega, status)
-    if h.shape[0] >= PARALLEL_SUMS_MIN_PARTICLES:
-        if not _rows_loaded[0]:  # the row loop first, as the pair passes (neighbours/pair_passes.py)
-            _solve_rows(0, 0, *args)
-            _rows_loaded[0] = True
-        _solve_parallel(*args)
-    else:
-        _solve_rows(0, h.shape[0], *args)
+    _solve(*args)
     return status
 
 

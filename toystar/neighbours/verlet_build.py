@@ -16,12 +16,15 @@ room, counts the neighbours first. Everything here is a deterministic function o
 positions and radii; parallel loops write only their own particles' entries.
 """
 
+from functools import partial
+
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from toystar.neighbours.cells import most_candidates, sort_into_cells
 from toystar.neighbours.simd import compress8
 from toystar.parallel import PARALLEL_MIN_PARTICLES, PARALLEL_SUMS_MIN_PARTICLES
+from toystar.physics.chunked import chunked
 
 
 @njit(cache=True)
@@ -194,25 +197,20 @@ def _list_chunk(c, xs, rs, cell_start, period, bucket, width, uniform, counting,
 
 
 @njit(cache=True)
-def _list_serial(chunks, xs, rs, cell_start, period, bucket, width, uniform, counting, base, cap, index, start,
-                 end, totals):
-    for q in range(chunks.shape[0]):
+def _list_rows(lo, hi, chunks, xs, rs, cell_start, period, bucket, width, uniform, counting, base, cap, index,
+               start, end, totals):
+    for q in range(lo, hi):
         c = chunks[q]
         totals[c] = _list_chunk(c, xs, rs, cell_start, period, bucket, width, uniform, counting, base, cap, index,
                                 start, end)
 
 
-@njit(parallel=True, cache=True)
-def _list_parallel(chunks, xs, rs, cell_start, period, bucket, width, uniform, counting, base, cap, index,
-                   start, end, totals):
-    for q in prange(chunks.shape[0]):
-        c = chunks[q]
-        totals[c] = _list_chunk(c, xs, rs, cell_start, period, bucket, width, uniform, counting, base, cap, index,
-                                start, end)
+# one task per chunk of the build (each is _BUILD_CHUNK particles already)
+_list = chunked(_list_rows, 1, PARALLEL_SUMS_MIN_PARTICLES)
 
 
 @njit(cache=True)
-def _sorted_copy_rows(x, radius, perm, xs, rs, X, Y, Z, each, lo, hi):
+def _sorted_copy_rows(lo, hi, x, radius, perm, xs, rs, X, Y, Z, each):
     for k in range(lo, hi):
         i = perm[k]
         for d in range(3):
@@ -224,12 +222,7 @@ def _sorted_copy_rows(x, radius, perm, xs, rs, X, Y, Z, each, lo, hi):
         Z[k] = xs[k, 2]
 
 
-@njit(parallel=True, cache=True)
-def _sorted_copy_parallel(x, radius, perm, xs, rs, X, Y, Z, each):
-    n = x.shape[0]
-    chunk = 4096
-    for c in prange((n + chunk - 1) // chunk):
-        _sorted_copy_rows(x, radius, perm, xs, rs, X, Y, Z, each, c * chunk, min(n, (c + 1) * chunk))
+_sorted_copy = chunked(_sorted_copy_rows, 4096, PARALLEL_MIN_PARTICLES)
 
 
 def sorted_copy(x, radius, perm):
@@ -241,11 +234,7 @@ def sorted_copy(x, radius, perm):
     each = not isinstance(radius, float)
     xs, X, Y, Z = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)
     rs = np.empty(n) if each else np.array([radius * radius])
-    args = (x, radius if each else rs, perm, xs, rs, X, Y, Z, each)
-    if n >= PARALLEL_MIN_PARTICLES:
-        _sorted_copy_parallel(*args)
-    else:
-        _sorted_copy_rows(*args, 0, n)
+    _sorted_copy(x, radius if each else rs, perm, xs, rs, X, Y, Z, each)
     return xs, rs, X, Y, Z
 
 
@@ -294,7 +283,7 @@ def _rows(xs, rs, cell_start, period, bucket, uniform, previous_totals, out):
     start = np.empty(n, dtype=np.int64)
     end = np.empty(n, dtype=np.int64)
     totals = np.empty(nchunks, dtype=np.int64)
-    passes = _list_parallel if n >= PARALLEL_SUMS_MIN_PARTICLES else _list_serial  # by N alone
+    passes = partial(_list.run, n)  # serial or parallel by N alone
     args = (xs, rs, cell_start, period, bucket, width, uniform)
     every = np.arange(nchunks)
     if previous_totals is None or previous_totals.shape[0] != nchunks:
