@@ -23,8 +23,9 @@ in tests/test_self_gravity.py; about 0.45 % rms of |a| at theta = 0.5 in a unifo
 """
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
+from toystar.physics.chunked import chunked
 from toystar.physics.gravity import softened_force_factor, softened_potential
 
 LEAF_SIZE = 8
@@ -193,12 +194,8 @@ def _walk_rows(lo, hi, xs, ms, hs, start, end, skip, mass, com, eps, side, delta
 _CHUNK = 64
 
 
-@njit(parallel=True, cache=True)
-def _walk_parallel(xs, ms, hs, start, end, skip, mass, com, eps, side, delta, theta, G, a, phi):
-    n = xs.shape[0]
-    for c in prange((n + _CHUNK - 1) // _CHUNK):
-        _walk_rows(c * _CHUNK, min(n, (c + 1) * _CHUNK), xs, ms, hs, start, end, skip, mass, com, eps, side,
-                   delta, theta, G, a, phi)
+# parallel or not is the caller's choice (tree_gravity's `parallel`), not a size's
+_walk = chunked(_walk_rows, _CHUNK, 0)
 
 
 @njit(cache=True)
@@ -223,7 +220,7 @@ def tree_gravity(x, m, h, G, theta, parallel, potential=False):
     a_sorted, phi_sorted = np.empty((n, 3)), np.empty(n if potential else 0)
     args = (xs, ms, hs, start, end, skip, mass, com, eps, side, delta, theta, G, a_sorted, phi_sorted)
     if parallel:
-        _walk_parallel(*args)
+        _walk(*args)
     else:
         _walk_rows(0, n, *args)
     a = np.empty((n, 3))
