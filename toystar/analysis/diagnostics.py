@@ -144,12 +144,13 @@ def _second_moment_rows(x, v, m, centre, drift):
     return out
 
 
-def second_moments(x, v, m):
+def second_moments(x, v, m, com=None, momentum=None):
     """{Ixx, Iyy, Izz, Ixy, Ixz, Iyz, Lx, Ly, Lz}: the second-moment tensor
     I = sum m d d^T / M per unit mass and the angular momentum L = sum m d x (v - V),
     both about the centre of mass (d = x - X, V the centre-of-mass velocity). An affine
     star has I = A I_xi A^T (analysis.affine); L is conserved under linear gravity."""
-    com, momentum = _mass_moments(x, v, m)[:2]
+    if com is None or momentum is None:  # (the caller's, where it has them: a pass less)
+        com, momentum = _mass_moments(x, v, m)[:2]
     M = float(np.sum(m))
     s = _second_moment_rows(x, v, m, com, momentum / M)
     names = ("Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")

@@ -104,6 +104,7 @@ class Pressure(Effect):
         # {stage: [(effect, its pair terms)]} of the scene's other effects whose terms
         # join this effect's passes over the list (join sets it)
         self._joined = {}
+        self._stage_passes = {}
         self.pair_evaluations = 0  # (i, j) terms visited, density and force passes together
         # wall seconds in the neighbour search (a Verlet list only), eq. (1) with the EOS, and
         # eq. (2)
@@ -117,7 +118,7 @@ class Pressure(Effect):
         if joined and self.verlet is None:
             raise ConfigError(f"[effects.{joined[0].name}] needs [effects.pressure] neighbours = \"verlet\" (its "
                               "pair terms run in the neighbour list's passes; the all-pairs reference runs none)")
-        self._joined = {}
+        self._joined, self._stage_passes = {}, {}
         for effect in joined:
             for stage, terms in effect.pair_terms().items():
                 self._joined.setdefault(stage, []).append((effect, tuple(terms)))
@@ -190,12 +191,18 @@ class Pressure(Effect):
     def _run_stage(self, stage, own, state, nl, P):
         """One pass over the list: this effect's terms of the stage and those the other
         effects join to it (each effect first readies what its terms read, before_pass)."""
-        terms = own
-        for effect, joined in self._joined.get(stage, ()):
+        joined = self._joined.get(stage, ())
+        for effect, _ in joined:
             effect.before_pass(stage, state, nl, P)
-            terms += joined
-        if terms:
-            self._passes.pair_pass(terms, P)(P, nl)
+        # the pass of these terms, looked up by the terms' identities (module constants):
+        # hashing the frozen terms themselves cost 4 us a pass, 2 % of the production run
+        key = (stage, *map(id, own), P._fields, int(P.kernel))
+        loop = self._stage_passes.get(key)
+        if loop is None:
+            terms = own + tuple(t for _, ts in joined for t in ts)
+            loop = self._stage_passes[key] = self._passes.pair_pass(terms, P) if terms else None
+        if loop is not None:
+            loop(P, nl)
 
     def _update_list(self, state, rebuild=False):
         """The list valid for state.x and state.h (built again with `rebuild`), and the

@@ -191,7 +191,15 @@ class PairPass:
         # the container's fields one by one: numba checks the types of plain array
         # arguments faster than those of a named tuple, and builds the tuple inside
         self.runs += 1
-        self._loop(*P, nl.start, nl.end, nl.index)
+        loop, n = self._loop, P[0].shape[0]
+        # the chunked dispatch's choice made here, without its two Python frames in
+        # between (each repacks the 20-odd arguments: 3 us a pass, 2 % of the production run)
+        if n < loop.min_particles:
+            loop.rows(0, n, *P, nl.start, nl.end, nl.index)
+        elif loop.rows_loaded:
+            loop.parallel(*P, nl.start, nl.end, nl.index)
+        else:
+            loop.run(n, *P, nl.start, nl.end, nl.index)
 
 
 _PASSES = {}

@@ -60,21 +60,26 @@ class Chunked:
         self.rows, self.chunk, self.min_particles = rows, chunk, min_particles
         template = _first_found if first_found else _all_chunks
         self.parallel = specialise(template, _name(rows, chunk), parallel=True, ROWS=rows, CHUNK=chunk)
-        self._rows_loaded = False
+        self.rows_loaded = False
 
     def __call__(self, *args):
-        return self.run(args[0].shape[0], *args)
+        n = args[0].shape[0]
+        if n < self.min_particles:  # (run's tests, not a call of run: a frame less per loop)
+            return self.rows(0, n, *args)
+        if self.rows_loaded:
+            return self.parallel(*args)
+        return self.run(n, *args)
 
     def run(self, n, *args):
         if n < self.min_particles:
             return self.rows(0, args[0].shape[0], *args)
-        if not self._rows_loaded:
+        if not self.rows_loaded:
             # the row loop before the parallel one, in every process: numba's cached
             # parallel loop carries its own copy of the row loop, optimised otherwise
             # (sums in another order), which it runs when the row loop is not loaded
             # yet; in the process that compiled them the row loop always was
             self.rows(0, 0, *args)
-            self._rows_loaded = True
+            self.rows_loaded = True
         return self.parallel(*args)
 
 

@@ -96,7 +96,7 @@ class Run(TimeLoop, Watchdog):
                "com_x": com[0], "com_y": com[1], "com_z": com[2],
                "p_x": momentum[0], "p_y": momentum[1], "p_z": momentum[2],
                "rho_max": float(np.max(state.fields["density"])) if "density" in state.fields else math.nan,
-               "r_outer": outer, "r_rms": rms, **second_moments(state.x, state.v, state.m)}
+               "r_outer": outer, "r_rms": rms, **second_moments(state.x, state.v, state.m, com, momentum)}
         self.diagnostics.append(row)
 
     def set_diagnostics_every(self, state, saved=None):
