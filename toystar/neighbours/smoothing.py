@@ -36,8 +36,8 @@ from math import sqrt
 from numba import njit
 
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
-from toystar.physics.chunked import chunked
 from toystar.physics import KERNELS, SIMD_FASTMATH
+from toystar.physics.chunked import chunked
 from toystar.physics.eos import polytrope
 from toystar.physics.specialise import specialise
 from toystar.physics.sph import density_and_dh_term
