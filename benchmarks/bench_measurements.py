@@ -158,8 +158,8 @@ def scaling(n, steps):
     import numpy as np
 
     from toystar.neighbours.verlet import count_pairs_within
-    from toystar.simulation.run import Run
     from toystar.simulation.initial import make_initial_state
+    from toystar.simulation.run import Run
     from toystar.simulation.scene import dump_toml, parse_scene
     h = scaled_h(n)
     raw = bench_scene(n=n, h=h)

@@ -16,8 +16,8 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
 from scenes import scene  # noqa: E402
 
-from toystar.simulation.run import Run  # noqa: E402
 from toystar.simulation.initial import make_initial_state  # noqa: E402
+from toystar.simulation.run import Run  # noqa: E402
 from toystar.simulation.scene import dump_toml, parse_scene  # noqa: E402
 
 

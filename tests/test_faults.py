@@ -23,7 +23,8 @@ from test_resume import assert_same_outputs
 
 from toystar.cli import main
 from toystar.io.snapshots import load_snapshot
-from toystar.simulation.folder import FolderLock, RunFolder
+from toystar.simulation.folder import FolderLock
+from toystar.simulation.run_folder import RunFolder
 
 SCENE = """title = "fault-test"
 [initial]

@@ -23,7 +23,7 @@ from toystar.io.source import package_files
 from toystar.physics.kernels import CUBIC_SPLINE, kernel_w
 from toystar.physics.polytrope import ToyStarProfile
 from toystar.simulation.driver import run_scene
-from toystar.simulation.folder import redraw_run_figures
+from toystar.simulation.run_folder import redraw_run_figures
 from toystar.tools.bundle import make_bundle
 
 N, T_END, INTERVAL = 400, 2.0, 0.5
@@ -297,7 +297,7 @@ def _render(movie, k):
 def test_gif_shows_the_snapshots_in_time_order(run):
     """One GIF picture per snapshot: the first is the initial ball, the last the final
     state (each matches its own rendering far better than the other's)."""
-    from toystar.simulation.folder import RunFolder
+    from toystar.simulation.run_folder import RunFolder
     from toystar.tools.animation import Movie, animate
 
     root, _ = run

@@ -165,7 +165,7 @@ def cmd_plot(args):
     from pathlib import Path
 
     from toystar.figures.plots import snapshot_radial_plot
-    from toystar.simulation.folder import check_tool_output, redraw_run_figures
+    from toystar.simulation.run_folder import check_tool_output, redraw_run_figures
     target = Path(args.path)
     if target.is_dir():
         written = redraw_run_figures(target)

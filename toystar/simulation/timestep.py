@@ -53,7 +53,8 @@ def check_auto_steps(scene, effects, state):
 
 
 # Fixed-dt leapfrog runs of the sheet's star lose their energy (> 10 % by t = 10) from
-# 0.63-0.70 times the smallest pressure time scale on (h = 0.1-0.3, K = 0.1-1; docs/stability.md): the estimate takes half of it.
+# 0.63-0.70 times the smallest pressure time scale on (h = 0.1-0.3, K = 0.1-1;
+# docs/stability.md): the estimate takes half of it.
 PRESSURE_SCALE_SAFETY = 0.5
 
 

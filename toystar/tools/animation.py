@@ -24,7 +24,8 @@ from toystar.errors import InputError  # noqa: E402
 from toystar.figures.plots import radial_profile  # noqa: E402
 from toystar.io.own_files import create_temp  # noqa: E402
 from toystar.io.particles import atomic_write  # noqa: E402
-from toystar.simulation.folder import FolderLock, RunFolder, check_tool_output  # noqa: E402
+from toystar.simulation.folder import FolderLock  # noqa: E402
+from toystar.simulation.run_folder import RunFolder, check_tool_output  # noqa: E402
 
 log = logging.getLogger("toystar")
 

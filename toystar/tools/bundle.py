@@ -25,7 +25,8 @@ from toystar.errors import InputError
 from toystar.io.particles import atomic_write, read_particles
 from toystar.io.snapshots import load_snapshot
 from toystar.io.source import digest_on_disk, package_files, project_files
-from toystar.simulation.folder import Manifest, RunFolder, check_tool_output
+from toystar.simulation.folder import Manifest
+from toystar.simulation.run_folder import RunFolder, check_tool_output
 from toystar.version import __version__
 
 log = logging.getLogger("toystar")
@@ -147,7 +148,7 @@ def make_bundle(outdir, path=None, allow_changed_source=False):
     # a figure missing (a run with plot = false; a scene without density has no radial plot,
     # and the redraw draws what the run's files allow)
     if not all(folder.has(name) for name in ("diagnostics.png", "radial_density.png")):
-        from toystar.simulation.folder import redraw_run_figures
+        from toystar.simulation.run_folder import redraw_run_figures
         redraw_run_figures(folder.path)
 
     top = f"toystar-{folder.scene.title}".replace(" ", "_").replace("/", "_")
