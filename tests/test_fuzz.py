@@ -213,14 +213,7 @@ def run_api(mutations):
     import toystar
     from toystar.errors import ToystarError
 
-    scene = mutate([])
-    for path, value in mutations:
-        target = scene
-        for key in path[:-1]:
-            if not isinstance(target.get(key), dict):
-                target[key] = {}
-            target = target[key]
-        target[path[-1]] = value
+    scene = mutate(mutations)
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder) / "out"
         previous = signal.signal(signal.SIGALRM, _overtime)
