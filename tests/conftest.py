@@ -66,6 +66,7 @@ SLOW = {
     "test_docs.py": {"test_the_parameter_reference_holds_every_key_of_the_schema"},
     "test_faults.py": {"test_a_folder_holding_another_run_is_refused_or_replaced_with_overwrite",
                        "test_a_read_only_install_runs_with_its_numba_cache_in_the_users_cache",
+                       "test_a_home_where_no_cache_can_be_made_still_runs",
                        "test_a_signal_at_any_moment_leaves_a_folder_that_resume_completes_bit_for_bit",
                        "test_animate_draws_each_frame_once_whatever_the_frame_rate",
                        "test_no_command_follows_a_link_out_of_the_output_folder",

@@ -586,6 +586,22 @@ def test_a_read_only_install_runs_with_its_numba_cache_in_the_users_cache(tmp_pa
     assert list((tmp_path / "cache" / "toystar" / "numba").rglob("*.nbi"))  # the kernels were cached there
 
 
+def test_a_home_where_no_cache_can_be_made_still_runs(tmp_path):
+    """$XDG_CACHE_HOME under a plain file (nothing can be created there, not even by
+    root) and no TOYSTAR_CACHE_DIR: the generated pair passes go to the temporary folder
+    instead of the run failing on the user's cache."""
+    (tmp_path / "blocker").write_text("")
+    (tmp_path / "s.toml").write_text(SCENE.replace("plot = true", "plot = false")
+                                     .replace("t_end = 0.5", "t_end = 0.05"))
+    env = {k: v for k, v in ENV.items() if k != "TOYSTAR_CACHE_DIR"}
+    env.update(XDG_CACHE_HOME=str(tmp_path / "blocker" / "cache"), TMPDIR=str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    done = subprocess.run([sys.executable, "-m", "toystar", "run", "s.toml", "-q", "-o", "out"], cwd=tmp_path,
+                          env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert list((tmp_path / "tmp").glob("toystar-*/pair_passes/toystar_pair_pass_*.py"))
+
+
 def test_with_no_writable_cache_anywhere_caching_is_off_with_one_line(monkeypatch, capsys):
     import numba.core.dispatcher
 

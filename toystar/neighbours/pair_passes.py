@@ -36,11 +36,13 @@ import hashlib
 import importlib.util
 import os
 import sys
+import tempfile
 from collections import namedtuple
 from pathlib import Path
 
 import numpy as np
 
+from toystar.errors import ToystarError
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
 from toystar.physics import SIMD_FASTMATH
 from toystar.physics.chunked import chunked
@@ -76,11 +78,14 @@ def empty_particles(terms, n, constants):
     return _CONTAINERS[fields](*(np.empty(n) for _ in arrays), *values)
 
 
-def _cache_folder():
-    root = os.environ.get("TOYSTAR_CACHE_DIR")
-    if not root:
-        root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "toystar"
-    return Path(root) / "pair_passes"
+def _cache_folders():
+    """Where the generated passes may go, in order: $TOYSTAR_CACHE_DIR, the user's cache
+    ($XDG_CACHE_HOME or ~/.cache), the temporary folder (a read-only home still runs)."""
+    given = os.environ.get("TOYSTAR_CACHE_DIR")
+    home = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "toystar"
+    uid = os.getuid() if hasattr(os, "getuid") else 0
+    return [Path(root) / "pair_passes" for root in ([given] if given else [])
+            + [home, Path(tempfile.gettempdir()) / f"toystar-{uid}"]]
 
 
 def _import_from(func):
@@ -149,13 +154,21 @@ def _load(source):
     name = "toystar_pair_pass_" + hashlib.sha256(source.encode()).hexdigest()[:20]
     if name in sys.modules:
         return sys.modules[name]
-    folder = _cache_folder()
-    path = folder / f"{name}.py"
-    if not path.exists() or path.read_text() != source:
-        folder.mkdir(parents=True, exist_ok=True)
-        partial = folder / f".{name}.{os.getpid()}.tmp"
-        partial.write_text(source)
-        os.replace(partial, path)  # whole or not at all: another process may import it now
+    for folder in _cache_folders():
+        path = folder / f"{name}.py"
+        try:
+            if not path.exists() or path.read_text() != source:
+                folder.mkdir(parents=True, exist_ok=True)
+                partial = folder / f".{name}.{os.getpid()}.tmp"
+                partial.write_text(source)
+                os.replace(partial, path)  # whole or not at all: another process may import it now
+            break
+        except OSError:
+            continue
+    else:
+        tried = ", ".join(map(str, _cache_folders()))
+        raise ToystarError(f"no writable folder for toystar's generated pair passes ({tried}): set "
+                           f"TOYSTAR_CACHE_DIR to one")
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module  # before it runs: numba's cache names its types by module
