@@ -47,10 +47,12 @@ def test_no_file_points_outside_the_repository():
     """A user of the package has neither the project's shared notes nor its design file."""
     paths = [*ROOT.glob("docs/**/*.md"), *ROOT.glob("*.md"), *ROOT.glob("*.toml"), *ROOT.glob("*.py"),
              *ROOT.glob("toystar/**/*.py"), *ROOT.glob("toystar/**/*.toml"), *ROOT.glob("benchmarks/*.py"),
-             *(p for p in ROOT.glob("tests/*.py") if p.name != "test_docs.py")]
+             *ROOT.glob("tests/*.py")]
+    # spelled in pieces, so that this file is held to the rule too
+    outsides = ("DESIGN" + ".md", ".." + "/shared", "shared" + "/")
     for path in paths:
         text = path.read_text()
-        for outside in ("DESIGN.md", "../shared", "shared/"):
+        for outside in outsides:
             assert outside not in text, (path, outside)
 
 

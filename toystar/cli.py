@@ -13,7 +13,7 @@ import sys
 import threading
 from pathlib import Path
 
-from toystar.analysis.report import affine_line, density_error_line, energy_line, lambda_line
+from toystar.analysis.report import run_printout
 from toystar.errors import ToystarError
 from toystar.version import __version__
 
@@ -57,30 +57,6 @@ class _OneLineFormatter(logging.Formatter):
         return super().format(record).splitlines()[0]
 
 
-def _print_summary(summary, outdir):
-    lines = [f"scene {summary['scene']}: N = {summary['N']}, {summary['steps']} steps to "
-             f"t = {summary['t']:g} with {summary['integrator']} (dt = {summary['dt']}"
-             + (f", mean step used {summary['dt_used']:.4g}" if summary.get("dt_used") is not None
-                and summary["dt_used"] != summary["dt"] else "") + ")",
-             f"  effects: {', '.join(summary['effects']) or 'none'}",
-             f"  wall time (time loop): {summary['compute_seconds']:.3f} s"]
-    if summary.get("time_split"):
-        lines.append("    of which " + ", ".join(f"{what} {seconds:.3f} s"
-                                               for what, seconds in summary["time_split"].items()))
-    if "set_up_seconds" in summary and "final_outputs_seconds" in summary:
-        after = summary["final_outputs_seconds"]
-        lines.append(f"  before the loop {summary['set_up_seconds']:.3f} s (the initial state and its first force, "
-                     f"which loads the compiled loops, or compiles them on a first run)")
-        lines.append(f"  final outputs {sum(after.values()):.3f} s: "
-                     + ", ".join(f"{what} {seconds:.3f} s" for what, seconds in after.items())
-                     + (" (the first figure imports matplotlib)" if len(after) > 1 else ""))
-    lines += [f"  {line}" for line in (lambda_line(summary), density_error_line(summary),
-                                                  affine_line(summary), energy_line(summary))
-              if line is not None]
-    lines.append(f"  outputs in {outdir}/")
-    print("\n".join(lines))
-
-
 def cmd_run(args):
     from toystar.simulation.driver import resume_run, run_scene
     from toystar.simulation.progress import ProgressBar
@@ -100,7 +76,7 @@ def cmd_run(args):
             result = run_scene(args.scene, outdir=args.output, progress=progress, overwrite=args.overwrite,
                                overrides=args.set, regenerate=args.regenerate)
     if not args.quiet:
-        _print_summary(result.summary, result.outdir)
+        print(run_printout(result.summary, result.outdir))
     return 0
 
 

@@ -42,3 +42,28 @@ def energy_line(summary):
 
 def lambda_line(summary):
     return None if summary.get("lambda") is None else f"lambda = {summary['lambda']:.15g}"
+
+
+def run_printout(summary, outdir):
+    """The summary `toystar run` prints: the run, where its time went, and its results."""
+    lines = [f"scene {summary['scene']}: N = {summary['N']}, {summary['steps']} steps to "
+             f"t = {summary['t']:g} with {summary['integrator']} (dt = {summary['dt']}"
+             + (f", mean step used {summary['dt_used']:.4g}" if summary.get("dt_used") is not None
+                and summary["dt_used"] != summary["dt"] else "") + ")",
+             f"  effects: {', '.join(summary['effects']) or 'none'}",
+             f"  wall time (time loop): {summary['compute_seconds']:.3f} s"]
+    if summary.get("time_split"):
+        lines.append("    of which " + ", ".join(f"{what} {seconds:.3f} s"
+                                               for what, seconds in summary["time_split"].items()))
+    if "set_up_seconds" in summary and "final_outputs_seconds" in summary:
+        after = summary["final_outputs_seconds"]
+        lines.append(f"  before the loop {summary['set_up_seconds']:.3f} s (the initial state and its first force, "
+                     f"which loads the compiled loops, or compiles them on a first run)")
+        lines.append(f"  final outputs {sum(after.values()):.3f} s: "
+                     + ", ".join(f"{what} {seconds:.3f} s" for what, seconds in after.items())
+                     + (" (the first figure imports matplotlib)" if len(after) > 1 else ""))
+    lines += [f"  {line}" for line in (lambda_line(summary), density_error_line(summary),
+                                                  affine_line(summary), energy_line(summary))
+              if line is not None]
+    lines.append(f"  outputs in {outdir}/")
+    return "\n".join(lines)
