@@ -5,6 +5,7 @@ and a run's I(t) against it."""
 import json
 import subprocess
 import sys
+import zipfile
 from math import pi, sqrt
 
 import numpy as np
@@ -30,6 +31,7 @@ from toystar.physics.affine import (
 from toystar.physics.breathing import breathing_radius
 from toystar.physics.polytrope import analytic_density, linear_gravity_constant
 from toystar.simulation.driver import run_scene
+from toystar.simulation.run_folder import snapshot_deformation
 from toystar.simulation.scene import dump_toml, load_scene
 
 LAM = 2.01203286081606  # Table 1
@@ -254,6 +256,18 @@ def test_affine_scenes_run_and_state_their_ode_error(in_tmp, name):
     final = load_snapshot(in_tmp / "out" / "final.hdf5")
     sphere, _ = density_error(final["Coordinates"], final["Masses"], final["Density"], final.profile, 0.6)
     assert summary["density_rms_error"] < 0.85 * sphere
+    # redrawn from the files (toystar plot OUTDIR or SNAPSHOT), the star is mapped back
+    # by the same A(t_end), solved again from the scene the snapshot records
+    A_end = snapshot_deformation(in_tmp / "out" / "final.hdf5")
+    assert np.allclose(A_end, summary["affine_A_end"], rtol=0, atol=1e-9)
+    assert np.linalg.norm(A_end - np.eye(3)) > 0.05  # a deformed star, not the sphere
+    # the bundle a student mails in says it too
+    done = subprocess.run([sys.executable, "-m", "toystar", "bundle", "out", "-o", "b.zip"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    with zipfile.ZipFile(in_tmp / "b.zip") as z:
+        text = z.read(next(n for n in z.namelist() if n.endswith("SUMMARY.txt"))).decode()
+    assert "affine start: I(t)'s eigenvalues within" in text and "against the affine solution" in text
 
 
 def test_rotate_auto_starts_the_steady_spheroid():

@@ -141,14 +141,14 @@ def cmd_plot(args):
     from pathlib import Path
 
     from toystar.figures.plots import snapshot_radial_plot
-    from toystar.simulation.run_folder import check_tool_output, redraw_run_figures
+    from toystar.simulation.run_folder import check_tool_output, redraw_run_figures, snapshot_deformation
     target = Path(args.path)
     if target.is_dir():
         written = redraw_run_figures(target)
     else:
         out = args.output or target.with_name(f"{target.stem}_radial_density.png")
         check_tool_output(out, products=("radial_density.png",), inputs=(target,))
-        written = [snapshot_radial_plot(target, out)]
+        written = [snapshot_radial_plot(target, out, snapshot_deformation(target))]
     for path in written:
         if not args.quiet:
             print(f"wrote {path}")

@@ -8,6 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogFormatter
 
+from toystar.analysis.affine import deformed_density_error, undeformed
 from toystar.analysis.diagnostics import density_error
 from toystar.errors import InputError
 from toystar.io.particles import atomic_write
@@ -28,11 +29,16 @@ def radial_profile(r, rho, r_max, bins=30):
     return np.array(centres), np.array(means)
 
 
-def radial_density_plot(path, x, m, rho, star, profile, time, title="toy star", error=None):
+def radial_density_plot(path, x, m, rho, star, profile, time, title="toy star", error=None, deformation=None):
     """Each particle's density against its radius on [0, 2R], the binned mean
     profile, and the analytic equilibrium `profile` (physics.polytrope: the toy star's
     rho(r) = [lambda/(2K(1+n)) (R^2 - r^2)]^n, or the Lane-Emden star's), r measured
-    from the profile's centre."""
+    from the profile's centre. deformation: A of a deformed (affine) star; its particles
+    are drawn mapped back, at |A^-1 x| with rho det A, where the undeformed profile
+    holds, never a spheroid against the sphere."""
+    if deformation is not None:
+        x, rho = undeformed(x, m, rho, np.asarray(deformation))
+        title += " (ρ det A at |A⁻¹x|)"
     R = star["R"] if profile is None else profile.radius
     r = np.sqrt(np.sum((x - (0.0 if profile is None else profile.centre(x, m))) ** 2, axis=1))
     fig = Figure(figsize=(6.4, 4.4), dpi=110)
@@ -61,8 +67,10 @@ def radial_density_plot(path, x, m, rho, star, profile, time, title="toy star", 
         fig.savefig(tmp, format="png")
 
 
-def snapshot_radial_plot(snapshot_path, path):
-    """Redraw the radial density plot from a toystar snapshot (``toystar plot``)."""
+def snapshot_radial_plot(snapshot_path, path, deformation=None):
+    """Redraw the radial density plot from a toystar snapshot (``toystar plot``);
+    deformation: the star's A at the snapshot's time, for a deformed star
+    (simulation.affine_start.deformation_at)."""
     from toystar.io.snapshots import load_snapshot
 
     snap = load_snapshot(snapshot_path)
@@ -71,12 +79,15 @@ def snapshot_radial_plot(snapshot_path, path):
     if "Density" not in snap:
         raise InputError(f"{snapshot_path}: no Density in PartType0: the run had no pressure effect")
     error, profile = None, snap.profile
-    if profile is not None:
+    if profile is not None and deformation is not None:
+        error, _ = deformed_density_error(snap["Coordinates"], snap["Masses"], snap["Density"], profile,
+                                          np.asarray(deformation), 0.8 * profile.radius)
+    elif profile is not None:
         error, _ = density_error(snap["Coordinates"], snap["Masses"], snap["Density"], profile,
                                  0.8 * profile.radius)
     title = str(snap.params.get("title", "toy star"))
     radial_density_plot(path, snap["Coordinates"], snap["Masses"], snap["Density"], snap.star, profile,
-                        snap.time, title, error)
+                        snap.time, title, error, deformation)
     return path
 
 

@@ -89,6 +89,20 @@ def affine_ode(scene):
     return A0, Adot0, scene_lambda(scene), scene.gamma, nu
 
 
+def deformation_at(scene, t):
+    """A(t) of the ODE the scene's star follows (3x3; for increasing times t, one a
+    time), or None where the scene has no affine start or no ODE: what maps a snapshot's
+    particles at time t back onto the undeformed star (the radial plots of a deformed
+    star, redrawn from its files)."""
+    ode = affine_ode(scene)
+    if ode is None:
+        return None
+    from toystar.physics.affine import solve_affine
+
+    A, _ = solve_affine(np.atleast_1d(np.asarray(t, dtype=np.float64)), *ode)
+    return A[0] if np.ndim(t) == 0 else A
+
+
 def affine_summary(scene, rows, state, profile):
     """The summary's entries of a run with an affine start, from its diagnostics rows:
     I(t)'s eigenvalue error against the ODE (max over the run), the principal axes' largest

@@ -117,14 +117,9 @@ def write_final(run, state, summary, plot):
     if density_plot:
         start = clock()
         from toystar.figures.plots import radial_density_plot
-        x, rho, title = state.x, state.fields["density"], run.scene.title
-        if "affine_A_end" in summary:  # a deformed star: mapped back by the ODE's A(t), xi = A^-1 x, rho det A
-            from toystar.analysis.affine import undeformed
-            x, rho = undeformed(x, state.m, rho, np.array(summary["affine_A_end"]))
-            title += " (ρ det A at |A⁻¹x|)"
-        radial_density_plot(out / "radial_density.png", x, state.m, rho,
-                            run.scene.star, run.profile, state.t, title,
-                            summary.get("density_rms_error"))
+        radial_density_plot(out / "radial_density.png", state.x, state.m, state.fields["density"],
+                            run.scene.star, run.profile, state.t, run.scene.title,
+                            summary.get("density_rms_error"), summary.get("affine_A_end"))
         run._wrote("radial_density.png")
         seconds["radial_density.png"] = clock() - start
         run.stop_if_signalled(state, "radial_density.png")

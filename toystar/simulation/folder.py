@@ -302,6 +302,8 @@ SUMMARY_TYPES = {"scene": (str,), "N": (int,), "t": (int, float), "steps": (int,
                  "outer_radius": (int, float), "energy": (dict,), "steps_this_run": (int,), "lambda": (int, float),
                  "density_rms_error": (int, float), "density_max_error": (int, float),
                  "density_error_radius": (int, float), "central_density": (int, float),
-                 "source_digest": (str,), "code_version": (str,)}
+                 "source_digest": (str,), "code_version": (str,), "affine_max_eigenvalue_error": (int, float),
+                 "affine_max_axis_angle_degrees": (int, float), "affine_rotation_error": (int, float)}
 OPTIONAL_SUMMARY = {"steps_this_run", "lambda", "density_rms_error", "density_max_error", "density_error_radius",
-                    "central_density", "source_digest", "code_version"}
+                    "central_density", "source_digest", "code_version", "affine_max_eigenvalue_error",
+                    "affine_max_axis_angle_degrees", "affine_rotation_error"}

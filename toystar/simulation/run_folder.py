@@ -8,7 +8,7 @@ from functools import cached_property
 from pathlib import Path
 
 from toystar.effects import build_effects
-from toystar.errors import InputError
+from toystar.errors import ConfigError, InputError
 from toystar.io.diagnostics_file import read_columns
 from toystar.io.snapshots import load_snapshot
 from toystar.simulation.folder import (
@@ -180,12 +180,30 @@ def check_tool_output(path, products=(), inputs=()):
             raise InputError(f"{path}: is a file of the run in {folder}; give another file to write")
 
 
+def snapshot_deformation(snapshot_path):
+    """A(t) at a toystar snapshot's time for a deformed (affine) star, from the scene the
+    snapshot records (Parameters/scene_toml), or None: how `toystar plot SNAPSHOT` draws
+    such a star against its own equilibrium."""
+    from toystar.simulation.affine_start import deformation_at
+
+    snap = load_snapshot(snapshot_path)
+    text = snap.params.get("scene_toml")
+    if text is None:
+        return None
+    try:
+        scene = parse_scene(tomllib.loads(str(text)), f"{snapshot_path}: Parameters/scene_toml")
+    except (tomllib.TOMLDecodeError, ConfigError):
+        return None  # another version's scene: the plot is the undeformed one, as before
+    return deformation_at(scene, snap.time)
+
+
 def redraw_run_figures(outdir):
     """Draw a finished run's figures again from its files: radial_density.png from
     final.hdf5 and diagnostics.png from diagnostics.csv. Returns the paths written."""
     # matplotlib is imported where a figure is drawn: a run that draws none (or only at
     # its end) does not pay for it at start-up
     from toystar.figures.plots import diagnostics_plot, snapshot_radial_plot
+    from toystar.simulation.affine_start import deformation_at
 
     folder = RunFolder(outdir)
     written = []
@@ -195,7 +213,8 @@ def redraw_run_figures(outdir):
     columns = read_columns(folder.path / "diagnostics.csv") if folder.has("diagnostics.csv") else None
     if density:
         folder.register(folder.path / "radial_density.png")
-        written.append(snapshot_radial_plot(final, folder.path / "radial_density.png"))
+        written.append(snapshot_radial_plot(final, folder.path / "radial_density.png",
+                                            deformation_at(folder.scene, load_snapshot(final).time)))
     if columns is not None:
         folder.register(folder.path / "diagnostics.png")
         diagnostics_plot(folder.path / "diagnostics.png", columns, folder.scene.star,

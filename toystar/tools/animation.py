@@ -20,10 +20,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
 
+from toystar.analysis.affine import undeformed  # noqa: E402
 from toystar.errors import InputError  # noqa: E402
 from toystar.figures.plots import radial_profile  # noqa: E402
 from toystar.io.own_files import create_temp  # noqa: E402
 from toystar.io.particles import atomic_write  # noqa: E402
+from toystar.simulation.affine_start import deformation_at  # noqa: E402
 from toystar.simulation.folder import FolderLock  # noqa: E402
 from toystar.simulation.run_folder import RunFolder, check_tool_output  # noqa: E402
 
@@ -51,8 +53,12 @@ def default_fps(frames):
 class Movie:
     """The figure and its artists; ``draw(k)`` shows snapshot k."""
 
-    def __init__(self, snaps, star, profile, title, dpi):
+    def __init__(self, snaps, star, profile, title, dpi, deformations=None):
+        """deformations: a deformed (affine) star's A at each snapshot's time; its radial
+        panel then shows the particles mapped back (|A^-1 x|, rho det A) against the
+        undeformed equilibrium."""
         self.snaps = snaps
+        self.deformations = deformations
         self.star, self.profile_model = star, profile
         self.density = all("Density" in s for s in snaps)
         R = self.R = star["R"] if profile is None else profile.radius
@@ -65,8 +71,8 @@ class Movie:
         self.proj.set_aspect("equal")
         self.proj.set_xlim(-self.extent, self.extent)
         self.proj.set_ylim(-self.extent, self.extent)
-        self.proj.set_xlabel("x")
-        self.proj.set_ylabel("y")
+        self.proj.set_xlabel("x [code units]")
+        self.proj.set_ylabel("y [code units]")
         self.proj.add_patch(plt.Circle((0, 0), R, fill=False, ls="--", lw=0.8, color="0.4"))
         self.proj.set_title(f"particles projected along z (dashed: R = {R:g})", fontsize=10)
         x0 = snaps[0]["Coordinates"]
@@ -81,9 +87,10 @@ class Movie:
             ax = self.profile = axes[0, 1]
             ax.set_xlim(0.0, 2 * R)
             ax.set_ylim(0.0, 1.1 * self.rho_top)
-            ax.set_xlabel("r")
-            ax.set_ylabel(r"$\rho$")
-            ax.set_title("radial density", fontsize=10)
+            ax.set_xlabel("r [code units]")
+            ax.set_ylabel(r"$\rho$ [code units]")
+            ax.set_title("radial density" if deformations is None else "radial density, mapped back: ρ det A at |A⁻¹x|",
+                         fontsize=10)
             if profile is not None:
                 grid = np.linspace(0.0, 2 * R, 300)
                 ax.plot(grid, profile.density(grid), "k--", lw=1.3, label="analytic equilibrium")
@@ -101,6 +108,8 @@ class Movie:
         if self.density:
             rho = snap["Density"]
             self.points.set_array(rho[order])
+            if self.deformations is not None:
+                x, rho = undeformed(x, snap["Masses"], rho, self.deformations[k])
             centre = 0.0 if self.profile_model is None else self.profile_model.centre(x, snap["Masses"])
             r = np.sqrt(np.sum((x - centre) ** 2, axis=1))
             self.dots.set_offsets(np.column_stack((r, rho)))
@@ -207,7 +216,8 @@ def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0, partial=False):
         raise InputError(f"{folder.path}: {len(snaps)} snapshot(s); a movie needs at least two "
                          "(set [output] snapshot_interval > 0)")
     scene = folder.scene
-    movie = Movie(snaps, scene.star, folder.profile, scene.title, dpi)
+    deformations = deformation_at(scene, [snap.time for snap in snaps])
+    movie = Movie(snaps, scene.star, folder.profile, scene.title, dpi, deformations)
     fps = fps or default_fps(len(snaps))
     written = []
     try:

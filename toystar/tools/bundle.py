@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from toystar.analysis.report import density_error_line, energy_line, lambda_line
+from toystar.analysis.report import affine_line, density_error_line, energy_line, lambda_line
 from toystar.errors import InputError
 from toystar.io.particles import atomic_write, read_particles
 from toystar.io.snapshots import load_snapshot
@@ -102,6 +102,8 @@ def summary_text(folder, summary, files, initial_note, source_note, has_pyprojec
     if "density_rms_error" in summary:
         lines.append(f"  {density_error_line(summary)}")
         lines.append(f"  max particle density {summary['central_density']:.4g}")
+    if affine_line(summary) is not None:
+        lines.append(f"  {affine_line(summary)}")
     lines.append(f"  outer radius {summary['outer_radius']:.4g} (R = {_fmt(star['R'])})")
     lines.append(f"  {energy_line(summary)}")
     lines += ["", (f"Code: toystar {summary.get('code_version', __version__)}, source sha256 "
