@@ -252,7 +252,7 @@ def test_threads_are_validated_used_and_recorded(in_tmp):
     before = numba.get_num_threads()
     result = toystar.run(scene(**SHORT), outdir="a", threads=1)
     assert result.summary["threads"] == 1 and numba.get_num_threads() == before
-    with pytest.raises(ConfigError, match=r"--threads must be in 1\.\.\d+"):
+    with pytest.raises(ConfigError, match=r"^threads must be in 1\.\.\d+"):
         toystar.run(scene(**SHORT), outdir="b", threads=numba.config.NUMBA_NUM_THREADS + 1)
     short_params(in_tmp)
     for bad in ("0", "two", str(numba.config.NUMBA_NUM_THREADS + 1)):

@@ -51,17 +51,23 @@ class Result:
 
 def run(scene="params.toml", outdir=None, progress=False, plot=None, overwrite=False, threads=None,
         regenerate=False):
-    """Run a scene from its initial conditions and return a :class:`Result`.
+    """Run a scene from its initial conditions and return a [`Result`][toystar.api.Result].
 
-    scene: a scene file (``"params.toml"``), a built-in scene's name (``"harmonic"``),
-    a dict of its TOML tables, or a :class:`toystar.simulation.scene.Scene`. outdir: the output
-    folder (default: the scene's ``[output] dir``). progress: draw the progress bar on
-    stderr. plot: draw the figures (default: the scene's ``[output] plot``). overwrite:
-    replace a run already in outdir (without it, such a folder is refused). threads:
-    numba threads for this run, 1 to the number of cores (default: as they are; the
-    count is put back afterwards, and summary["threads"] records it). regenerate: draw
-    the ``[initial] file`` anew even where it exists (without it, a file made with other
-    values than the scene's stops the run)."""
+    Args:
+        scene (str | os.PathLike | dict | Scene): a scene file (`"params.toml"`), a built-in scene's name (`"harmonic"`),
+            a dict of its TOML tables, or a [`Scene`][toystar.simulation.scene.Scene].
+        outdir (str | os.PathLike | None): the output folder (default: the scene's `[output] dir`).
+        progress (bool): draw the progress bar on stderr.
+        plot (bool | None): draw the figures (default: the scene's `[output] plot`).
+        overwrite (bool): replace a run already in outdir (without it, such a folder is refused).
+        threads (int | None): numba threads for this run, 1 to the number of cores (default: as they
+            are; the count is put back afterwards, and `summary["threads"]` records it).
+        regenerate (bool): draw the `[initial] file` anew even where it exists (without it, a
+            file made with other values than the scene's stops the run).
+
+    Raises:
+        toystar.errors.ToystarError: bad input (a `ConfigError` for the scene, an
+            `InputError` for a file), with the one line the command line prints."""
     if isinstance(scene, Scene):
         scene = scene.raw
     # what a notebook may pass: numpy scalars and arrays in a dict are the numbers they

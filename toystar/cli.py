@@ -132,9 +132,9 @@ def _threads(text):
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
     try:
-        return check_threads(value)
+        return check_threads(value, name="")
     except ToystarError as exc:
-        raise argparse.ArgumentTypeError(str(exc).removeprefix("--threads ")) from None
+        raise argparse.ArgumentTypeError(str(exc).lstrip()) from None
 
 
 def cmd_plot(args):

@@ -21,12 +21,13 @@ def most_threads():
     return numba.config.NUMBA_NUM_THREADS
 
 
-def check_threads(threads):
-    """`threads` as an int in 1..most_threads(), else a one-line ConfigError."""
+def check_threads(threads, name="threads"):
+    """`threads` as an int in 1..most_threads(), else a one-line ConfigError naming it
+    as the caller knows it (`name`: the API's threads=, the command line's --threads)."""
     if isinstance(threads, bool) or not isinstance(threads, int):
-        raise ConfigError(f"--threads must be a whole number, got {threads!r}")
+        raise ConfigError(f"{name} must be a whole number, got {threads!r}")
     if not 1 <= threads <= most_threads():
-        raise ConfigError(f"--threads must be in 1..{most_threads()} (this machine's cores, or "
+        raise ConfigError(f"{name} must be in 1..{most_threads()} (this machine's cores, or "
                           f"NUMBA_NUM_THREADS), got {threads}")
     return threads
 
