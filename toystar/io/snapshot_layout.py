@@ -52,7 +52,8 @@ UNIT_NAMES = ("Unit mass in cgs (U_M)", "Unit length in cgs (U_L)", "Unit time i
 EXPONENTS = {"Coordinates": (0, 1, 0), "Velocities": (0, 1, -1), "Acceleration": (0, 1, -2),
              "Masses": (1, 0, 0), "ParticleIDs": (0, 0, 0), "Density": (1, -3, 0),
              "Pressure": (1, -1, -2), "SoundSpeed": (0, 1, -1), "InternalEnergy": (0, 2, -2),
-             "SmoothingLength": (0, 1, 0), "SmoothingLengths": (0, 1, 0), "Omega": (0, 0, 0)}
+             "SmoothingLength": (0, 1, 0), "SmoothingLengths": (0, 1, 0), "Omega": (0, 0, 0),
+             "ViscosityParameters": (0, 0, 0)}
 # SWIFT's names for toystar's datasets (soft links: pynbody maps only these)
 SWIFT_NAMES = {"Densities": "Density", "Pressures": "Pressure", "SoundSpeeds": "SoundSpeed",
                "InternalEnergies": "InternalEnergy", "Accelerations": "Acceleration"}
@@ -60,7 +61,8 @@ SWIFT_NAMES = {"Densities": "Density", "Pressures": "Pressure", "SoundSpeeds": "
 # code gives it (state.fields, Effect.snapshot_fields, Effect.provides): the snapshot's
 # names are mapped here alone
 DATASET_NAMES = {"density": "Density", "pressure": "Pressure", "sound_speed": "SoundSpeed",
-                 "internal_energy": "InternalEnergy", "smoothing_length": "SmoothingLength", "omega": "Omega"}
+                 "internal_energy": "InternalEnergy", "smoothing_length": "SmoothingLength", "omega": "Omega",
+                 "viscosity_alpha": "ViscosityParameters"}  # SWIFT's name (SPHENIX)
 # SWIFT's kernel gamma = H / h (support radius over SWIFT's smoothing length): each
 # kernel's own (physics/smoothing_kernels)
 KERNEL_GAMMA = {name: kernel.gamma for name, kernel in BY_NAME.items()}
