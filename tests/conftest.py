@@ -102,6 +102,7 @@ SLOW = {
                              "test_energy_is_conserved_to_second_order_without_damping"},
     "test_speed_paths.py": {"test_bench_quick_runs_and_writes_its_figures"},
     "test_study.py": {"test_an_address_with_no_scheduler_is_a_one_line_error"},
+    "test_viscosity_switch.py": {"test_the_switch_keeps_the_quadrupole_that_a_constant_alpha_damps"},
     "test_study_faults.py": {"test_a_density_series_of_one_particle_is_recorded_and_drawn",
                              "test_a_users_study_toml_is_never_replaced",
                              "test_an_address_that_is_not_a_scheduler_is_one_line",
