@@ -1,6 +1,8 @@
-"""The cost of the artificial viscosity (docs/viscosity.md): Table 1's run
-with and without [effects.viscosity], stepped in the same process, interleaved; the best
-wall time per leapfrog step of each over the repeats, and the ratio.
+"""The cost of the artificial viscosity and of its switches (docs/viscosity.md): Table
+1's run without [effects.viscosity], with it (no switch), with switch = "balsara" and
+with switch = "cullen-dehnen", stepped in the same process, interleaved; the best wall
+time per leapfrog step of each over the repeats, the spread of the repeats (best to
+worst) and the ratios to the run without viscosity and to the viscosity without switch.
 
     NUMBA_NUM_THREADS=1 python benchmarks/viscosity_cost.py [steps] [repeats]
 """
@@ -21,10 +23,13 @@ from toystar.simulation.run import Run  # noqa: E402
 from toystar.simulation.scene import dump_toml, parse_scene  # noqa: E402
 
 
-def stepper(viscous):
+VARIANTS = ("without", "none", "balsara", "cullen-dehnen")  # without viscosity, then its switch values
+
+
+def stepper(variant):
     raw = scene()
-    if viscous:
-        raw["effects"]["viscosity"] = {"alpha": 1.0, "beta": 2.0}
+    if variant != "without":
+        raw["effects"]["viscosity"] = {"alpha": 1.0, "beta": 2.0, "switch": variant}
     parsed = parse_scene(tomllib.loads(dump_toml(raw)), "<cost>")
     state = make_initial_state(parsed)
     run = Run(parsed, "", tempfile.gettempdir())
@@ -45,13 +50,17 @@ def stepper(viscous):
 
 
 def main(steps=200, repeats=7):
-    plain, viscous = stepper(False), stepper(True)
-    best = {"without": float("inf"), "with": float("inf")}
+    steppers = {v: stepper(v) for v in VARIANTS}
+    times = {v: [] for v in VARIANTS}
     for _ in range(repeats):
-        best["without"] = min(best["without"], plain(steps))
-        best["with"] = min(best["with"], viscous(steps))
-    print(f"Table 1 (N = 1000), best of {repeats} x {steps} steps: without viscosity {1e3 * best['without']:.3f} ms "
-          f"a step, with {1e3 * best['with']:.3f} ms: ratio {best['with'] / best['without']:.3f}")
+        for v in VARIANTS:
+            times[v].append(steppers[v](steps))
+    best = {v: min(t) for v, t in times.items()}
+    print(f"Table 1 (N = 1000), best of {repeats} x {steps} steps, ms a step (spread best-worst):")
+    for v in VARIANTS:
+        label = "without viscosity" if v == "without" else f"viscosity, switch = {v!r}"
+        print(f"  {label:34s} {1e3 * best[v]:7.3f} ({1e3 * (max(times[v]) - best[v]):.3f})  "
+              f"x{best[v] / best['without']:.3f} of without, x{best[v] / best['none']:.3f} of no switch")
 
 
 if __name__ == "__main__":

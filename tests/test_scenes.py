@@ -170,7 +170,8 @@ def test_collision_conserves_mass_and_momentum_and_merges_onto_the_analytic_star
     is at the origin with zero momentum, so the linear gravity sum -lambda M x_com and
     the pressure and viscosity pair forces leave the momentum at zero to round-off. The
     merged star relaxes onto the analytic profile of the total mass M = 2 (measured rms
-    0.58 % at t = 30; 2.83 % without the viscosity)."""
+    0.70 % at t = 30 with the scene's Cullen-Dehnen switch, 0.58 % with a constant alpha;
+    2.83 % without the viscosity)."""
     result = run_scene("collision", outdir="out")
     d = diagnostics(in_tmp / "out")
     state = result.state

@@ -159,10 +159,11 @@ def test_fast_collision_is_at_twice_the_sound_speed():
 def test_without_viscosity_the_stars_pass_through_each_other(collisions):
     """At maximum compression (the largest density, t = 0.65), measured 22.6 % of the
     particles are more than h = 0.2 beyond the contact plane without viscosity and none
-    with it (1.2 % more than h/2). Without it star A's centre of mass goes on through
-    the plane to +0.58 by t = 1.2 (the stars pass through each other: 92 % beyond h),
-    with it A's stays on its side (at most -0.07; 7 % beyond h at t = 1.2, the merged
-    star's sloshing)."""
+    with it, the scene's Cullen-Dehnen switch on (1.6 % more than h/2; 1.2 % with a
+    constant alpha). Without it star A's centre of mass goes on through the plane to
+    +0.58 by t = 1.2 (the stars pass through each other: 92 % beyond h), with it A's
+    stays on its side (at most -0.064; 8.8 % beyond h at t = 1.2, the merged star's
+    sloshing; -0.07 and 7 % with a constant alpha)."""
     found = {}
     for viscous, (_, snaps, n_a) in collisions.items():
         peak = max(snaps, key=lambda s: s["Density"].max())
@@ -175,8 +176,9 @@ def test_without_viscosity_the_stars_pass_through_each_other(collisions):
 
 def test_the_energy_viscosity_removes_closes_the_budget(collisions):
     """No damping: E_total + E_lost_viscous stays E(0) to the integrator's accuracy
-    (measured 2.4e-4 of E(0) to t = 1.2, 2.9e-4 to t = 3) while the viscosity takes 43 %
-    of E(0); momentum stays zero."""
+    (measured with the scene's switch 2.2e-4 of E(0) to t = 1.2, 2.8e-4 to t = 3; 2.4e-4
+    and 2.9e-4 with a constant alpha) while the viscosity takes 42 % of E(0) (43 %);
+    momentum stays zero."""
     d, _, _ = collisions[True]
     e0 = d["E_total"][0]
     assert d["E_lost_viscous"][-1] > 0.3 * e0
