@@ -232,7 +232,9 @@ def test_the_good_viscous_scene_runs(project, capsys):
     ('beta = "two"', "[effects.viscosity] beta must be a number, got 'two'"),
     ("alfa = 1.0", "[effects.viscosity] unknown key 'alfa' (did you mean 'alpha'?)"),
     ("beta = inf", "[effects.viscosity] beta must be a finite number"),
-], ids=["out-of-range", "wrong-type", "unknown-key", "inf"])
+    ('switch = "cd"', "[effects.viscosity] switch must be one of 'none', 'balsara', 'cullen-dehnen', got 'cd'"),
+    ("decay_length = 0.0", "[effects.viscosity] decay_length must be > 0, got 0.0"),
+], ids=["out-of-range", "wrong-type", "unknown-key", "inf", "unknown-switch", "zero-decay"])
 def test_bad_viscosity_option(project, capsys, table, expected):
     (project / "s.toml").write_text(scene_text() + f"[effects.viscosity]\n{table}\n")
     fails_cleanly(project, capsys, ["run", "s.toml"], "s.toml: ", expected)

@@ -22,6 +22,11 @@ class Viscosity(Effect):
     energy the viscosity removes leaves the system, as damping's does. It is booked in
     ``lost_energy`` (the diagnostics column E_lost_viscous), so that E_total +
     E_lost_viscous (+ the damping's loss) stays E(0) to the integrator's accuracy.
+
+    ``switch`` (docs/physics.md §18): "balsara" scales Pi_ij by Balsara's (1995) f
+    (physics/balsara.py); "cullen-dehnen" gives every particle its own alpha_i
+    (physics/cullen_dehnen.py), alpha then being the most it reaches, updated after
+    each step (it needs dt) and kept in the snapshots and their restart data.
     """
 
     name = "viscosity"
@@ -204,6 +209,8 @@ class Viscosity(Effect):
                 raise ValueError(f"viscous_force_velocities of shape {saved.shape}, not {state.v.shape}")
             self._resumed_velocities = saved
         if self.cullen_dehnen and "viscosity_div_v_before" in data:
+            if "viscosity_alpha" not in fields:
+                raise ValueError("no PartType0/ViscosityParameters (the switch's alpha_i) beside its restart data")
             self.alpha_i, self._div_before = (self._saved_field(a, state) for a in
                                               (fields["viscosity_alpha"], data["viscosity_div_v_before"]))
             if "viscosity_force_alpha" in data:
