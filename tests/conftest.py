@@ -37,10 +37,11 @@ KINDS = {
 }
 FILE_KINDS = {
     "unit": ["test_kernels.py", "test_neighbours.py", "test_polytrope.py", "test_sph.py", "test_properties.py",
-             "test_progress.py", "test_layers.py", "test_balsara.py", "test_affine.py", "test_compile_cache.py"],
+             "test_progress.py", "test_layers.py", "test_balsara.py", "test_affine.py", "test_compile_cache.py",
+             "test_cullen_dehnen.py"],
     "physics": ["test_regression.py", "test_run.py", "test_breathing.py", "test_stability.py", "test_scenes.py",
                 "test_self_gravity.py", "test_viscosity.py", "test_adaptive_h.py", "test_initial_profiles.py",
-                "test_effect_contract.py"],
+                "test_effect_contract.py", "test_viscosity_switch.py"],
     "cli": ["test_bad_input.py", "test_faults.py", "test_fuzz.py", "test_output_tools.py", "test_resume.py",
             "test_viscous_resume.py", "test_study.py", "test_study_faults.py", "test_input_faults.py",
             "test_api.py", "test_speed_paths.py", "test_newcomer.py", "test_mk_ini.py", "test_docs.py"],
@@ -101,6 +102,7 @@ SLOW = {
                              "test_energy_is_conserved_to_second_order_without_damping"},
     "test_speed_paths.py": {"test_bench_quick_runs_and_writes_its_figures"},
     "test_study.py": {"test_an_address_with_no_scheduler_is_a_one_line_error"},
+    "test_viscosity_switch.py": {"test_the_switch_keeps_the_quadrupole_that_a_constant_alpha_damps"},
     "test_study_faults.py": {"test_a_density_series_of_one_particle_is_recorded_and_drawn",
                              "test_a_users_study_toml_is_never_replaced",
                              "test_an_address_that_is_not_a_scheduler_is_one_line",
