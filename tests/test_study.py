@@ -91,6 +91,36 @@ def test_quick_study_follows_the_breathing_mode(quick_study):
     assert "Breathing mode" in (quick_study.out / "findings.md").read_text()
 
 
+def test_an_affine_series_follows_the_ode_better_with_adaptive_h(tmp_path):
+    """A tiny [[affine]] series (the quadrupole scene's lattice star at N = 500, half a
+    period, fixed h against adaptive h at the same mean neighbour count, without and with
+    a viscosity): every run follows the exact affine ODE's I(t) to within a few per cent,
+    its error curve starting from 0 (the ODE starts from the run's own I(0)); adaptive h
+    follows it better than fixed h; the viscosity in this flow without a shock dissipates
+    energy that the inviscid runs conserve. The findings and the figure say so."""
+    study = tmp_path / "study.toml"
+    study.write_text('[study]\nrepeats = 1\n[[affine]]\nname = "tiny"\nN = 500\nh = 0.351\n'
+                     'smoothing = ["fixed", "adaptive"]\nviscosity = [0.0, 1.0]\nt_end = 1.6\ndt = 0.01\n')
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "toystar", "study", str(study), "-o", str(out), "-j", "2"],
+                          capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    rows = {(r["smoothing"], r["viscosity"]): r for r in json.loads((out / "results.json").read_text())}
+    assert len(rows) == 4 and all(r["kind"] == "affine" and r["status"] == "ok" for r in rows.values())
+    for r in rows.values():
+        assert 0.0 < r["affine_error"] < 0.12 and r["affine_curve"][0] < 1e-9
+        assert r["affine_t"][-1] == pytest.approx(1.6)
+    assert rows["adaptive", 0.0]["affine_error"] < 0.75 * rows["fixed", 0.0]["affine_error"]
+    for smoothing in ("fixed", "adaptive"):
+        assert rows[smoothing, 0.0]["energy_error"] < 1e-4
+        assert rows[smoothing, 1.0]["energy_error"] > 10 * rows[smoothing, 0.0]["energy_error"]
+    findings = json.loads((out / "findings.json").read_text())["affine"]
+    fixed = [e for e in findings if e["smoothing"] == "fixed" and e["viscosity"] == "no viscosity"]
+    assert fixed and fixed[0]["fixed_over_adaptive"] > 1.3
+    assert "fixed h's error is" in (out / "findings.md").read_text()
+    assert (out / "affine.png").stat().st_size > 10000
+
+
 def test_bad_study_file_is_a_one_line_error(tmp_path):
     study = tmp_path / "study.toml"
     study.write_text('[[density]]\nname = "typo"\nN = [1000]\nkernal = "wendland_c2"\n')

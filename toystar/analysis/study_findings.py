@@ -33,7 +33,8 @@ def _in_series(rows, name):
     return [r for r in rows if name in r["series"].split(" | ")]
 
 
-METRICS = {"density": "density_rms", "energy": "energy_error", "breathing": "breathing_error"}
+METRICS = {"density": "density_rms", "energy": "energy_error", "breathing": "breathing_error",
+           "affine": "affine_error"}
 
 
 def _metric(kind):
@@ -138,10 +139,42 @@ def integrator_costs(energy_ok, targets):
     return out
 
 
+def _viscosity_name(row):
+    if not row.get("viscosity"):
+        return "no viscosity"
+    switch = row.get("switch", "none")
+    return f"viscosity alpha {row['viscosity']:g}, " + ("no switch" if switch == "none" else f"{switch} switch")
+
+
+def affine_runs(affine_ok):
+    """The affine runs, one entry each (series, smoothing, viscosity: its switch), with
+    I(t)'s largest eigenvalue error against the ODE over the run and at its end; and,
+    where a series holds both, the ratio of its fixed-h error to its adaptive one (same
+    viscosity), and of each viscous run's end error to the inviscid run's (same
+    smoothing): what the viscosity, with or without its switch, adds to the error."""
+    runs = [{"series": _first(r), "N": r["N"], "t_end": r["t_end"], "smoothing": r["smoothing"],
+             "viscosity": _viscosity_name(r), "max_error": r["affine_error"], "end_error": r["affine_end_error"],
+             "time_s": r["time_s"], "name": r["name"]} for r in affine_ok]
+    index = {(e["series"], e["N"], e["smoothing"], e["viscosity"]): e for e in runs}
+    for e in runs:
+        other = index.get((e["series"], e["N"], "adaptive", e["viscosity"]))
+        e["fixed_over_adaptive"] = (e["max_error"] / other["max_error"]
+                                    if e["smoothing"] == "fixed" and other else None)
+        inviscid = index.get((e["series"], e["N"], e["smoothing"], "no viscosity"))
+        e["end_over_inviscid"] = (e["end_error"] / inviscid["end_error"]
+                                  if inviscid and e["viscosity"] != "no viscosity" else None)
+    return runs
+
+
+def _first(row):
+    return row["series"].split(" | ")[0]
+
+
 def compute_findings(rows, study, quick=False):
     density_ok = _ok(rows, "density")
     energy_ok = _ok(rows, "energy")
     breathing_ok = _ok(rows, "breathing")
+    affine_ok = _ok(rows, "affine")
     refs = [r for r in rows if r["kind"] == "density" and r["reference"]]
     front = pareto_front([(r["time_s"], r["density_rms"]) for r in density_ok])
     return {
@@ -166,6 +199,7 @@ def compute_findings(rows, study, quick=False):
                                for t in study.findings["breathing_targets"]],
         "breathing_pareto": [breathing_ok[k] for k in
                              pareto_front([(r["time_s"], r["breathing_error"]) for r in breathing_ok])],
+        "affine": affine_runs(affine_ok),
         "relax": {k: study.relax[k] for k in ("nu", "t_end", "dt", "courant", "settled_kinetic")},
         "energy_time": study.undamped["t_end"],
         "unstable_error": study.undamped["unstable_error"],
@@ -283,6 +317,7 @@ def findings_markdown(findings, study, quick=False):
                    "for every energy target")
         lines += ["", f"yoshida4 {verdict}."]
     lines += breathing_markdown(findings)
+    lines += affine_markdown(findings)
     return "\n".join(lines) + "\n"
 
 
@@ -305,4 +340,35 @@ def breathing_markdown(findings):
               "| --- | --- | --- | --- |"]
     lines += [f"| {r['time_s']:.3g} | {100 * r['breathing_error']:.2f} | {r['energy_error']:.2e} | "
               f"{describe_config(r)} |" for r in findings["breathing_pareto"]]
+    return lines
+
+
+def affine_markdown(findings):
+    """The affine runs' section: each run's error against the exact ODE (max over the run
+    and at its end), and a line saying what adaptive h and the viscosity's switch do to
+    it (no lines when the study has no affine runs)."""
+    runs = findings.get("affine")
+    if not runs:
+        return []
+    lines = ["", "## Affine quadrupole: I(t) against the exact ODE", "",
+             ("The built-in quadrupole scene (its lattice mapped by A(0) = diag(1.1, 1/√1.1, 1/√1.1), at rest, "
+              "nu = 0), scored by the largest relative eigenvalue error of the second moment I(t) against the "
+              "affine ODE's (docs/affine.md)."), "",
+             "| series | N | smoothing | viscosity | max error % | error at t_end % | time s |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {e['series']} | {e['N']} | {e['smoothing']} h | {e['viscosity']} | {100 * e['max_error']:.2f} | "
+              f"{100 * e['end_error']:.2f} | {e['time_s']:.3g} |" for e in runs]
+    lines.append("")
+    for e in runs:
+        if e["fixed_over_adaptive"] is not None and e["viscosity"] == "no viscosity":
+            lines.append(f"- {e['series']}, N {e['N']}, no viscosity: fixed h's error is "
+                         f"{e['fixed_over_adaptive']:.2f}x adaptive h's (max over t <= {e['t_end']:g}).")
+    groups = {}
+    for e in runs:
+        if e["end_over_inviscid"] is not None:
+            groups.setdefault((e["series"], e["N"], e["smoothing"], e["t_end"]), []).append(e)
+    for (series, N, smoothing, t_end), sel in groups.items():
+        parts = [f"{e['end_over_inviscid']:.2f}x with {e['viscosity'].removeprefix('viscosity ')}" for e in sel]
+        lines.append(f"- {series}, N {N}, {smoothing} h: the viscosity takes the error at t = {t_end:g} to "
+                     f"{', '.join(parts)}, of the inviscid run's.")
     return lines

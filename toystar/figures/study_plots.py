@@ -324,3 +324,43 @@ def breathing_plot(path, rows, findings):
     right.grid(True, which="major", color="0.92", lw=0.6)
     right.legend(fontsize=7, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1)
     _save(fig, path)
+
+
+# the affine runs' lines: colour the smoothing, line style the viscosity and its switch
+SMOOTHING_COLOURS = {"fixed": "tab:red", "adaptive": "tab:blue"}
+SWITCH_STYLES = {"none": "--", "balsara": ":"}
+
+
+def affine_plot(path, rows, findings):
+    """I(t)'s largest relative eigenvalue error against the affine ODE over time, one line
+    per affine run: colour its smoothing (fixed or adaptive h), line style its viscosity
+    (solid: none; dashed: without a switch; dotted and others: with its switch)."""
+    runs = sorted((r for r in rows if r["kind"] == "affine" and r["status"] == "ok" and r.get("affine_curve")),
+                  key=lambda r: (r["smoothing"], r["viscosity"], r.get("switch", "none"), r["N"]))
+    fig, ax = plt.subplots(figsize=(7.6, 5.2), dpi=100)
+    if not runs:
+        ax.text(0.5, 0.5, "no affine runs", ha="center", transform=ax.transAxes)
+        _save(fig, path)
+        return
+    several_N = len({r["N"] for r in runs}) > 1
+    for r in runs:
+        switch = r.get("switch", "none")
+        style = "-" if not r["viscosity"] else SWITCH_STYLES.get(switch, "-.")
+        label = f"{r['smoothing']} h, " + ("no viscosity" if not r["viscosity"] else
+                                          f"viscosity α = {r['viscosity']:g}, "
+                                          + ("no switch" if switch == "none" else f"{switch} switch"))
+        if several_N:
+            label = f"N {r['N']}: " + label
+        ax.plot(r["affine_t"], [100 * e for e in r["affine_curve"]], style,
+                color=SMOOTHING_COLOURS.get(r["smoothing"], "0.3"), lw=1.4,
+                label=f"{label} (max {100 * r['affine_error']:.2f} %)")
+    ax.set_xlim(0.0, max(r["t_end"] for r in runs))
+    ax.set_ylim(bottom=0.0)
+    ax.set_xlabel("time t [code units]")
+    ax.set_ylabel("largest eigenvalue error of I(t) against the ODE [%]")
+    first = runs[0]
+    ax.set_title(f"Affine quadrupole (lattice start, N = {first['N']}, {first['kernel'].replace('_', ' ')}, "
+                 f"dt = {first['dt']:g}): error against time", fontsize=10)
+    ax.grid(True, color="0.92", lw=0.6)
+    ax.legend(fontsize=7.5, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
+    _save(fig, path)

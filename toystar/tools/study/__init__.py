@@ -3,7 +3,7 @@ each run timed and scored, so that a user sees what each step toward the analyti
 star costs (``toystar study``).
 
 A study file (``toystar/studies/default.toml`` is the built-in one) lists series of
-runs. Three kinds of run answer three questions:
+runs. Four kinds of run answer four questions:
 
 - ``[[density]]``: how close does the relaxed star get to the analytic profile?
   Table 1's star, relaxed with the stronger damping of ``[relax]``; scored by the
@@ -15,6 +15,10 @@ runs. Three kinds of run answer three questions:
   nu = 0, four periods), scored by max |R(t)/R0 - ODE| over the run
   (:func:`toystar.analysis.breathing.compare_breathing` on the rms radius of
   diagnostics.csv).
+- ``[[affine]]``: the same for every linear deformation: the built-in ``quadrupole``
+  scene (its lattice mapped by A(0), at rest, nu = 0), scored by the largest relative
+  eigenvalue error of I(t) against the affine ODE over the run, its curve in time kept
+  (:func:`toystar.analysis.affine.compare_affine` on diagnostics.csv's second moments).
 
 The package, by concern: :mod:`.schema` (the study file, its checks and its runs),
 :mod:`.runs` (one run in a worker, scored), :mod:`.scheduling` (the local pool, the Dask
@@ -131,7 +135,7 @@ def run_study(study, outdir=None, quick=False, jobs=None, scheduler=None, fresh=
 
 def _run_all(study, specs, outdir, runs, args, record, quick, jobs, scheduler):
     from toystar.analysis.study_findings import compute_findings, findings_markdown
-    from toystar.figures.study_plots import breathing_plot, convergence_plot, energy_plot, pareto_plot
+    from toystar.figures.study_plots import affine_plot, breathing_plot, convergence_plot, energy_plot, pareto_plot
 
     rows, todo = [], []
     for spec in specs:
@@ -170,4 +174,5 @@ def _run_all(study, specs, outdir, runs, args, record, quick, jobs, scheduler):
     energy_plot(outdir / "energy.png", rows, findings)
     convergence_plot(outdir / "convergence.png", rows, findings)
     breathing_plot(outdir / "breathing.png", rows, findings)
+    affine_plot(outdir / "affine.png", rows, findings)
     return StudyResult(rows, findings, outdir, text)

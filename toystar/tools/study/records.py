@@ -61,6 +61,8 @@ def _describe(row):
         return text + f", rms {100 * row['density_rms']:.2f} %"
     if row["kind"] == "breathing":
         return text + f", max |R/R0 - ODE| {100 * row['breathing_error']:.2f} %"
+    if row["kind"] == "affine":
+        return text + f", I(t) within {100 * row['affine_error']:.2f} % of the affine ODE"
     return text + f", |dE/E| {row['energy_error']:.2e}"
 
 
@@ -82,7 +84,7 @@ def _fmt(value, spec):
 
 
 def results_markdown(rows):
-    """Every run as a Markdown table, density runs first, then energy and breathing runs."""
+    """Every run as a Markdown table, density runs first, then energy, breathing and affine runs."""
     lines = []
     for kind, title, cols in (
             ("density", "Density error of the relaxed star (r < 0.8 R)",
@@ -93,7 +95,10 @@ def results_markdown(rows):
               "max |dE/E| | status | series |")),
             ("breathing", "Breathing mode: largest distance of R(t)/R0 from the ODE's",
              ("| N | h | kernel | smoothing | distribution | integrator | dt | t_end | steps | time s | wall s | "
-              "pairs | max \\|R/R0 − ODE\\| % | smallest R/R0 | \\|dE/E\\| | status | series |"))):
+              "pairs | max \\|R/R0 − ODE\\| % | smallest R/R0 | \\|dE/E\\| | status | series |")),
+            ("affine", "Affine quadrupole: largest eigenvalue error of I(t) against the exact ODE",
+             ("| N | h | kernel | smoothing | viscosity | switch | integrator | dt | t_end | steps | time s | wall s | "
+              "pairs | max error % | error at t_end % | \\|dE/E\\| | status | series |"))):
         sel = [r for r in rows if r["kind"] == kind]
         if not sel:
             continue
@@ -119,6 +124,15 @@ def results_markdown(rows):
                                   f"{r['t_end']:g}"] + cost + [
                     _fmt(r.get("breathing_error") and 100 * r["breathing_error"], ".3g"),
                     _fmt(r.get("breathing_min"), ".4f"), _fmt(r.get("energy_error"), ".2e")]
+            elif kind == "affine":
+                smoothing = r.get("smoothing") or "fixed"
+                if smoothing == "adaptive":
+                    smoothing = f"adaptive (eta {r['adaptive_eta']:g})"
+                cells = common + [r["kernel"], smoothing, f"{r['viscosity']:g}", r.get("switch", "none"),
+                                  r["integrator"], dt, f"{r['t_end']:g}"] + cost + [
+                    _fmt(r.get("affine_error") and 100 * r["affine_error"], ".3g"),
+                    _fmt(r.get("affine_end_error") and 100 * r["affine_end_error"], ".3g"),
+                    _fmt(r.get("energy_error"), ".2e")]
             else:
                 cells = common + [r["kernel"], r["integrator"], dt, f"{r['t_end']:g}"] + cost + [
                     _fmt(r.get("energy_error"), ".2e"), _fmt(r.get("energy_error_max"), ".2e")]

@@ -64,6 +64,30 @@ def _breathing_error(outdir, lam):
     return c.max_error, float(c.measured.min())
 
 
+# the times at which an affine run's error curve is kept in its row (every diagnostics
+# row would be hundreds of numbers a run)
+AFFINE_CURVE_POINTS = 101
+
+
+def _affine_errors(outdir, M):
+    """I(t)'s largest relative eigenvalue error against the affine ODE (analysis.affine,
+    on diagnostics.csv's second moments; the ODE of the run's own scene.toml): (its
+    maximum over the run, its value at the end, the times and the errors of the curve,
+    AFFINE_CURVE_POINTS of them)."""
+    import numpy as np
+
+    from toystar.analysis.affine import compare_affine, moments_history
+    from toystar.io.diagnostics_file import NAME, read_rows
+    from toystar.simulation.affine_start import affine_ode
+    from toystar.simulation.scene import load_scene
+    rows = read_rows(Path(outdir) / NAME)
+    t, I, L = moments_history({k: np.array([row[k] for row in rows]) for k in rows[0]})
+    done = compare_affine(t, I, L, M, *affine_ode(load_scene(Path(outdir) / "scene.toml")))
+    keep = np.unique(np.linspace(0, len(t) - 1, AFFINE_CURVE_POINTS).round().astype(int))
+    return (done.max_eigenvalue_error, float(done.eigenvalue_error[-1]), t[keep].tolist(),
+            done.eigenvalue_error[keep].tolist())
+
+
 def execute(spec, outroot, seed, clock, repeats, repeat_below, settled_kinetic, unstable_error):
     """Run spec into outroot/runs/NAME (a temporary folder where outroot is None: a run on
     a cluster's worker) and score it. Its time (time_s) is the time loop's CPU or
@@ -110,6 +134,14 @@ def execute(spec, outroot, seed, clock, repeats, repeat_below, settled_kinetic, 
         row["status"] = "unstable" if unstable else "ok"
         if unstable:
             row["note"] = "no finite breathing error"
+    elif spec.kind == "affine":
+        row["energy_error"], row["energy_error_max"] = _energy_errors(outdir, e["total"])
+        (row["affine_error"], row["affine_end_error"], row["affine_t"],
+         row["affine_curve"]) = _affine_errors(outdir, float(best.state.m.sum()))
+        unstable = not math.isfinite(row["affine_error"])
+        row["status"] = "unstable" if unstable else "ok"
+        if unstable:
+            row["note"] = "no finite affine error"
     elif spec.kind == "energy":
         row["energy_error"], row["energy_error_max"] = _energy_errors(outdir, e["total"])
         unstable = not math.isfinite(row["energy_error"]) or row["energy_error"] >= unstable_error

@@ -22,12 +22,20 @@ TABLE_1 = {"N": _T1["initial"]["N"], "h": _T1["effects"]["pressure"]["h"],
            "kernel": _T1["effects"]["pressure"]["kernel"], "integrator": _T1["time"]["integrator"],
            "dt": _T1["time"]["dt"], "courant": _T1["time"]["courant"], "nu": _T1["effects"]["damping"]["nu"],
            "t_end": _T1["time"]["t_end"], "gravity": "linear", "smoothing": "fixed",
-           "viscosity": 0.0, "adaptive_eta": 2.2, "distribution": "ball"}
+           "viscosity": 0.0, "switch": "none", "adaptive_eta": 2.2, "distribution": "ball"}
 # The built-in breathing scene: the [[breathing]] runs' start, duration and step.
 _BREATHING = load_scene("breathing").raw
 BREATHING = {"t_end": _BREATHING["time"]["t_end"], "dt": _BREATHING["time"]["dt"],
              "distribution": _BREATHING["initial"]["distribution"], "stretch": _BREATHING["initial"]["stretch"]}
 assert _BREATHING["star"] == TABLE_1_STAR, "the breathing scene's star is Table 1's"
+# The built-in quadrupole scene: the [[affine]] runs' start (its lattice mapped by A(0)), step and
+# Wendland C4 kernel; I(t) against the exact affine ODE (docs/affine.md).
+_QUADRUPOLE = load_scene("quadrupole").raw
+AFFINE = {"t_end": _QUADRUPOLE["time"]["t_end"], "dt": _QUADRUPOLE["time"]["dt"],
+          "distribution": _QUADRUPOLE["initial"]["distribution"], "deform": _QUADRUPOLE["initial"]["deform"],
+          "kernel": _QUADRUPOLE["effects"]["pressure"]["kernel"],
+          "adaptive_eta": _QUADRUPOLE["effects"]["pressure"]["eta"]}
+assert _QUADRUPOLE["star"] == TABLE_1_STAR, "the quadrupole scene's star is Table 1's"
 
 STUDY = {
     "seed": Param("int", 42, "random seed of the initial ball", non_negative),
@@ -78,12 +86,15 @@ AXES = {
                           positive),
     "viscosity": Param("float", None, "alpha of the artificial viscosity (Monaghan 1997, beta = 2 alpha); 0: none, "
                        "the sheet's", non_negative),
+    # (its values are the viscosity's own [effects.viscosity] switch, checked with each run's scene)
+    "switch": Param("str", None, 'the viscosity\'s switch ([effects.viscosity] switch: "none", "balsara"); '
+                    "with viscosity = 0 it is none"),
     "distribution": Param("str", None, 'the initial particles: "ball" (uniform in the ball, the sheet\'s), "profile" '
                           '(a random sample of the analytic profile, the breathing scene\'s) or "lattice" (a '
                           'stretch-mapped fcc lattice on it)', one_of("ball", "profile", "lattice")),
 }
 SERIES_KEYS = {"name", "fit", "fit_range", "quick", "reference"}
-KINDS = ("density", "energy", "breathing")
+KINDS = ("density", "energy", "breathing", "affine")
 TOP = {"title", "study", "output", "relax", "undamped", "findings", *KINDS}
 
 # The most runs a study may hold. The cheapest run costs about 0.1 s and leaves a folder
@@ -93,11 +104,14 @@ TOP = {"title", "study", "output", "relax", "undamped", "findings", *KINDS}
 MOST_RUNS = 10_000
 
 ROW_FIELDS = ["kind", "name", "series", "status", "N", "h", "eta", "kernel", "integrator", "dt",
-              "courant", "nu", "t_end", "gravity", "smoothing", "adaptive_eta", "viscosity", "steps", "mean_dt",
+              "courant", "nu", "t_end", "gravity", "smoothing", "adaptive_eta", "viscosity", "switch", "steps",
+              "mean_dt",
               "force_passes", "time_s", "wall_s", "cpu_s", "pairs",
               "neighbours", "threads", "density_rms", "density_max", "density_bias", "kinetic_fraction",
               "energy_error", "energy_error_max", "distribution", "breathing_error", "breathing_min",
-              "reference", "note"]
+              "affine_error", "affine_end_error", "reference", "note"]
+# (an affine row also holds affine_t and affine_curve, I(t)'s eigenvalue error against time:
+# in results.json and row.json, not in results.csv)
 
 
 @dataclass
@@ -141,6 +155,7 @@ class RunSpec:
                 f"-nu{v['nu']:g}-t{v['t_end']:g}" + ("-selfgravity" if v["gravity"] == "self" else "")
                 + (f"-adaptive{v['adaptive_eta']:g}" if v["smoothing"] == "adaptive" else "")
                 + (f"-visc{v['viscosity']:g}" if v["viscosity"] > 0 else "")
+                + (f"-{v['switch']}" if v["viscosity"] > 0 and v["switch"] != "none" else "")
                 + (f"-{v['distribution']}" if v["distribution"] != "ball" else ""))
 
     def scene(self, seed):
@@ -157,11 +172,15 @@ class RunSpec:
             effects["damping"] = {"nu": v["nu"]}
         if v["viscosity"] > 0:
             effects["viscosity"] = {"alpha": v["viscosity"], "beta": 2.0 * v["viscosity"]}
+            if v["switch"] != "none":
+                effects["viscosity"]["switch"] = v["switch"]
         initial = {"N": v["N"], "seed": seed}
         if v["distribution"] != "ball":
             initial["distribution"] = v["distribution"]
         if self.kind == "breathing":
             initial["stretch"] = BREATHING["stretch"]
+        if self.kind == "affine":
+            initial["deform"] = AFFINE["deform"]
         return {"title": self.name, "star": dict(TABLE_1_STAR), "initial": initial,
                 "time": {"t_end": v["t_end"], "dt": v["dt"], "courant": v["courant"],
                          "integrator": v["integrator"]},
@@ -221,11 +240,11 @@ def _read_series(kind, k, raw, source):
     if unknown:
         raise ConfigError(f"{source}: {where} unknown key '{unknown[0]}' "
                           f"(valid: {', '.join(list(AXES) + sorted(SERIES_KEYS))})")
-    if kind in ("energy", "breathing") and "nu" in raw:
+    if kind in ("energy", "breathing", "affine") and "nu" in raw:
         raise ConfigError(f"{source}: {where} nu: {kind} runs are undamped (nu = 0)")
-    if kind == "breathing" and "gravity" in raw:
-        raise ConfigError(f"{source}: {where} gravity: breathing runs are under linear gravity "
-                          "(the breathing ODE's)")
+    if kind in ("breathing", "affine") and "gravity" in raw:
+        raise ConfigError(f"{source}: {where} gravity: {kind} runs are under linear gravity "
+                          f"(the {kind} ODE's)")
     axes = _read_axes({key: v for key, v in raw.items() if key in AXES}, where, source)
     if "eta" in axes and axes.get("h", ["scaled"]) != ["scaled"]:
         raise ConfigError(f"{source}: {where} eta needs h = \"scaled\"")
@@ -285,7 +304,7 @@ def load_study(path=None, overrides=()):
             raise ConfigError(f"{source}: [[{kind}]] must be an array of tables")
         series += [_read_series(kind, k, r, source) for k, r in enumerate(raws)]
     if not series:
-        raise ConfigError(f"{source}: no [[density]], [[energy]] or [[breathing]] series")
+        raise ConfigError(f"{source}: no [[density]], [[energy]], [[breathing]] or [[affine]] series")
     names = [(s.kind, s.name) for s in series]
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup:
@@ -307,6 +326,9 @@ def _defaults(study, kind):
                     courant=study.relax["courant"])
     elif kind == "breathing":
         base.update(nu=0.0, t_end=BREATHING["t_end"], dt=BREATHING["dt"], distribution=BREATHING["distribution"])
+    elif kind == "affine":
+        base.update(nu=0.0, t_end=AFFINE["t_end"], dt=AFFINE["dt"], distribution=AFFINE["distribution"],
+                    kernel=AFFINE["kernel"], adaptive_eta=AFFINE["adaptive_eta"])
     else:
         base.update(nu=0.0, t_end=study.undamped["t_end"])
     return base
@@ -320,6 +342,8 @@ def _resolve(study, kind, combo):
     scaled_h = study.study["h0"] * (values["N"] / study.study["N0"]) ** (-1.0 / 3.0)
     if values["h"] == "scaled":
         values["h"] = combo.get("eta", 1.0) * scaled_h
+    if values["viscosity"] == 0:  # no viscosity, nothing to switch: one run, however the series names it
+        values["switch"] = "none"
     values["h"] = float(f"{values['h']:.6g}")  # a name and a key that read the same everywhere
     values["eta"] = float(f"{values['h'] / scaled_h:.4g}")
     return values
@@ -358,7 +382,8 @@ def expand(study, quick=False):
         for combo in itertools.product(*(axes[k] for k in keys)):
             spec = RunSpec(s.kind, _resolve(study, s.kind, dict(zip(keys, combo))), [s.name], s.reference)
             if spec.name in runs:
-                runs[spec.name].series.append(s.name)
+                if s.name not in runs[spec.name].series:  # (a series names a run twice: switch without viscosity)
+                    runs[spec.name].series.append(s.name)
                 runs[spec.name].reference |= s.reference
             else:
                 runs[spec.name] = spec
