@@ -65,8 +65,8 @@ def _breathing_error(outdir, lam):
 
 
 # the times at which an affine run's error curve is kept in its row (every diagnostics
-# row would be hundreds of numbers a run)
-AFFINE_CURVE_POINTS = 101
+# row would be thousands of numbers a run; 321 keep the peaks of two periods)
+AFFINE_CURVE_POINTS = 321
 
 
 def _affine_errors(outdir, M):
