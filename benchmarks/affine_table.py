@@ -51,8 +51,7 @@ CASES = tuple(SCENES)
 ROW_NAMES = {"floor": "undeformed, at rest (the start's floor)", "quadrupole": "`quadrupole`",
              "spheroid": "`rotating-spheroid` (rotation angle)", "tumbling": "`tumbling` (principal axes)"}
 IDENTITY = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
-# the relative cost of a case's run (the small rows first): all are the same steps
-ETA = 2.6
+ETA = 2.6  # the scenes' (--eta changes it: the neighbour count, 4 pi/3 eta^3, of both smoothings)
 
 
 def fixed_h(raw, N):
@@ -90,7 +89,8 @@ def case_scene(case, N, smoothing, t_end, dt, start_file=None):
 def relaxed_file(out, N, smoothing, t_end, dt, t_relax):
     """OUT/relaxed-N<N>-<smoothing>.dat: `toystar relax` of the quadrupole scene's star
     (every case's star is the same: relax drops the deformation) at N and that smoothing."""
-    path = out / f"relaxed-N{N}-{smoothing}{'' if t_relax == 10.0 else f'-t{t_relax:g}'}.dat"
+    path = out / (f"relaxed-N{N}-{smoothing}{'' if t_relax == 10.0 else f'-t{t_relax:g}'}"
+                  f"{'' if ETA == 2.6 else f'-eta{ETA:g}'}.dat")
     if not path.exists():
         scene_file = out / f"relax-N{N}-{smoothing}.toml"
         scene_file.write_text(dump_toml(case_scene("quadrupole", N, smoothing, t_end, dt)))
@@ -102,7 +102,7 @@ def relaxed_file(out, N, smoothing, t_end, dt, t_relax):
 
 def measure(out, results, case, start, smoothing, N, t_end, dt, t_relax):
     """The figures of one run (cached in `results` under its key)."""
-    key = f"{case}/{start}/{smoothing}/N{N}/dt{dt:g}/t{t_end:g}"
+    key = f"{case}/{start}/{smoothing}/N{N}/dt{dt:g}/t{t_end:g}" + ("" if ETA == 2.6 else f"/eta{ETA:g}")
     if key in results:
         return results[key]
     start_file = relaxed_file(out, N, smoothing, t_end, dt, t_relax) if start == "relaxed" else None
@@ -110,7 +110,7 @@ def measure(out, results, case, start, smoothing, N, t_end, dt, t_relax):
     with tempfile.TemporaryDirectory(prefix="affine-table-") as tmp:
         r = toystar.run(scene, outdir=Path(tmp) / "run")
     s = r.summary
-    results[key] = {"case": case, "start": start, "smoothing": smoothing, "N": int(s["N"]), "N_asked": N,
+    results[key] = {"case": case, "start": start, "smoothing": smoothing, "N": int(s["N"]), "N_asked": N, "eta": ETA,
                     "dt": dt, "t_end": t_end, "h": scene["effects"]["pressure"]["h"],
                     "max_eigenvalue_error": s["affine_max_eigenvalue_error"],
                     "rotation_error": s.get("affine_rotation_error"),
@@ -188,8 +188,11 @@ def main(argv=None):
     p.add_argument("--t-end", type=float, default=10.0)
     p.add_argument("--dt", type=float, default=0.005)
     p.add_argument("--relax-time", type=float, default=10.0)
+    p.add_argument("--eta", type=float, default=2.6, help="eta of both smoothings (default 2.6, the scenes')")
     p.add_argument("--plot", help="draw the convergence figure (a PNG)")
     a = p.parse_args(argv)
+    global ETA
+    ETA = a.eta
     if a.quick:
         a.table_N, a.convergence_N, a.t_end, a.relax_time = 1000, "1000,2000", 2.0, 2.0
     out = Path(a.output)
@@ -212,10 +215,11 @@ def main(argv=None):
         measure(out, results, case, start, smoothing, N, *args)
 
     def got(case, start, smoothing, N):
-        return results.get(f"{case}/{start}/{smoothing}/N{N}/dt{a.dt:g}/t{a.t_end:g}")
+        return results.get(f"{case}/{start}/{smoothing}/N{N}/dt{a.dt:g}/t{a.t_end:g}"
+                           + ("" if ETA == 2.6 else f"/eta{ETA:g}"))
 
-    print(f"\nN = {a.table_N}, Wendland C4, dt = {a.dt:g}, t <= {a.t_end:g}; the largest relative eigenvalue "
-          f"error of I(t) (spheroid: its rotation angle's error; tumbling: its principal axes)\n")
+    print(f"\nN = {a.table_N}, Wendland C4, eta = {ETA:g}, dt = {a.dt:g}, t <= {a.t_end:g}; the largest relative "
+          f"eigenvalue error of I(t) (spheroid: its rotation angle's error; tumbling: its principal axes)\n")
     columns = [(h, s) for h in smoothings for s in starts]
     head = {("adaptive", "raw"): "adaptive, raw lattice", ("adaptive", "relaxed"): "adaptive, relaxed",
             ("fixed", "raw"): f"fixed H = {fixed_h(load_scene('quadrupole').raw, a.table_N):.3f}, raw lattice",
