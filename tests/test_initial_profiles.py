@@ -15,6 +15,8 @@ from toystar.io.snapshots import load_snapshot
 from toystar.physics.polytrope import LaneEmdenProfile, ToyStarProfile, linear_gravity_constant, sample_ball
 from toystar.physics.sampling import fcc_ball, lattice_profile, mass_fraction_table, sample_profile
 from toystar.simulation.driver import run_scene
+from toystar.simulation.initial import star_particles
+from toystar.simulation.scene import load_scene
 
 STAR = {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0}
 TOY = ToyStarProfile(STAR, linear_gravity_constant(2.0, 0.75, 0.1, 1.0))
@@ -89,6 +91,27 @@ def test_lattice_starts_closer_to_the_analytic_star_than_the_relaxed_star(in_tmp
     random = initial_density_error(scene(initial={"distribution": "profile"}), "profile")
     assert lattice < 0.025 < 0.035 < relaxed < 0.045
     assert random > 5 * relaxed
+
+
+def test_the_lane_emden_scene_starts_on_rho_c_sin_xi_over_xi(in_tmp):
+    """The lane-emden scene's lattice is mapped onto the profile its self-gravity holds:
+    at each lattice shell the particles inside (half the shell counted) are the n = 1
+    Lane-Emden star's mass fraction (sin(pi s) - pi s cos(pi s))/pi, s = r/R, to the
+    shell counts' grain (measured rms 0.39 %, max 1.2 %; the toy star's (5 s^3 - 3 s^5)/2
+    is 4.4 % rms off), and its SPH density at t = 0 is rho_c sin(xi)/xi to the
+    kernel's smoothing (interior rms 1.5 % of rho_c; the uniform ball the scene
+    started from before was 70 % off)."""
+    raw = load_scene("lane-emden").raw
+    x, _, m = star_particles(load_scene("lane-emden"))
+    r = np.linalg.norm(x, axis=1)
+    shells, counts = np.unique(np.round(r, 12), return_counts=True)
+    inside = (np.cumsum(counts) - 0.5 * counts) / len(m)
+    s = shells / raw["star"]["R"]
+    gap = inside - (np.sin(np.pi * s) - np.pi * s * np.cos(np.pi * s)) / np.pi
+    assert np.sqrt(np.mean(gap ** 2)) < 0.006 and np.max(np.abs(gap)) < 0.02
+    assert np.linalg.norm(m @ x) / m.sum() < 1e-3 and np.max(r) < raw["star"]["R"]
+    start = initial_density_error(dict(raw, output=dict(raw["output"], plot=False)), "start")
+    assert start < 0.02
 
 
 def test_stretch_scales_every_position_and_a_missing_file_is_created_so(in_tmp):

@@ -118,18 +118,19 @@ def test_lane_emden_function():
 
 @pytest.mark.slow
 def test_lane_emden_star_relaxes_onto_its_profile(in_tmp):
-    """The built-in scene (N = 4000, pressure + tree gravity + damping, from a uniform
-    ball): the interior rms error against rho_c sin(xi)/xi, measured 0.98 % of rho_c at
-    t = 20 (the issue asks <= 2 %)."""
+    """The built-in scene (N = 4000, pressure + tree gravity + damping nu = 2, from the
+    stretch-mapped lattice on the profile): the interior rms error against
+    rho_c sin(xi)/xi, measured 0.83 % of rho_c at t = 3 (from the uniform ball it was
+    0.99 % at t = 20), with the star at rest."""
     s = copy.deepcopy(LANE_EMDEN)
     s["output"].update(plot=False, snapshot_interval=0.0)
     result = run_scene(s, outdir="out")
     summary = result.summary
     assert summary["density_error_radius"] == pytest.approx(0.6)
-    assert summary["density_rms_error"] < 0.015
+    assert summary["density_rms_error"] < 0.01
     assert summary["central_density"] == pytest.approx(3.72, rel=0.05)
-    # the uniform ball it started from was 70 % off
-    assert summary["energy"]["kinetic"] < 2e-3
+    # settled: the fall of the outer layers (kinetic energy up to 0.0096) damped out
+    assert summary["energy"]["kinetic"] < 1e-3
 
 
 def _undamped(method, dt, tmp):
