@@ -135,7 +135,7 @@ def test_lane_emden_star_relaxes_onto_its_profile(in_tmp):
 
 def _undamped(method, dt, tmp):
     s = copy.deepcopy(LANE_EMDEN)
-    s["initial"]["N"] = 500
+    s["initial"].update(N=500, distribution="ball")  # the collapse of a uniform ball, not the scene's lattice
     s["effects"].pop("damping")
     s["effects"]["pressure"]["h"] = 0.25
     s["effects"]["self_gravity"]["method"] = method
