@@ -11,8 +11,11 @@ Measures (each figure is explained in docs/performance.md):
 * time per particle-step, neighbours per particle and pair interactions per second
   for N = 10^3 ... 10^6 with h = 0.2 (1000/N)^(1/3), a few steps each from a
   mk_ini-style ball, and the time of one neighbour-list build;
+* the production run to t = 4 beside one busy process per core (a loaded machine),
+  the default thread count against one thread, alternating;
 * the whole-process wall time of ``toystar run params.toml``, cold (empty numba
-  cache) and warm, and the time the process spends importing;
+  cache) and warm, the time the process spends importing, and the part of the warm
+  process outside the time loop;
 * peak RSS per particle at N = 10^6, in a child process;
 * optionally (``--long``) a full N = 10^5 run to t = 20.
 
@@ -33,6 +36,7 @@ from pathlib import Path
 from bench_measurements import (
     adaptive_cost,
     gravity_cost,
+    loaded_machine,
     long_run,
     machine,
     peak_memory,
@@ -73,6 +77,9 @@ def run_bench(args):
         say("self-gravity against linear gravity ...")
         results["gravity_cost"] = gravity_cost([1000, 10_000] if args.quick else [1000, 10_000, 100_000],
                                                2 if args.quick else 5)
+        say("the production run beside one busy process per core ...")
+        results["loaded_machine"] = (loaded_machine(work, 1, t_end=1.0) if args.quick
+                                     else loaded_machine(work, args.repeats, t_end=4.0))
         if not args.no_process:
             say("whole process, cold and warm ...")
             results["process"] = whole_process(work, 1 if args.quick else 3, cold=not args.quick)

@@ -144,6 +144,34 @@ def adaptive_cost(workdir, repeats, t_end=20.0):
     return out
 
 
+def loaded_machine(workdir, rounds, t_end=4.0):
+    """The production run (to `t_end`) beside one busy process per core (busy.py, killed
+    at the end, also on an error or Ctrl-C): the default thread count, which follows the
+    load (simulation/runtime.py), against one thread, alternating in this process,
+    warm; the ratio is the median of the rounds' default/one-thread pairs."""
+    import numpy as np
+    from busy import busy_cores
+
+    from toystar.simulation.driver import run_scene
+    from toystar.simulation.runtime import numba_threads
+
+    def once(threads):
+        with numba_threads(threads):
+            scene = bench_scene(outdir=Path(workdir) / "loaded-machine", t_end=t_end)
+            return run_scene(scene, overwrite=True).summary["compute_seconds"]
+
+    once(None)  # compiles or loads the loops, before the load starts
+    times = {"default": [], "one thread": []}
+    with busy_cores() as procs:
+        for _ in range(rounds):
+            times["default"].append(once(None))
+            times["one thread"].append(once(1))
+    out = {label: _stats(ts) for label, ts in times.items()}
+    out["ratio"] = float(np.median([d / o for d, o in zip(times["default"], times["one thread"])]))
+    out.update(t_end=t_end, busy_processes=len(procs), busy_left_running=sum(p.poll() is None for p in procs))
+    return out
+
+
 def scaling(n, steps):
     """The Table-1 physics at N particles, h scaled, from the mk_ini ball.
 
@@ -223,14 +251,18 @@ def whole_process(workdir, repeats, cold=True):
         env["NUMBA_CACHE_DIR"] = str(cache)
     cmd = [sys.executable, "-m", "toystar", "run", "-q", "--overwrite", "params.toml"]  # each run replaces the last
     cold = _run_process(cmd, folder, env)[0] if cold else None
-    warm = [_run_process(cmd, folder, env)[0] for _ in range(repeats)]
-    summary = json.loads((folder / "output" / "summary.json").read_text())
+    warm, outside = [], []
+    for _ in range(repeats):
+        warm.append(_run_process(cmd, folder, env)[0])
+        summary = json.loads((folder / "output" / "summary.json").read_text())
+        outside.append(warm[-1] - summary["compute_seconds"])
     # what a run imports before its set-up (numpy, numba, h5py, toystar); matplotlib is
     # imported by the first figure, inside final_outputs_seconds
     imports = [_run_process([sys.executable, "-c", "import toystar.cli, toystar.simulation.driver"], folder,
                             env)[0] for _ in range(repeats)]
     bare = [_run_process([sys.executable, "-c", "pass"], folder, env)[0] for _ in range(repeats)]
-    return {"cold": cold, "warm": _stats(warm), "compute_seconds_last_warm": summary["compute_seconds"],
+    return {"cold": cold, "warm": _stats(warm), "outside_loop_warm": _stats(outside),
+            "compute_seconds_last_warm": summary["compute_seconds"],
             "set_up_seconds_last_warm": summary.get("set_up_seconds"),
             "final_outputs_last_warm": summary.get("final_outputs_seconds"),
             "import": _stats(imports), "interpreter": _stats(bare)}

@@ -5,7 +5,7 @@ shows it) against the targets, and the scaling figure, from the results that
 TARGETS = {
     "production_s": 0.25, "speedup": 25.0, "flatness": 2.0, "step_1e6_s": 0.5,
     "long_run_s": 60.0, "process_warm_s": 1.2, "process_cold_s": 20.0, "rss_per_particle": 1024.0,
-    "scene_cost_ratio": 20.0, "adaptive_ratio": 2.0,
+    "scene_cost_ratio": 20.0, "adaptive_ratio": 2.0, "outside_loop_s": 0.8, "loaded_ratio": 1.15,
 }
 
 
@@ -97,6 +97,15 @@ def report(results):
         add(f"  ratio                  {ad['ratio']:.2f}x, median of the rounds' ratios (of the medians: "
             f"{ad.get('ratio_of_medians', ad['ratio']):.2f}x)   (target <= {TARGETS['adaptive_ratio']:g}x)")
         add(f"  where the adaptive run's time goes: {_split_line(a['time_split'])}")
+    if "loaded_machine" in results:
+        lm = results["loaded_machine"]
+        d, o = lm["default"], lm["one thread"]
+        add("")
+        add(f"the production run to t = {lm['t_end']:g} beside {lm['busy_processes']} busy processes (one a core), "
+            f"alternating, median (best) of {d['repeats']}:")
+        add(f"  default threads {_fmt_s(d['median'])} ({_fmt_s(d['best'])}), one thread {_fmt_s(o['median'])} "
+            f"({_fmt_s(o['best'])}): {lm['ratio']:.2f}x, median of the rounds' ratios   "
+            f"(target <= {TARGETS['loaded_ratio']:g}x)")
     if "process" in results:
         q = results["process"]
         add("")
@@ -106,6 +115,10 @@ def report(results):
                 f"(target <= {TARGETS['process_cold_s']:g} s)")
         add(f"  warm  median {_fmt_s(q['warm']['median'])}, best {_fmt_s(q['warm']['best'])} of "
             f"{q['warm']['repeats']}   (target <= {TARGETS['process_warm_s']:g} s)")
+        if "outside_loop_warm" in q:
+            add(f"  outside the time loop (whole process - time loop, each warm run): median "
+                f"{_fmt_s(q['outside_loop_warm']['median'])}, best {_fmt_s(q['outside_loop_warm']['best'])}   "
+                f"(target <= {TARGETS['outside_loop_s']:g} s)")
         parts = {"interpreter start": q["interpreter"]["median"],
                  "importing numpy, numba, h5py and toystar": q["import"]["median"]}
         if q.get("set_up_seconds_last_warm") is not None:

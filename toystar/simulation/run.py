@@ -19,6 +19,7 @@ from toystar.io.diagnostics_file import DiagnosticsFile
 from toystar.io.snapshots import SnapshotWriter
 from toystar.simulation.folder import Manifest, scene_digest
 from toystar.simulation.initial import MOST_STEPS
+from toystar.simulation.runtime import ThreadsByLoad
 from toystar.simulation.time_loop import TimeLoop
 from toystar.simulation.watchdog import Watchdog
 from toystar.state import State
@@ -67,6 +68,8 @@ class Run(TimeLoop, Watchdog):
         self.writer = SnapshotWriter(scene, scene_text, self.attributes)
         self.output_seconds = 0.0  # wall time in snapshots and diagnostics (_output_timed)
         self.manifest = Manifest(self.outdir, scene_digest(scene_text))  # (a resume puts the folder's here)
+        # from here, so that the loop's first steps already have a measured load
+        self.threads_by_load = ThreadsByLoad()
 
     def _wrote(self, name):
         """Called right after each output file (`name`, in the output folder) is written

@@ -1,8 +1,12 @@
 """The numba runtime a run uses: how many threads its parallel loops share out to
-(``--threads``, ``toystar.run(threads=...)``), and the notice printed before numba
-compiles, which only a first run (or one after the source changed) does."""
+(``--threads``, ``toystar.run(threads=...)``, else by the machine's load:
+ThreadsByLoad), and the notice printed before numba compiles, which only a first run
+(or one after the source changed) does."""
 
 import logging
+import math
+import os
+import time
 from contextlib import contextmanager
 
 import numba
@@ -38,12 +42,86 @@ def numba_threads(threads=None):
     if threads is None:
         yield
         return
-    before = numba.get_num_threads()
+    global _threads_given
+    before, given_before = numba.get_num_threads(), _threads_given
     numba.set_num_threads(check_threads(threads))
+    _threads_given = True
     try:
         yield
     finally:
         numba.set_num_threads(before)
+        _threads_given = given_before
+
+
+_threads_given = False  # within numba_threads(N): the count is the user's, not the load's
+
+
+def _load_sample():
+    """(wall clock, the machine's idle CPU seconds over all its cores (idle + iowait),
+    this process's CPU seconds over all its threads), or None where /proc/stat cannot
+    be read (not Linux)."""
+    try:
+        with open("/proc/stat", "rb") as f:
+            fields = f.readline().split()
+    except OSError:
+        return None
+    if len(fields) < 6 or fields[0] != b"cpu":
+        return None
+    return time.perf_counter(), (int(fields[4]) + int(fields[5])) / _TICKS, time.process_time()
+
+
+_TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+def threads_for_free_cores(free, pool, spare=0.25):
+    """The threads for a run that could have had `free` cores (idle ones plus its own
+    use): one a core free to at least 1 - `spare`, at least 1, at most `pool`."""
+    return max(1, min(pool, math.floor(free + spare)))
+
+
+class ThreadsByLoad:
+    """The thread count of a run's time loop, chosen by the machine's load, unless the
+    user chose it (numba_threads): as many threads as there are cores this run can
+    have (threads_for_free_cores: the cores idle plus those it uses itself, measured
+    over the last CHECK_SECONDS), at most the pool it started with, so one when other
+    processes keep the cores busy. A thread that must wait for a core stalls every
+    parallel loop at its end: beside one busy process per core, the production run's
+    loop took 2-4x its serial time on 2 threads (docs/performance.md). The count never
+    changes a result (toystar/parallel.py). Where the load cannot be read (no
+    /proc/stat), or the pool is one thread, nothing changes.
+
+    Made with the run (so that its first steps have the set-up's measured load);
+    ``tick()`` after each step; ``restore()`` at the end puts the pool's count back."""
+
+    CHECK_SECONDS = 0.2  # /proc/stat counts in ticks of 10 ms: 40 ticks of 2 cores a window
+
+    def __init__(self):
+        self.threads = self.now = numba.get_num_threads()
+        self.sample = None if _threads_given or self.threads < 2 else _load_sample()
+        self.steps = {}  # threads: steps taken with them
+
+    def tick(self):
+        if self.sample is None:
+            return
+        self.steps[self.now] = self.steps.get(self.now, 0) + 1
+        if time.perf_counter() - self.sample[0] >= self.CHECK_SECONDS:
+            sample = _load_sample()
+            wall, idle, ours = (b - a for a, b in zip(self.sample, sample))
+            self.sample = sample
+            if wall > 0:
+                self.choose(threads_for_free_cores((idle + ours) / wall, self.threads))
+
+    def choose(self, threads):
+        if threads != self.now:
+            numba.set_num_threads(threads)
+            self.now = threads
+
+    def restore(self):
+        if self.sample is not None:
+            numba.set_num_threads(self.threads)
+            if self.steps:
+                log.debug("threads by the machine's load: %s", ", ".join(
+                    f"{steps} steps on {threads}" for threads, steps in sorted(self.steps.items())))
 
 
 class _FirstCompile(event.Listener):

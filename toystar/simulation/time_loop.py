@@ -35,7 +35,9 @@ class TimeLoop:
                 except (ArithmeticError, np.linalg.LinAlgError) as exc:  # an overflow numba or Python raised
                     self._numerical_failure(state, backup, -1, f"{exc.__class__.__name__} ({exc}) in the step",
                                             kind="overflow")
+                self.threads_by_load.tick()
         finally:
+            self.threads_by_load.restore()
             for signum, handler in handlers.items():
                 signal.signal(signum, handler)
 
