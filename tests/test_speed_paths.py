@@ -109,8 +109,23 @@ def test_bench_quick_runs_and_writes_its_figures(tmp_path, capsys):
         assert s["step"]["median"] > 0 and 10 < s["neighbours_per_particle"] < 40
     assert (tmp_path / "scaling.png").read_bytes()[:4] == b"\x89PNG"
     assert figures["scene_cost"]["ratio"] > 0 and figures["adaptive_cost"]["ratio"] > 0
+    loaded = figures["loaded_machine"]
+    assert loaded["ratio"] > 0 and loaded["busy_processes"] >= 1 and loaded["busy_left_running"] == 0
     printed = capsys.readouterr().out
-    assert "honest baseline" in printed and "cost follows the scene" in printed
+    assert "honest baseline" in printed and "cost follows the scene" in printed and "busy processes" in printed
+
+
+def test_the_fixed_costs_benchmark_runs_against_a_base_checkout(capsys):
+    """benchmarks/fixed_costs.py: the whole process, its time loop and the difference,
+    for this checkout beside another (here the same one), one short round."""
+    from fixed_costs import main as fixed_costs
+
+    root = Path(__file__).resolve().parent.parent
+    runs = fixed_costs(["--checkout", str(root), "--base", str(root), "--rounds", "1", "--set", "time.t_end=0.1"])
+    for label in ("now", "base"):
+        (run,) = runs[label]
+        assert run["whole"] > run["loop"] > 0 and run["outside"] == run["whole"] - run["loop"]
+    assert "outside the loop, now / base" in capsys.readouterr().out
 
 
 def test_bench_without_the_source_repository_says_where_it_lives(tmp_path):

@@ -15,6 +15,11 @@ from toystar.io.particles import atomic_write
 # labels in plain Unicode, not mathtext: building matplotlib's mathtext parser costs
 # more than drawing the figure
 
+# the axes titles at a given height (matplotlib's own, 1.0 and the pad above): a title
+# placed automatically makes matplotlib lay out the tick labels of the axes once more
+# at each draw, to move the title above any at the top, and these axes have none there
+TITLE_Y = 1.0
+
 def radial_profile(r, rho, r_max, bins=30):
     """Mean density in equal radial bins on [0, r_max]: (bin centres, means), empty bins dropped."""
     edges = np.linspace(0.0, r_max, bins + 1)
@@ -52,7 +57,7 @@ def radial_density_plot(path, x, m, rho, star, profile, time, title="toy star", 
         note += f", {profile.note}"
     if error is not None:
         note += f"\nrms error (r < 0.8R) = {100 * error:.2f} % of ρ(0)"
-    ax.set_title(f"{title}: radial density", fontsize=11)
+    ax.set_title(f"{title}: radial density", fontsize=11, y=TITLE_Y)
     ax.text(0.98, 0.97, note, transform=ax.transAxes, ha="right", va="top", fontsize=8.5)
     ax.legend(loc="lower left", fontsize=8.5, frameon=False)
     # fixed margins: tight_layout measures every label by drawing the figure once more
@@ -111,9 +116,9 @@ def diagnostics_plot(path, diag, star, profile, drag_rate, title="toy star"):
         ax.plot(t, budget, ":", color="0.45", lw=2.0, label=label)
         scale = abs(diag["E_total"][0]) or 1.0
         worst = float(np.max(np.abs(diag["E_total"] - budget))) / scale
-        ax.set_title(f"energies (max |E − budget| = {100 * worst:.2g} % of E(0))", fontsize=10)
+        ax.set_title(f"energies (max |E − budget| = {100 * worst:.2g} % of E(0))", fontsize=10, y=TITLE_Y)
     else:
-        ax.set_title("energies", fontsize=10)
+        ax.set_title("energies", fontsize=10, y=TITLE_Y)
     ax.set_ylabel("energy [code units]")
     low, high = ax.get_ylim()
     ax.set_ylim(low, high + 0.35 * (high - low))  # room for the legend above the curves
@@ -130,7 +135,7 @@ def diagnostics_plot(path, diag, star, profile, drag_rate, title="toy star"):
             ax.axhline(rho_c, color="k", ls="--", lw=1.0, label=f"analytic ρ(0) = {rho_c:.4g}")
         ax.legend(fontsize=8, frameon=False)
     ax.set_ylabel("ρ [code units]")
-    ax.set_title("central density", fontsize=10)
+    ax.set_title("central density", fontsize=10, y=TITLE_Y)
 
     ax = axes[1, 0]
     ax.plot(t, diag["r_outer"], color="tab:green", lw=1.1, label="max |xᵢ − x_com|")
@@ -139,7 +144,7 @@ def diagnostics_plot(path, diag, star, profile, drag_rate, title="toy star"):
     ax.set_ylabel("r [code units]")
     ax.set_xlabel("t [code units]")
     ax.legend(fontsize=8, frameon=False)
-    ax.set_title("outer radius", fontsize=10)
+    ax.set_title("outer radius", fontsize=10, y=TITLE_Y)
 
     ax = axes[1, 1]
     com = np.sqrt(diag["com_x"] ** 2 + diag["com_y"] ** 2 + diag["com_z"] ** 2)
@@ -154,7 +159,7 @@ def diagnostics_plot(path, diag, star, profile, drag_rate, title="toy star"):
     ax.set_ylabel("drift [code units]")
     ax.set_xlabel("t [code units]")
     ax.legend(fontsize=8, frameon=False)
-    ax.set_title("centre of mass and momentum", fontsize=10)
+    ax.set_title("centre of mass and momentum", fontsize=10, y=TITLE_Y)
 
     fig.suptitle(f"{title}: diagnostics over time", fontsize=11)
     fig.subplots_adjust(left=0.075, right=0.985, bottom=0.08, top=0.9, hspace=0.22, wspace=0.26)
