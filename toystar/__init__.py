@@ -12,10 +12,10 @@ import os
 # numba's OpenMP threads wait for the next parallel loop by spinning for a while, then
 # sleeping. The production run has ~10 parallel loops a step, a fraction of a ms apart,
 # and waking a sleeping thread costs more than such a loop at N = 1000: a short spin
-# (GOMP_SPINCOUNT = 20000) bridges the gaps. With more busy threads than cores spinning
-# costs instead: for many runs at once set OMP_WAIT_POLICY=PASSIVE or
-# NUMBA_NUM_THREADS=1 (results do not depend on either). docs/performance.md has
-# the measurements.
+# (GOMP_SPINCOUNT = 20000) bridges the gaps. With more busy threads than cores a thread
+# waits for a core instead, so the time loop drops to one thread while other processes
+# keep the cores busy (simulation/runtime.py, ThreadsByLoad; results do not depend on
+# the count). docs/performance.md has the measurements.
 if "OMP_WAIT_POLICY" not in os.environ and "GOMP_SPINCOUNT" not in os.environ:
     os.environ["GOMP_SPINCOUNT"] = "20000"
 

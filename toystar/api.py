@@ -58,8 +58,9 @@ def run(scene="params.toml", outdir=None, progress=False, plot=None, overwrite=F
     folder (default: the scene's ``[output] dir``). progress: draw the progress bar on
     stderr. plot: draw the figures (default: the scene's ``[output] plot``). overwrite:
     replace a run already in outdir (without it, such a folder is refused). threads:
-    numba threads for this run, 1 to the number of cores (default: as they are; the
-    count is put back afterwards, and summary["threads"] records it). regenerate: draw
+    numba threads for this run, 1 to the number of cores (default: as they are, and
+    one while other processes keep the cores busy; the count is put back afterwards,
+    and summary["threads"] records it). regenerate: draw
     the ``[initial] file`` anew even where it exists (without it, a file made with other
     values than the scene's stops the run)."""
     if isinstance(scene, Scene):

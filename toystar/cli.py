@@ -272,8 +272,8 @@ def build_parser():
                    help="draw the [initial] file anew from the scene's [initial] and [star], even where it "
                         "exists (it is replaced); without it, a file made with other values stops the run")
     p.add_argument("--threads", type=_threads, metavar="N",
-                   help="numba threads for the parallel loops, 1 to the number of cores (default: all; "
-                        "recorded in summary.json)")
+                   help="numba threads for the parallel loops, 1 to the number of cores (default: all, and "
+                        "one while other processes keep the cores busy; recorded in summary.json)")
     p = add("scenes", "list the built-in scenes, or print one", cmd_scenes)
     p.add_argument("--show", metavar="NAME", help="print the built-in scene NAME (its TOML, with comments)")
     p = add("init", "write a built-in scene to a file to edit (default: the exercise's, as params.toml)",
