@@ -94,17 +94,22 @@ class ThreadsByLoad:
     ``tick()`` after each step; ``restore()`` at the end puts the pool's count back."""
 
     CHECK_SECONDS = 0.2  # /proc/stat counts in ticks of 10 ms: 40 ticks of 2 cores a window
+    # the first choice sooner: a set-up shorter than this (a warm run in a notebook)
+    # leaves the loop's first steps on all threads, 4x slower beside busy processes
+    FIRST_CHECK_SECONDS = 0.05
 
     def __init__(self):
         self.threads = self.now = numba.get_num_threads()
         self.sample = None if _threads_given or self.threads < 2 else _load_sample()
+        self.window = self.FIRST_CHECK_SECONDS
         self.steps = {}  # threads: steps taken with them
 
     def tick(self):
         if self.sample is None:
             return
         self.steps[self.now] = self.steps.get(self.now, 0) + 1
-        if time.perf_counter() - self.sample[0] >= self.CHECK_SECONDS:
+        if time.perf_counter() - self.sample[0] >= min(self.window, self.CHECK_SECONDS):
+            self.window = self.CHECK_SECONDS
             sample = _load_sample()
             wall, idle, ours = (b - a for a, b in zip(self.sample, sample))
             self.sample = sample
