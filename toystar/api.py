@@ -60,8 +60,9 @@ def run(scene="params.toml", outdir=None, progress=False, plot=None, overwrite=F
         progress (bool): draw the progress bar on stderr.
         plot (bool | None): draw the figures (default: the scene's `[output] plot`).
         overwrite (bool): replace a run already in outdir (without it, such a folder is refused).
-        threads (int | None): numba threads for this run, 1 to the number of cores (default: as they
-            are; the count is put back afterwards, and `summary["threads"]` records it).
+        threads (int | None): numba threads for this run, 1 to the number of cores (default: all
+            cores while they are free, one while other processes keep them busy; the count
+            is put back afterwards, and `summary["threads"]` records it).
         regenerate (bool): draw the `[initial] file` anew even where it exists (without it, a
             file made with other values than the scene's stops the run).
 
