@@ -22,7 +22,6 @@ from toystar.simulation.initial import make_initial_state  # noqa: E402
 from toystar.simulation.run import Run  # noqa: E402
 from toystar.simulation.scene import dump_toml, parse_scene  # noqa: E402
 
-
 VARIANTS = ("without", "none", "balsara", "cullen-dehnen")  # without viscosity, then its switch values
 
 

@@ -54,8 +54,9 @@ def run(scene="params.toml", outdir=None, progress=False, plot=None, overwrite=F
     """Run a scene from its initial conditions and return a [`Result`][toystar.api.Result].
 
     Args:
-        scene (str | os.PathLike | dict | Scene): a scene file (`"params.toml"`), a built-in scene's name (`"harmonic"`),
-            a dict of its TOML tables, or a [`Scene`][toystar.simulation.scene.Scene].
+        scene (str | os.PathLike | dict | Scene): a scene file (`"params.toml"`), a built-in
+            scene's name (`"harmonic"`), a dict of its TOML tables, or a
+            [`Scene`][toystar.simulation.scene.Scene].
         outdir (str | os.PathLike | None): the output folder (default: the scene's `[output] dir`).
         progress (bool): draw the progress bar on stderr.
         plot (bool | None): draw the figures (default: the scene's `[output] plot`).

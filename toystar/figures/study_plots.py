@@ -328,13 +328,13 @@ def breathing_plot(path, rows, findings):
 
 # the affine runs' lines: colour the smoothing, line style the viscosity and its switch
 SMOOTHING_COLOURS = {"fixed": "tab:red", "adaptive": "tab:blue"}
-SWITCH_STYLES = {"none": "--", "balsara": ":"}
+SWITCH_STYLES = {"none": "--", "balsara": ":", "cullen-dehnen": "-."}
 
 
 def affine_plot(path, rows, findings):
     """I(t)'s largest relative eigenvalue error against the affine ODE over time, one line
     per affine run: colour its smoothing (fixed or adaptive h), line style its viscosity
-    (solid: none; dashed: without a switch; dotted and others: with its switch)."""
+    (solid: none; dashed: without a switch; dotted: Balsara's; dash-dotted: Cullen & Dehnen's)."""
     runs = sorted((r for r in rows if r["kind"] == "affine" and r["status"] == "ok" and r.get("affine_curve")),
                   key=lambda r: (r["smoothing"], r["viscosity"], r.get("switch", "none"), r["N"]))
     fig, ax = plt.subplots(figsize=(7.6, 5.2), dpi=100)

@@ -87,7 +87,8 @@ AXES = {
     "viscosity": Param("float", None, "alpha of the artificial viscosity (Monaghan 1997, beta = 2 alpha); 0: none, "
                        "the sheet's", non_negative),
     # (its values are the viscosity's own [effects.viscosity] switch, checked with each run's scene)
-    "switch": Param("str", None, 'the viscosity\'s switch ([effects.viscosity] switch: "none", "balsara"); '
+    "switch": Param("str", None, 'the viscosity\'s switch ([effects.viscosity] switch: "none", "balsara", '
+                    '"cullen-dehnen"); '
                     "with viscosity = 0 it is none"),
     "distribution": Param("str", None, 'the initial particles: "ball" (uniform in the ball, the sheet\'s), "profile" '
                           '(a random sample of the analytic profile, the breathing scene\'s) or "lattice" (a '
