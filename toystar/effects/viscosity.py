@@ -53,7 +53,7 @@ class Viscosity(Effect):
         # the switches that read the velocity's derivatives, summed in the density pass
         self.derivatives = self.switch in ("balsara", "cullen-dehnen")
         self.cullen_dehnen = self.switch == "cullen-dehnen"
-        self.decay_length = values["decay_length"]
+        self.decay_length = self.values["decay_length"]
         # the Cullen-Dehnen switch's state, in the particles' order: alpha_i and the div v
         # of the previous step (d(div v)/dt, R_i); a resumed run's first force pass takes
         # the alpha_i the uninterrupted run's pass had (restart_data)
