@@ -76,17 +76,18 @@ def _errors(x, m, h, thetas):
 
 def test_tree_error_falls_as_theta_squared():
     """The tree against the direct sum in a uniform ball of 4000 particles softened by
-    H = 0.126: rms force error (of the rms |a|) measured 0.054 %, 0.45 %, 1.53 % at theta
-    = 0.25, 0.5, 1 (0.87 % at 0.7); the fitted order is about 2 (a monopole's error
-    ~ (s/d)^2, flattening towards theta = 1)."""
+    H = 0.126: rms force error (of the rms |a|) measured 0.011 %, 0.099 %, 0.55 % at theta
+    = 0.25, 0.5, 1 (0.31 % at 0.7); the fitted order is about 3 (the quadrupole
+    moments' error ~ (s/d)^3). The monopole-only walk before measured 0.054 %, 0.45 %,
+    1.53 %, order 2.5."""
     x, _, m = sample_ball(4000, 0.75, 2.0, 1)
     thetas = (0.25, 0.5, 1.0)
     errors = _errors(x, m, np.full(4000, 0.126), thetas)
     force = [e[0] for e in errors]
-    assert force[1] < 0.008  # theta = 0.5, the default
-    assert force[0] < force[1] < force[2] < 0.03
+    assert force[1] < 0.002  # theta = 0.5, the default
+    assert force[0] < force[1] < force[2] < 0.01
     order = np.polyfit(np.log(thetas), np.log(force), 1)[0]
-    assert 1.4 < order < 3.0, order
+    assert 2.5 < order < 3.5, order
     assert all(e[1] < 0.01 for e in errors)  # the potential, at every particle
     # a tiny angle opens every cell: the direct sum to round-off
     assert _errors(x, m, np.full(4000, 0.126), (0.005,))[0][0] < 1e-12
@@ -149,16 +150,17 @@ def test_energy_is_conserved_to_second_order_without_damping(tmp_path):
     """The collapse of a uniform ball (500 particles, kinetic energy up to 0.44) with the
     direct sum: the largest energy error falls 4x per halving of dt (measured 1.2e-3,
     2.9e-4, 7.3e-5 at dt = 0.02, 0.01, 0.005) and momentum stays zero to round-off. The
-    tree's own force error sets a floor instead (measured 1.0e-3 to 1.25e-3 at theta =
-    0.5 for every dt) and its momentum drifts to 7e-4: Barnes-Hut forces are not pairwise
-    antisymmetric."""
+    tree's own force error sets a floor instead (measured 3.3e-4 at theta = 0.5 and
+    dt = 0.01; 1.1e-3 with monopoles only) and its momentum drifts to 1.6e-4 (6.8e-4
+    with monopoles only): Barnes-Hut forces are not pairwise antisymmetric."""
     d1, e1 = _undamped("direct", 0.02, tmp_path)
     d2, e2 = _undamped("direct", 0.01, tmp_path)
     assert d1["E_kinetic"].max() > 0.4  # a real collapse, not a star at rest
     assert 3.5 < e1 / e2 < 4.5 and e2 < 5e-4
     assert np.abs([d2["p_x"], d2["p_y"], d2["p_z"]]).max() < 1e-14
-    _, tree = _undamped("tree", 0.01, tmp_path)
-    assert tree < 3e-3
+    d3, tree = _undamped("tree", 0.01, tmp_path)
+    assert tree < 8e-4
+    assert np.abs([d3["p_x"], d3["p_y"], d3["p_z"]]).max() < 5e-4
 
 
 @pytest.mark.parametrize("line, expected", [

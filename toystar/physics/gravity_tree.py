@@ -7,28 +7,31 @@ range is split three bits at a time; a cell whose particles all fall into one oc
 is not stored (every stored internal cell has two or more children, so there are at
 most 2N cells), and a cell of at most LEAF_SIZE particles is a leaf. Cells are stored
 in depth-first order with ``skip`` (the cell after the subtree), so the walk needs no
-stack. Each cell has its side s (of the cube its Morton key range spans), mass, centre
-of mass, largest softening, and delta, the offset of its centre of mass from the centre
-of its particles' bounding box.
+stack. Each cell has its mass, centre of mass, traceless quadrupole moment about it,
+largest softening, and reach (its particles' largest distance from the centre of mass).
 
-Walk (one target i at a time, so each thread writes only its own rows): a cell is
-accepted as a point mass at its centre of mass when
-    d > s/theta + delta   and   d > max(eps_i, eps_max of the cell) + 0.87 s + delta
-(d: distance from x_i to the centre of mass). The first is Barnes and Hut's opening
-criterion in the form pytreegrav and GADGET use; the second (0.87 s bounds the half
-diagonal) keeps every particle within anyone's softening in the direct sum, so an
-accepted cell always acts by the plain 1/r^2 law. Leaves not accepted are summed
-directly with the softened kernel. The force error falls as about theta^2 (measured
-in tests/test_self_gravity.py; about 0.45 % rms of |a| at theta = 0.5 in a uniform ball).
+Walk, grouped as in GADGET and pytreegrav: the targets are cut into groups of at most
+GROUP_SIZE consecutive particles in Morton order (whole small cells), and one walk a
+group, with the group's bounding sphere (centre c, radius r_g), builds its interaction
+lists. A cell is accepted (monopole and quadrupole at its centre of mass) when
+    d > reach/theta + r_g   and   d > max(eps_group, eps_cell) + reach + r_g
+(d: distance from c to the centre of mass): Barnes and Hut's criterion for every target
+of the group, and no pair within anyone's softening, so an accepted cell acts by the
+plain law. Leaves not accepted are summed pair by pair, softened. The lists are then
+summed over the group's targets, the targets the inner loop (SIMD lanes; each thread
+writes only its own groups, and each target's sum has the same order on any thread
+count). The force error falls as about theta^3 (tests/test_self_gravity.py: 0.099 %
+rms of |a| at theta = 0.5 in a uniform ball, 0.45 % with monopoles only).
 """
 
 import numpy as np
 from numba import njit
 
 from toystar.physics.chunked import chunked
-from toystar.physics.gravity import softened_force_factor, softened_potential
+from toystar.physics.gravity import softened_potential
 
 LEAF_SIZE = 8
+GROUP_SIZE = 16
 _BITS = 21
 
 
@@ -116,86 +119,235 @@ def _build(keys, n):
 
 @njit(cache=True)
 def _moments(xs, ms, hs, start, end, cells):
-    """Mass, centre of mass, largest softening of every cell, and delta, the distance
-    from its centre of mass to the centre of its particles' bounding box."""
+    """Mass, centre of mass, traceless quadrupole Q_ab = sum m (3 r_a r_b - r^2 delta_ab)
+    about it (columns xx, yy, zz, xy, xz, yz), largest softening and reach (the largest
+    distance of a particle from the centre of mass) of every cell."""
     mass = np.zeros(cells)
     com = np.zeros((cells, 3))
+    quad = np.zeros((cells, 6))
     eps = np.zeros(cells)
-    delta = np.zeros(cells)
+    reach = np.zeros(cells)
     for c in range(cells):
-        lo = np.full(3, np.inf)
-        hi = np.full(3, -np.inf)
         for j in range(start[c], end[c]):
             mass[c] += ms[j]
             for d in range(3):
                 com[c, d] += ms[j] * xs[j, d]
-                lo[d] = min(lo[d], xs[j, d])
-                hi[d] = max(hi[d], xs[j, d])
             eps[c] = max(eps[c], hs[j])
-        b2 = 0.0
-        for d in range(3):
-            com[c, d] = com[c, d] / mass[c] if mass[c] > 0.0 else 0.5 * (lo[d] + hi[d])
-            off = com[c, d] - 0.5 * (lo[d] + hi[d])
-            b2 += off * off
-        delta[c] = np.sqrt(b2)
-    return mass, com, eps, delta
+        for d in range(3):  # massless particles: their mean position
+            com[c, d] = com[c, d] / mass[c] if mass[c] > 0.0 else xs[start[c]:end[c], d].mean()
+        for j in range(start[c], end[c]):
+            rx, ry, rz = xs[j, 0] - com[c, 0], xs[j, 1] - com[c, 1], xs[j, 2] - com[c, 2]
+            r2 = rx * rx + ry * ry + rz * rz
+            reach[c] = max(reach[c], np.sqrt(r2))
+            quad[c, 0] += ms[j] * (3.0 * rx * rx - r2)
+            quad[c, 1] += ms[j] * (3.0 * ry * ry - r2)
+            quad[c, 2] += ms[j] * (3.0 * rz * rz - r2)
+            quad[c, 3] += ms[j] * 3.0 * rx * ry
+            quad[c, 4] += ms[j] * 3.0 * rx * rz
+            quad[c, 5] += ms[j] * 3.0 * ry * rz
+    return mass, com, quad, eps, reach
 
 
 @njit(cache=True)
-def _walk_rows(lo, hi, xs, ms, hs, start, end, skip, mass, com, eps, side, delta, theta, G, a, phi):
-    """a[i] (and phi[i] where phi has N entries: the walk then sums the potential too) for
-    the targets lo <= i < hi, in the sorted order."""
-    cells = start.shape[0]
-    with_potential = phi.shape[0] == xs.shape[0]
+def _groups(start, end, skip, cells):
+    """The target groups, as (first, end) particle of each: runs of
+    consecutive cells of at most GROUP_SIZE particles each (the largest such cells, in
+    sorted order, so they tile the particles), joined while a run holds at most
+    GROUP_SIZE."""
+    first = np.empty(cells + 1, np.int64)
+    k = 0
+    c = 0
+    while c < cells:
+        if end[c] - start[c] <= GROUP_SIZE or skip[c] == c + 1:
+            if k == 0 or end[c] - first[k - 1] > GROUP_SIZE:
+                first[k] = start[c]
+                k += 1
+            c = skip[c]
+        else:
+            c += 1
+    first[k] = end[0]
+    return first[:k].copy(), first[1:k + 1].copy()
+
+
+@njit(cache=True)
+def _sphere(lo, hi, X, Y, Z, hs):
+    """Centre, radius and largest softening of the targets lo <= i < hi."""
+    x0, x1, y0, y1, z0, z1 = X[lo], X[lo], Y[lo], Y[lo], Z[lo], Z[lo]
+    eps = 0.0
     for i in range(lo, hi):
-        xi, yi, zi, hi_ = xs[i, 0], xs[i, 1], xs[i, 2], hs[i]
-        ax = ay = az = pot = 0.0
-        c = 0
-        while c < cells:
-            dx = com[c, 0] - xi
-            dy = com[c, 1] - yi
-            dz = com[c, 2] - zi
-            d2 = dx * dx + dy * dy + dz * dz
-            reach = max(side[c] / theta, max(hi_, eps[c]) + 0.87 * side[c]) + delta[c]
-            if d2 > reach * reach:  # accepted: a point mass at the centre of mass
-                d = np.sqrt(d2)
-                g = mass[c] / (d2 * d)
-                ax += g * dx
-                ay += g * dy
-                az += g * dz
-                if with_potential:
-                    pot -= mass[c] / d
-                c = skip[c]
-            elif skip[c] == c + 1:  # a leaf: its particles one by one
-                for j in range(start[c], end[c]):
-                    if j == i:
-                        continue
-                    dx = xs[j, 0] - xi
-                    dy = xs[j, 1] - yi
-                    dz = xs[j, 2] - zi
-                    r = np.sqrt(dx * dx + dy * dy + dz * dz)
-                    if r == 0.0:
-                        continue
-                    h = max(hi_, hs[j])
-                    g = ms[j] * softened_force_factor(r, h)
-                    ax += g * dx
-                    ay += g * dy
-                    az += g * dz
-                    if with_potential:
-                        pot += ms[j] * softened_potential(r, h)
-                c = skip[c]
+        x0, x1 = min(x0, X[i]), max(x1, X[i])
+        y0, y1 = min(y0, Y[i]), max(y1, Y[i])
+        z0, z1 = min(z0, Z[i]), max(z1, Z[i])
+        eps = max(eps, hs[i])
+    cx, cy, cz = 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1)
+    r2 = 0.0
+    for i in range(lo, hi):
+        r2 = max(r2, (X[i] - cx) ** 2 + (Y[i] - cy) ** 2 + (Z[i] - cz) ** 2)
+    return cx, cy, cz, np.sqrt(r2), eps
+
+
+@njit(cache=True, error_model="numpy")
+def _interaction_list(lo, hi, X, Y, Z, hs, skip, com, reach, eps, theta, cell_list, far, near):
+    """One walk for the targets lo <= i < hi: into cell_list the cells accepted for all
+    of them (the criterion on the group's bounding sphere), into far the leaves beyond
+    everyone's softening (plain 1/r^2 pairs), into near the others (softened pairs).
+    Returns the three lengths (the buffers hold every cell, so they never fill)."""
+    cx, cy, cz, radius, eps_g = _sphere(lo, hi, X, Y, Z, hs)
+    nc = nf = nn = 0
+    cells = skip.shape[0]
+    c = 0
+    while c < cells:
+        d2 = (com[c, 0] - cx) ** 2 + (com[c, 1] - cy) ** 2 + (com[c, 2] - cz) ** 2
+        soft = max(eps_g, eps[c]) + reach[c] + radius  # beyond it, no pair within softening
+        if d2 > soft * soft and d2 > (reach[c] / theta + radius) ** 2:
+            cell_list[nc] = c
+            nc += 1
+            c = skip[c]
+        elif skip[c] == c + 1:
+            if d2 > soft * soft:
+                far[nf] = c
+                nf += 1
             else:
-                c += 1  # open the cell: its first child follows it
-        a[i, 0], a[i, 1], a[i, 2] = G * ax, G * ay, G * az
-        if with_potential:
-            phi[i] = G * pot
+                near[nn] = c
+                nn += 1
+            c = skip[c]
+        else:
+            c += 1
+    return nc, nf, nn
 
 
-_CHUNK = 64
+@njit(cache=True, error_model="numpy")
+def _cells_on_targets(X, Y, Z, cell_list, nc, mass, com, quad, AX, AY, AZ):
+    """The accepted cells' monopole and quadrupole on the targets X, Y, Z (a group's
+    views), in list order. The targets are the inner loop, which LLVM runs in SIMD lanes
+    (each lane one target: every target's sum keeps its order)."""
+    for k in range(nc):
+        c = cell_list[k]
+        mc, cx, cy, cz = mass[c], com[c, 0], com[c, 1], com[c, 2]
+        qxx, qyy, qzz, qxy, qxz, qyz = quad[c, 0], quad[c, 1], quad[c, 2], quad[c, 3], quad[c, 4], quad[c, 5]
+        for i in range(X.shape[0]):
+            dx, dy, dz = cx - X[i], cy - Y[i], cz - Z[i]
+            inv = 1.0 / np.sqrt(dx * dx + dy * dy + dz * dz)
+            inv2 = inv * inv
+            inv5 = inv2 * inv2 * inv
+            qx = qxx * dx + qxy * dy + qxz * dz
+            qy = qxy * dx + qyy * dy + qyz * dz
+            qz = qxz * dx + qyz * dy + qzz * dz
+            g = mc * inv2 * inv + 2.5 * (qx * dx + qy * dy + qz * dz) * inv5 * inv2
+            AX[i] += g * dx - qx * inv5
+            AY[i] += g * dy - qy * inv5
+            AZ[i] += g * dz - qz * inv5
 
 
-# parallel or not is the caller's choice (tree_gravity's `parallel`), not a size's
-_walk = chunked(_walk_rows, _CHUNK, 0)
+@njit(cache=True, error_model="numpy")
+def _pairs_on_targets(X, Y, Z, K, xs, ys, zs, ms, ks, start, end, leaves, nl, AX, AY, AZ):
+    """The particles of the listed leaves on the targets X, Y, Z (a group's views), in
+    list order, by gravity.softened_force_factor's law with h = max(h_i, h_j), written
+    with one division and without branches so that the targets run in SIMD lanes (K,
+    ks: the inverse softenings 1/h; 1/max = min of the inverses). A particle on the
+    target (r = 0, the target itself) adds nothing."""
+    for k in range(nl):
+        for j in range(start[leaves[k]], end[leaves[k]]):
+            xj, yj, zj, mj, kj = xs[j], ys[j], zs[j], ms[j], ks[j]
+            for i in range(X.shape[0]):
+                dx, dy, dz = xj - X[i], yj - Y[i], zj - Z[i]
+                r2 = dx * dx + dy * dy + dz * dz
+                r = np.sqrt(r2)
+                inv_r = 1.0 / r
+                inv_r3 = inv_r * inv_r * inv_r
+                inv_h = min(K[i], kj)
+                q = r * inv_h
+                inv_h3 = inv_h * inv_h * inv_h
+                inner = (32.0 / 3.0 + q * q * (-38.4 + 32.0 * q)) * inv_h3
+                outer = (64.0 / 3.0 - 48.0 * q + 38.4 * q * q - 32.0 / 3.0 * q * q * q) * inv_h3 - inv_r3 / 15.0
+                g = inv_r3 if q >= 1.0 else (inner if q <= 0.5 else outer)
+                g = mj * g if r2 > 0.0 else 0.0
+                AX[i] += g * dx
+                AY[i] += g * dy
+                AZ[i] += g * dz
+
+
+@njit(cache=True, error_model="numpy")
+def _far_pairs_on_targets(X, Y, Z, xs, ys, zs, ms, start, end, leaves, nl, AX, AY, AZ):
+    """The particles of the listed leaves, all beyond the targets' softening, on the
+    targets by the plain 1/r^2 law, in list order."""
+    for k in range(nl):
+        for j in range(start[leaves[k]], end[leaves[k]]):
+            xj, yj, zj, mj = xs[j], ys[j], zs[j], ms[j]
+            for i in range(X.shape[0]):
+                dx, dy, dz = xj - X[i], yj - Y[i], zj - Z[i]
+                inv = 1.0 / np.sqrt(dx * dx + dy * dy + dz * dz)
+                g = mj * inv * inv * inv
+                AX[i] += g * dx
+                AY[i] += g * dy
+                AZ[i] += g * dz
+
+
+@njit(cache=True)
+def _potential_on_targets(lo, hi, X, Y, Z, ms, hs, start, end, lists, counts, mass, com, quad, P):
+    """phi (without G) of the targets lo <= i < hi from their lists (cells, far and near
+    leaves): the energy diagnostics' sum, not the time loop's, so plainly written."""
+    for i in range(lo, hi):
+        pot = 0.0
+        for k in range(counts[0]):
+            c = lists[0][k]
+            dx, dy, dz = com[c, 0] - X[i], com[c, 1] - Y[i], com[c, 2] - Z[i]
+            d2 = dx * dx + dy * dy + dz * dz
+            rqr = (quad[c, 0] * dx * dx + quad[c, 1] * dy * dy + quad[c, 2] * dz * dz
+                   + 2.0 * (quad[c, 3] * dx * dy + quad[c, 4] * dx * dz + quad[c, 5] * dy * dz))
+            pot -= mass[c] / np.sqrt(d2) + 0.5 * rqr / (d2 * d2 * np.sqrt(d2))
+        for near in range(2):
+            for k in range(counts[1 + near]):
+                for j in range(start[lists[1 + near][k]], end[lists[1 + near][k]]):
+                    r = np.sqrt((X[j] - X[i]) ** 2 + (Y[j] - Y[i]) ** 2 + (Z[j] - Z[i]) ** 2)
+                    if r > 0.0:
+                        pot += ms[j] * softened_potential(r, max(hs[i], hs[j]))
+        P[i] = pot
+
+
+@njit(cache=True)
+def _walk_groups(g0, g1, group_start, group_end, X, Y, Z, ms, hs, inv_h, start, end, skip, mass, com, quad, eps, reach, theta,
+                 AX, AY, AZ, P):
+    """The accelerations (and, where P has N entries, the potentials, both without G) of
+    the targets of groups g0 <= g < g1: one walk a group, then its lists on its targets
+    (cells, far pairs, near pairs: each target's sum in the same order on any thread)."""
+    cells = skip.shape[0]
+    cell_list, far, near = np.empty(cells, np.int64), np.empty(cells, np.int64), np.empty(cells, np.int64)
+    for g in range(g0, g1):
+        lo, hi = group_start[g], group_end[g]
+        nc, nf, nn = _interaction_list(lo, hi, X, Y, Z, hs, skip, com, reach, eps, theta, cell_list, far, near)
+        x, y, z, ax, ay, az = X[lo:hi], Y[lo:hi], Z[lo:hi], AX[lo:hi], AY[lo:hi], AZ[lo:hi]
+        ax[:] = 0.0
+        ay[:] = 0.0
+        az[:] = 0.0
+        _cells_on_targets(x, y, z, cell_list, nc, mass, com, quad, ax, ay, az)
+        _far_pairs_on_targets(x, y, z, X, Y, Z, ms, start, end, far, nf, ax, ay, az)
+        _pairs_on_targets(x, y, z, inv_h[lo:hi], X, Y, Z, ms, inv_h, start, end, near, nn, ax, ay, az)
+        if P.shape[0] == X.shape[0]:
+            _potential_on_targets(lo, hi, X, Y, Z, ms, hs, start, end, (cell_list, far, near),
+                                  np.array([nc, nf, nn]), mass, com, quad, P)
+
+
+# a chunk of groups a task; parallel or not is the caller's choice (tree_gravity's `parallel`)
+_CHUNK = 16
+_walk = chunked(_walk_groups, _CHUNK, 0)
+
+
+@njit(cache=True)
+def _count_interactions(group_start, group_end, X, Y, Z, hs, start, end, skip, com, reach, eps, theta):
+    """(cells, far pairs, near pairs) summed over all targets."""
+    cells = skip.shape[0]
+    cell_list, far, near = np.empty(cells, np.int64), np.empty(cells, np.int64), np.empty(cells, np.int64)
+    counts = np.zeros(3, np.int64)
+    for g in range(group_start.shape[0]):
+        lo, hi = group_start[g], group_end[g]
+        nc, nf, nn = _interaction_list(lo, hi, X, Y, Z, hs, skip, com, reach, eps, theta, cell_list, far, near)
+        counts[0] += nc * (hi - lo)
+        for k in range(nf):
+            counts[1] += (end[far[k]] - start[far[k]]) * (hi - lo)
+        for k in range(nn):
+            counts[2] += (end[near[k]] - start[near[k]]) * (hi - lo)
+    return counts
 
 
 @njit(cache=True)
@@ -204,29 +356,49 @@ def _sorted_inputs(x, m, h):
     return order, x[order], m[order], h[order]
 
 
-def tree_gravity(x, m, h, G, theta, parallel, potential=False):
-    """(a, phi): the softened gravitational acceleration (N, 3) at each particle from
-    all the others, by the Barnes-Hut walk with opening angle 0 < theta <= 1, and with
-    `potential` the potential (N,) too (else phi is None). `parallel` shares the
-    targets among the threads (the same result: each target's sum runs in the same
-    order)."""
+def _tree(x, m, h):
+    """The sorted particles and the tree over them, as _walk_groups takes them."""
     n = x.shape[0]
     order, xs, ms, hs = _sorted_inputs(x, m, h)
-    keys = _morton_keys(xs)
-    start, end, skip, depth, cells = _build(keys, n)
-    extent = float(np.max(xs.max(axis=0) - xs.min(axis=0))) if n else 0.0
-    mass, com, eps, delta = _moments(xs, ms, hs, start, end, cells)
-    side = extent * 0.5 ** depth
-    a_sorted, phi_sorted = np.empty((n, 3)), np.empty(n if potential else 0)
-    args = (xs, ms, hs, start, end, skip, mass, com, eps, side, delta, theta, G, a_sorted, phi_sorted)
+    start, end, skip, _, cells = _build(_morton_keys(xs), n)
+    mass, com, quad, eps, reach = _moments(xs, ms, hs, start, end, cells)
+    X, Y, Z = (np.ascontiguousarray(xs[:, d]) for d in range(3))
+    with np.errstate(divide="ignore"):  # softening 0: point masses, 1/h = inf
+        inv_h = 1.0 / hs
+    return order, (*_groups(start, end, skip, cells), X, Y, Z, ms, hs, inv_h, start, end, skip, mass, com, quad, eps,
+                   reach)
+
+
+def tree_gravity(x, m, h, G, theta, parallel, potential=False):
+    """(a, phi): the softened gravitational acceleration (N, 3) at each particle from
+    all the others, by the grouped Barnes-Hut walk with opening angle 0 < theta <= 1,
+    and with `potential` the potential (N,) too (else phi is None). `parallel` shares
+    the groups among the threads (the same result: each target's sum runs in the same
+    order)."""
+    n = x.shape[0]
+    if n == 0:
+        return np.empty((0, 3)), (np.empty(0) if potential else None)
+    order, tree = _tree(x, m, h)
+    A = np.empty((3, n))
+    P = np.empty(n if potential else 0)
+    args = (*tree, theta, A[0], A[1], A[2], P)
     if parallel:
         _walk(*args)
     else:
-        _walk_rows(0, n, *args)
+        _walk_groups(0, tree[0].shape[0], *args)
     a = np.empty((n, 3))
-    a[order] = a_sorted
+    a[order] = G * A.T
     if not potential:
         return a, None
     phi = np.empty(n)
-    phi[order] = phi_sorted
+    phi[order] = G * P
     return a, phi
+
+
+def interactions(x, m, h, theta):
+    """Per target, the mean number of (cells, plain pairs, softened pairs) the walk sums."""
+    n = x.shape[0]
+    order, tree = _tree(x, m, h)
+    g0, g1, X, Y, Z, _, hs, _, start, end, skip, _, com, _, eps, reach = tree
+    counts = _count_interactions(g0, g1, X, Y, Z, hs, start, end, skip, com, reach, eps, theta)
+    return tuple(float(c) / n for c in counts)
