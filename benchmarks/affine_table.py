@@ -3,10 +3,17 @@ against their exact ODE, from a raw lattice and from SPH's own equilibrium
 (``toystar relax``), with adaptive and fixed smoothing lengths; and the convergence in N
 of the relaxed, adaptive runs with its fitted order.
 
-    NUMBA_NUM_THREADS=2 python benchmarks/affine_table.py -o affine-table
+    python benchmarks/affine_table.py -o affine-table --plot docs/affine_convergence.png
+    python benchmarks/affine_table.py -o affine-table --cases spheroid --starts relaxed \
+        --smoothing adaptive --convergence-N "" --dt 0.0025
+    python benchmarks/affine_table.py -o affine-table --cases quadrupole,spheroid --starts relaxed \
+        --smoothing adaptive --convergence-N "" --eta 3.2
     python benchmarks/affine_table.py --quick -o /tmp/affine-quick
-    python benchmarks/affine_table.py --table-N 4000 --convergence-N "" --cases spheroid \\
-        --starts relaxed --smoothing adaptive --dt 0.0025 -o affine-table
+
+The first makes the table (N = 4000; --table-N) and the convergence (--convergence-N, of
+--convergence-cases) and draws the convergence figure; the others the checks of what
+bounds the error (dt halved, more neighbours); --quick a smoke test (N = 1000 and 2000,
+t <= 2, relaxed for t = 2).
 
 Every run is a built-in scene (quadrupole, rotating-spheroid, tumbling; "floor" is the
 quadrupole's star undeformed, A(0) = 1, at rest) through toystar.run, with N, the

@@ -10,8 +10,8 @@ from toystar.schema import Param, non_negative, one_of, positive
 
 
 def opening_angle(v):
-    # theta = 0 opens every cell (the direct sum, slower); beyond 1 a cell's monopole
-    # is accepted while the target is nearly inside it
+    # theta = 0 opens every cell (the direct sum, slower); beyond 1 a cell's moments
+    # are accepted while the target is nearly inside it
     return None if 0.0 < v <= 1.0 else f"must be in (0, 1], got {v}"
 
 
@@ -22,7 +22,8 @@ class SelfGravity(Effect):
         a_i = -G sum_j m_j g(r_ij, max(eps_i, eps_j)) (x_i - x_j),  g = 1/r^3 beyond eps
 
     ``method = "tree"`` sums it with a Barnes-Hut octree (toystar/physics/gravity_tree.py:
-    O(N log N), force error about 0.45 % rms at theta = 0.5), ``"direct"`` with the O(N^2)
+    O(N log N), grouped walk with quadrupole moments, force error about 0.1 % rms at
+    theta = 0.5), ``"direct"`` with the O(N^2)
     sum, the reference the tree is tested against. The potential energy
     (1/2) sum_i m_i phi_i enters the energy budget as "potential".
 
@@ -42,7 +43,7 @@ class SelfGravity(Effect):
         "method": Param("str", "tree", "'tree' (Barnes-Hut octree, O(N log N)) or 'direct' "
                         "(the O(N^2) sum, the reference)", one_of("tree", "direct")),
         "theta": Param("float", 0.5, "opening angle of the tree, 0 < theta <= 1: the force error "
-                       "falls as about theta^2 (0.45 % rms at 0.5), the cost rises", opening_angle),
+                       "falls as about theta^3 (0.1 % rms at 0.5, 0.3 % at 0.7), the cost rises", opening_angle),
     }
 
     def __init__(self, values, star):
