@@ -6,14 +6,12 @@ of the relaxed, adaptive runs with its fitted order.
     python benchmarks/affine_table.py -o affine-table --plot docs/affine_convergence.png
     python benchmarks/affine_table.py -o affine-table --cases spheroid --starts relaxed \
         --smoothing adaptive --convergence-N "" --dt 0.0025
-    python benchmarks/affine_table.py -o affine-table --cases quadrupole,spheroid --starts relaxed \
-        --smoothing adaptive --convergence-N "" --eta 3.2
     python benchmarks/affine_table.py --quick -o /tmp/affine-quick
 
 The first makes the table (N = 4000; --table-N) and the convergence (--convergence-N, of
---convergence-cases) and draws the convergence figure; the others the checks of what
-bounds the error (dt halved, more neighbours); --quick a smoke test (N = 1000 and 2000,
-t <= 2, relaxed for t = 2).
+--convergence-cases) and draws the convergence figure; the second the spheroid with dt
+halved (benchmarks/affine_mode.py takes one run apart: what bounds it); --quick a smoke
+test (N = 1000 and 2000, t <= 2, relaxed for t = 2).
 
 Every run is a built-in scene (quadrupole, rotating-spheroid, tumbling; "floor" is the
 quadrupole's star undeformed, A(0) = 1, at rest) through toystar.run, with N, the

@@ -128,6 +128,18 @@ def test_the_fixed_costs_benchmark_runs_against_a_base_checkout(capsys):
     assert "outside the loop, now / base" in capsys.readouterr().out
 
 
+@pytest.mark.slow
+def test_the_affine_mode_benchmark_takes_a_quadrupole_apart(tmp_path, capsys):
+    """benchmarks/affine_mode.py on a small, short quadrupole: two maxima of I's largest
+    eigenvalue, a period near the ODE's (omega^2 = 2 lambda), most of the amplitude kept."""
+    from affine_mode import main as affine_mode
+
+    figures = affine_mode(["600", "-o", str(tmp_path), "--t-end", "3.5", "--relax-time", "1"])
+    assert abs(figures["period_error"]) < 0.02 and min(figures["amplitude_kept"]) > 0.9
+    assert 0 < figures["non_affine_energy_fraction"] < 0.2 and figures["max_eigenvalue_error"] < 0.05
+    assert "period" in capsys.readouterr().out
+
+
 def test_bench_without_the_source_repository_says_where_it_lives(tmp_path):
     """Installed from a wheel (the package without the repository's benchmarks/ beside
     it), `toystar bench` says in one line where the bench lives and how to run it,
