@@ -90,7 +90,12 @@ def test_tree_error_falls_as_theta_squared():
     assert 2.5 < order < 3.5, order
     assert all(e[1] < 0.01 for e in errors)  # the potential, at every particle
     # a tiny angle opens every cell: the direct sum to round-off
-    assert _errors(x, m, np.full(4000, 0.126), (0.005,))[0][0] < 1e-12
+    force, potential = _errors(x, m, np.full(4000, 0.126), (0.005,))[0]
+    assert force < 1e-12 and potential < 1e-12
+    # the potential alone (the energy diagnostics' call) is the same potential
+    a, phi = tree_gravity(x, m, np.full(4000, 0.126), 1.0, 0.5, True, potential=True)
+    alone, phi_alone = tree_gravity(x, m, np.full(4000, 0.126), 1.0, 0.5, False, potential=True, forces=False)
+    assert alone is None and np.array_equal(phi, phi_alone)
 
 
 def test_tree_gives_the_same_result_serial_and_parallel():
@@ -207,4 +212,5 @@ def test_a_scene_without_self_gravity_loads_none_of_it(tmp_path):
                         "'self_gravity': {}})").replace(str(tmp_path / "out"), str(tmp_path / "out-self"))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=str(tmp_path), env=env)
-    assert out.stdout.strip() == "['toystar.physics.gravity', 'toystar.physics.gravity_tree']", out.stdout
+    # the tree's scene loads the tree alone (the direct sum's module only with method = "direct")
+    assert out.stdout.strip() == "['toystar.physics.gravity_tree']", out.stdout

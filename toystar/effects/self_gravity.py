@@ -105,7 +105,7 @@ class SelfGravity(Effect):
             return potential_direct(x, m, eps, self.G)
         from toystar.physics.gravity_tree import tree_gravity
 
-        return tree_gravity(x, m, eps, self.G, self.theta, self._parallel(state.n), potential=True)[1]
+        return tree_gravity(x, m, eps, self.G, self.theta, self._parallel(state.n), potential=True, forces=False)[1]
 
     def energies(self, state):
         if not np.all(np.isfinite(state.x)):

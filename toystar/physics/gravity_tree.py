@@ -28,7 +28,6 @@ import numpy as np
 from numba import njit
 
 from toystar.physics.chunked import chunked
-from toystar.physics.gravity import softened_potential
 
 LEAF_SIZE = 8
 GROUP_SIZE = 16
@@ -283,49 +282,75 @@ def _far_pairs_on_targets(X, Y, Z, xs, ys, zs, ms, start, end, leaves, nl, AX, A
                 AZ[i] += g * dz
 
 
-@njit(cache=True)
-def _potential_on_targets(lo, hi, X, Y, Z, ms, hs, start, end, lists, counts, mass, com, quad, P):
-    """phi (without G) of the targets lo <= i < hi from their lists (cells, far and near
-    leaves): the energy diagnostics' sum, not the time loop's, so plainly written."""
-    for i in range(lo, hi):
-        pot = 0.0
-        for k in range(counts[0]):
-            c = lists[0][k]
-            dx, dy, dz = com[c, 0] - X[i], com[c, 1] - Y[i], com[c, 2] - Z[i]
-            d2 = dx * dx + dy * dy + dz * dz
-            rqr = (quad[c, 0] * dx * dx + quad[c, 1] * dy * dy + quad[c, 2] * dz * dz
-                   + 2.0 * (quad[c, 3] * dx * dy + quad[c, 4] * dx * dz + quad[c, 5] * dy * dz))
-            pot -= mass[c] / np.sqrt(d2) + 0.5 * rqr / (d2 * d2 * np.sqrt(d2))
-        for near in range(2):
-            for k in range(counts[1 + near]):
-                for j in range(start[lists[1 + near][k]], end[lists[1 + near][k]]):
-                    r = np.sqrt((X[j] - X[i]) ** 2 + (Y[j] - Y[i]) ** 2 + (Z[j] - Z[i]) ** 2)
-                    if r > 0.0:
-                        pot += ms[j] * softened_potential(r, max(hs[i], hs[j]))
-        P[i] = pot
+@njit(cache=True, error_model="numpy")
+def _cell_potentials_on_targets(X, Y, Z, cell_list, nc, mass, com, quad, P):
+    """phi (without G) of the accepted cells' monopole and quadrupole on the targets, in
+    list order, the targets in SIMD lanes as in _cells_on_targets."""
+    for k in range(nc):
+        c = cell_list[k]
+        mc, cx, cy, cz = mass[c], com[c, 0], com[c, 1], com[c, 2]
+        qxx, qyy, qzz, qxy, qxz, qyz = quad[c, 0], quad[c, 1], quad[c, 2], quad[c, 3], quad[c, 4], quad[c, 5]
+        for i in range(X.shape[0]):
+            dx, dy, dz = cx - X[i], cy - Y[i], cz - Z[i]
+            inv = 1.0 / np.sqrt(dx * dx + dy * dy + dz * dz)
+            inv2 = inv * inv
+            rqr = (qxx * dx * dx + qyy * dy * dy + qzz * dz * dz
+                   + 2.0 * (qxy * dx * dy + qxz * dx * dz + qyz * dy * dz))
+            P[i] -= mc * inv + 0.5 * rqr * inv2 * inv2 * inv
+
+
+@njit(cache=True, error_model="numpy")
+def _pair_potentials_on_targets(X, Y, Z, K, xs, ys, zs, ms, ks, start, end, leaves, nl, softened, P):
+    """phi (without G) of the particles of the listed leaves on the targets, in list
+    order: by gravity.softened_potential's law with h = max(h_i, h_j) where `softened`
+    (the near leaves), by -m/r beyond every softening (the far ones); branch-free, the
+    targets in SIMD lanes. The target itself (r = 0) adds nothing."""
+    for k in range(nl):
+        for j in range(start[leaves[k]], end[leaves[k]]):
+            xj, yj, zj, mj, kj = xs[j], ys[j], zs[j], ms[j], ks[j]
+            for i in range(X.shape[0]):
+                dx, dy, dz = xj - X[i], yj - Y[i], zj - Z[i]
+                r2 = dx * dx + dy * dy + dz * dz
+                r = np.sqrt(r2)
+                inv_r = 1.0 / r
+                f = -inv_r
+                if softened:
+                    inv_h = min(K[i], kj)
+                    q = r * inv_h
+                    q2 = q * q
+                    inner = (-2.8 + q2 * (16.0 / 3.0 + q2 * (6.4 * q - 9.6))) * inv_h
+                    outer = (-3.2 + q2 * (32.0 / 3.0 + q * (-16.0 + q * (9.6 - 32.0 / 15.0 * q)))) * inv_h \
+                        + inv_r / 15.0
+                    f = f if q >= 1.0 else (inner if q <= 0.5 else outer)
+                P[i] += mj * f if r2 > 0.0 else 0.0
 
 
 @njit(cache=True)
-def _walk_groups(g0, g1, group_start, group_end, X, Y, Z, ms, hs, inv_h, start, end, skip, mass, com, quad, eps, reach, theta,
-                 AX, AY, AZ, P):
-    """The accelerations (and, where P has N entries, the potentials, both without G) of
-    the targets of groups g0 <= g < g1: one walk a group, then its lists on its targets
+def _walk_groups(g0, g1, group_start, group_end, X, Y, Z, ms, hs, inv_h, start, end, skip, mass, com, quad, eps,
+                 reach, theta, AX, AY, AZ, P):
+    """The accelerations where AX, AY, AZ have N entries, and the potentials where P has
+    N entries (both without G), of the targets of groups g0 <= g < g1: one walk a group, then its lists on its targets
     (cells, far pairs, near pairs: each target's sum in the same order on any thread)."""
     cells = skip.shape[0]
     cell_list, far, near = np.empty(cells, np.int64), np.empty(cells, np.int64), np.empty(cells, np.int64)
     for g in range(g0, g1):
         lo, hi = group_start[g], group_end[g]
         nc, nf, nn = _interaction_list(lo, hi, X, Y, Z, hs, skip, com, reach, eps, theta, cell_list, far, near)
-        x, y, z, ax, ay, az = X[lo:hi], Y[lo:hi], Z[lo:hi], AX[lo:hi], AY[lo:hi], AZ[lo:hi]
-        ax[:] = 0.0
-        ay[:] = 0.0
-        az[:] = 0.0
-        _cells_on_targets(x, y, z, cell_list, nc, mass, com, quad, ax, ay, az)
-        _far_pairs_on_targets(x, y, z, X, Y, Z, ms, start, end, far, nf, ax, ay, az)
-        _pairs_on_targets(x, y, z, inv_h[lo:hi], X, Y, Z, ms, inv_h, start, end, near, nn, ax, ay, az)
+        x, y, z = X[lo:hi], Y[lo:hi], Z[lo:hi]
+        if AX.shape[0] == X.shape[0]:
+            ax, ay, az = AX[lo:hi], AY[lo:hi], AZ[lo:hi]
+            ax[:] = 0.0
+            ay[:] = 0.0
+            az[:] = 0.0
+            _cells_on_targets(x, y, z, cell_list, nc, mass, com, quad, ax, ay, az)
+            _far_pairs_on_targets(x, y, z, X, Y, Z, ms, start, end, far, nf, ax, ay, az)
+            _pairs_on_targets(x, y, z, inv_h[lo:hi], X, Y, Z, ms, inv_h, start, end, near, nn, ax, ay, az)
         if P.shape[0] == X.shape[0]:
-            _potential_on_targets(lo, hi, X, Y, Z, ms, hs, start, end, (cell_list, far, near),
-                                  np.array([nc, nf, nn]), mass, com, quad, P)
+            p = P[lo:hi]
+            p[:] = 0.0
+            _cell_potentials_on_targets(x, y, z, cell_list, nc, mass, com, quad, p)
+            _pair_potentials_on_targets(x, y, z, inv_h[lo:hi], X, Y, Z, ms, inv_h, start, end, far, nf, False, p)
+            _pair_potentials_on_targets(x, y, z, inv_h[lo:hi], X, Y, Z, ms, inv_h, start, end, near, nn, True, p)
 
 
 # a chunk of groups a task; parallel or not is the caller's choice (tree_gravity's `parallel`)
@@ -369,29 +394,30 @@ def _tree(x, m, h):
                    reach)
 
 
-def tree_gravity(x, m, h, G, theta, parallel, potential=False):
+def tree_gravity(x, m, h, G, theta, parallel, potential=False, forces=True):
     """(a, phi): the softened gravitational acceleration (N, 3) at each particle from
     all the others, by the grouped Barnes-Hut walk with opening angle 0 < theta <= 1,
-    and with `potential` the potential (N,) too (else phi is None). `parallel` shares
-    the groups among the threads (the same result: each target's sum runs in the same
-    order)."""
+    and with `potential` the potential (N,) too; a is None without `forces`, phi None
+    without `potential`. `parallel` shares the groups among the threads (the same
+    result: each target's sum runs in the same order)."""
     n = x.shape[0]
     if n == 0:
-        return np.empty((0, 3)), (np.empty(0) if potential else None)
+        return (np.empty((0, 3)) if forces else None), (np.empty(0) if potential else None)
     order, tree = _tree(x, m, h)
-    A = np.empty((3, n))
+    A = np.empty((3, n if forces else 0))
     P = np.empty(n if potential else 0)
     args = (*tree, theta, A[0], A[1], A[2], P)
     if parallel:
         _walk(*args)
     else:
         _walk_groups(0, tree[0].shape[0], *args)
-    a = np.empty((n, 3))
-    a[order] = G * A.T
-    if not potential:
-        return a, None
-    phi = np.empty(n)
-    phi[order] = G * P
+    a = phi = None
+    if forces:
+        a = np.empty((n, 3))
+        a[order] = G * A.T
+    if potential:
+        phi = np.empty(n)
+        phi[order] = G * P
     return a, phi
 
 
