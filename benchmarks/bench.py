@@ -48,6 +48,8 @@ from bench_measurements import (
     whole_process,
 )
 from bench_report import report, scaling_plot
+from pysph_peer import has_pysph
+from pysph_peer import main as pysph_peer
 
 SIZES = (1000, 10_000, 100_000, 1_000_000)
 
@@ -80,6 +82,15 @@ def run_bench(args):
         say("the production run beside one busy process per core ...")
         results["loaded_machine"] = (loaded_machine(work, 1, t_end=1.0) if args.quick
                                      else loaded_machine(work, args.repeats, t_end=4.0))
+        peer_python = args.peer_python or sys.executable
+        if args.quick:
+            results["peer"] = None  # PySPH's first run compiles for a minute
+        elif has_pysph(peer_python):
+            say("PySPH on the same problem (benchmarks/pysph_peer.py) ...")
+            results["peer"] = pysph_peer(["--pysph-python", peer_python, "--rounds", str(args.repeats)])
+        else:
+            say(f"PySPH is not installed for {peer_python}: no peer row (--peer-python names one that has it)")
+            results["peer"] = None
         if not args.no_process:
             say("whole process, cold and warm ...")
             results["process"] = whole_process(work, 1 if args.quick else 3, cold=not args.quick)

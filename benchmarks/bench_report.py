@@ -106,6 +106,20 @@ def report(results):
         add(f"  default threads {_fmt_s(d['median'])} ({_fmt_s(d['best'])}), one thread {_fmt_s(o['median'])} "
             f"({_fmt_s(o['best'])}): {lm['ratio']:.2f}x, median of the rounds' ratios   "
             f"(target <= {TARGETS['loaded_ratio']:g}x)")
+    if results.get("peer"):
+        add("")
+        add("a peer on the same problem: PySPH, Table 1 from the same particle file, alternating "
+            "(benchmarks/pysph_peer.py), time loops, median of the rounds' ratios:")
+        add(f"  (after one step the two codes' densities agree to "
+            f"{results['peer']['one_step_density_agreement']:.1e})")
+        for name, r in results["peer"].items():
+            if name == "one_step_density_agreement":
+                continue
+            if name.startswith("PySPH"):
+                add(f"  {name:38s} {_fmt_s(r['median_seconds'])}: {r['ratio']:.2f}x {r['against']} "
+                    f"({r['ratio_range'][0]:.2f}-{r['ratio_range'][1]:.2f}), interior rms {100 * r['rms']:.2f} %")
+            else:
+                add(f"  {name:38s} {_fmt_s(r['median_seconds'])}, interior rms {100 * r['rms']:.2f} %")
     if "process" in results:
         q = results["process"]
         add("")

@@ -128,6 +128,18 @@ def test_the_fixed_costs_benchmark_runs_against_a_base_checkout(capsys):
     assert "outside the loop, now / base" in capsys.readouterr().out
 
 
+def test_the_pysph_peer_is_skipped_where_pysph_is_missing(capsys):
+    """benchmarks/pysph_peer.py is optional: without PySPH it says how to get the row and
+    runs nothing (CI has no PySPH; the bench's report then has no peer section)."""
+    from pysph_peer import has_pysph
+    from pysph_peer import main as pysph_peer
+
+    if has_pysph(sys.executable):
+        pytest.skip("PySPH is installed here")
+    assert pysph_peer(["--rounds", "1"]) is None
+    assert "PySPH is not installed" in capsys.readouterr().out
+
+
 @pytest.mark.slow
 def test_the_affine_mode_benchmark_takes_a_quadrupole_apart(tmp_path, capsys):
     """benchmarks/affine_mode.py on a small, short quadrupole: two maxima of I's largest

@@ -233,6 +233,8 @@ def add_bench_arguments(p):
     p.add_argument("--no-process", action="store_true", help="skip the cold/warm `toystar run` timings")
     p.add_argument("--no-memory", action="store_true", help="skip the peak-memory child at N = 1e6")
     p.add_argument("--json-only", action="store_true", help="print nothing; write only the JSON")
+    p.add_argument("--peer-python", metavar="PYTHON",
+                   help="a Python with PySPH for the peer row (default: this one, where PySPH is installed)")
 
 
 def build_parser():
