@@ -165,3 +165,24 @@ def test_bench_without_the_source_repository_says_where_it_lives(tmp_path):
     assert done.stderr.count("\n") == 1 and done.stderr.startswith("toystar: error: "), done.stderr
     assert "source repository's benchmarks/" in done.stderr and "python benchmarks/bench.py --quick" in done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["site-packages"]
+
+
+@pytest.mark.slow
+def test_the_side_by_side_cost_benchmarks_run(capsys, monkeypatch):
+    """benchmarks/viscosity_side_by_side.py and gravity_side_by_side.py, this checkout
+    against itself, one round: the same code costs the same to within the machine's
+    noise (a factor of two either way), and viscosity and self-gravity cost more than
+    their absence."""
+    import gravity_side_by_side
+    from viscosity_side_by_side import main as viscosity_side
+
+    root = str(Path(__file__).resolve().parent.parent)
+    v = viscosity_side([root, root, "--rounds", "1"])
+    assert v["now"]["with"] > v["now"]["without"] and 0.5 < v["now"]["with"] / v["base"]["with"] < 2
+    monkeypatch.setattr(gravity_side_by_side, "SIZES", (2000, 4000))
+    monkeypatch.setattr(gravity_side_by_side, "CHILD", gravity_side_by_side.CHILD.replace(
+        "[10000, 100000]", "[2000, 4000]").replace("direct_max=10_000", "direct_max=2_000"))
+    g = gravity_side_by_side.main([root, root, "--rounds", "1"])
+    assert g["now/N4000"]["step_self_s"] > g["now/N4000"]["step_linear_s"]
+    assert g["now/N2000"]["tree_rms_error"] < 0.005
+    assert "self-gravity" in capsys.readouterr().out
