@@ -20,8 +20,10 @@ of the group, and no pair within anyone's softening, so an accepted cell acts by
 plain law. Leaves not accepted are summed pair by pair, softened. The lists are then
 summed over the group's targets, the targets the inner loop (SIMD lanes; each thread
 writes only its own groups, and each target's sum has the same order on any thread
-count). The force error falls as about theta^3 (tests/test_self_gravity.py: 0.099 %
-rms of |a| at theta = 0.5 in a uniform ball, 0.45 % with monopoles only).
+count). The potential, for the energy diagnostics, is summed from the same lists in the
+same way, with or without the forces. The force error falls as about theta^3
+(tests/test_self_gravity.py: 0.099 % rms of |a| at theta = 0.5 in a uniform ball,
+0.45 % with monopoles only).
 """
 
 import numpy as np
