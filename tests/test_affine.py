@@ -325,6 +325,7 @@ def test_relaxed_start_is_nearer_sph_equilibrium_than_the_lattice(in_tmp):
     assert gained["relaxed"] < 0.2 * gained["raw"], gained
 
 
+@pytest.mark.slow
 def test_deformed_star_without_its_ode_says_its_density_error_means_nothing(in_tmp):
     """A deformed self-gravitating star has no affine ODE here: the summary's density
     error is against the spherical Lane-Emden profile and its line says so."""

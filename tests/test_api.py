@@ -15,6 +15,7 @@ from toystar.simulation.scene import dump_toml, load_scene
 README = ROOT_PARAMS.parent / "README.md"
 
 
+@pytest.mark.slow
 def test_readme_example_runs_as_written(in_tmp, capsys):
     """The example of the README's "Python API" section, in a folder holding
     params.toml: it runs the production scene, loads the final snapshot and writes the

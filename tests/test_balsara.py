@@ -2,6 +2,7 @@
 and curl v summed in the density pass, the switch read by the viscosity."""
 
 import numpy as np
+import pytest
 from scenes import scene
 
 from toystar.neighbours.pair_passes import empty_particles, pair_pass
@@ -33,6 +34,7 @@ def derivatives(v_of_x):
     return tuple(a[order][inner] for a in (P.div_v, curl, P.balsara))
 
 
+@pytest.mark.slow
 def test_div_and_curl_of_a_compression_and_of_a_shear():
     """v = -x: div v = -3, curl v = 0, the switch on (f ~ 1); v = (y, 0, 0): div v = 0,
     |curl v| = 1, the switch off (f ~ 0). SPH's estimates of a random (unrelaxed) ball
@@ -46,6 +48,7 @@ def test_div_and_curl_of_a_compression_and_of_a_shear():
     assert np.median(f) < 0.2
 
 
+@pytest.mark.slow
 def test_a_run_with_the_switch_books_its_losses(in_tmp):
     """The production scene with a switched viscosity: it runs, and the energy the
     viscosity removes (E_lost_viscous) is booked."""

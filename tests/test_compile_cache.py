@@ -7,6 +7,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 # a pass composed from two terms and a kernel chain's link, run once each in a fresh
 # process
 SCRIPT = """
@@ -78,6 +80,7 @@ print(json.dumps({"hits": sum(sum(s.cache_hits.values()) for s in stats),
 """
 
 
+@pytest.mark.slow
 def test_a_second_process_loads_the_chunked_loops_from_the_cache(tmp_path):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"), TOYSTAR_CACHE_DIR=str(tmp_path / "toystar"))
     runs = []

@@ -36,6 +36,7 @@ def ball_moving_with(B, terms):
 QUADRUPOLE = np.diag([0.2, -0.1, -0.1])  # an incompressible shear, as the quadrupole mode's
 
 
+@pytest.mark.slow
 def test_the_gradient_of_an_affine_flow_is_exact_to_the_surface():
     """v = B x: the corrected estimate E T^-1 gives div v = tr B at every particle, the
     surface's too, to round-off; so the quadrupole's shear (B traceless) has xi = 0
@@ -46,6 +47,7 @@ def test_the_gradient_of_an_affine_flow_is_exact_to_the_surface():
     assert np.max(np.abs(P.div_v + 3.0)) < 1e-12 and np.min(P.shear_limiter) > 1.0 - 1e-12
 
 
+@pytest.mark.slow
 def test_the_plain_estimate_is_off_at_the_surface():
     """The contrast, why the switch takes the corrected estimate: the plain SPH div v that
     the Balsara switch reads, of the same traceless shear, is of the order of the shear

@@ -4,6 +4,7 @@ sum, finite accelerations, and linear and angular momentum conserved by the pres
 force (issue 6). Small N, few examples, derandomized: fast and the same every run."""
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -83,6 +84,7 @@ def test_pressure_force_is_finite_and_conserves_linear_and_angular_momentum(case
     assert np.all(np.abs(torque.sum(axis=0)) <= 1e-11 * torque_scale)
 
 
+@pytest.mark.slow
 @PROPERTY_SETTINGS
 @given(particle_sets(), st.floats(-100.0, 100.0))
 def test_forces_do_not_depend_on_where_the_set_sits(case, shift):

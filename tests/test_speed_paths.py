@@ -115,6 +115,7 @@ def test_bench_quick_runs_and_writes_its_figures(tmp_path, capsys):
     assert "honest baseline" in printed and "cost follows the scene" in printed and "busy processes" in printed
 
 
+@pytest.mark.slow
 def test_the_fixed_costs_benchmark_runs_against_a_base_checkout(capsys):
     """benchmarks/fixed_costs.py: the whole process, its time loop and the difference,
     for this checkout beside another (here the same one), one short round."""

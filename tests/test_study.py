@@ -91,6 +91,7 @@ def test_quick_study_follows_the_breathing_mode(quick_study):
     assert "Breathing mode" in (quick_study.out / "findings.md").read_text()
 
 
+@pytest.mark.slow
 def test_an_affine_series_follows_the_ode_better_with_adaptive_h(tmp_path):
     """A tiny [[affine]] series (the quadrupole scene's lattice star at N = 500, half a
     period, fixed h against adaptive h at the same mean neighbour count, without and with

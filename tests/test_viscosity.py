@@ -156,6 +156,7 @@ def test_fast_collision_is_at_twice_the_sound_speed():
     assert "damping" not in scene["effects"]
 
 
+@pytest.mark.slow
 def test_without_viscosity_the_stars_pass_through_each_other(collisions):
     """At maximum compression (the largest density, t = 0.65), measured 22.6 % of the
     particles are more than h = 0.2 beyond the contact plane without viscosity and none
@@ -174,6 +175,7 @@ def test_without_viscosity_the_stars_pass_through_each_other(collisions):
     assert found[True, "com"] < -0.05 and found[False, "com"] > 0.4
 
 
+@pytest.mark.slow
 def test_the_energy_viscosity_removes_closes_the_budget(collisions):
     """No damping: E_total + E_lost_viscous stays E(0) to the integrator's accuracy
     (measured with the scene's switch 2.2e-4 of E(0) to t = 1.2, 2.8e-4 to t = 3; 2.4e-4
