@@ -331,8 +331,9 @@ def _pair_potentials_on_targets(X, Y, Z, K, xs, ys, zs, ms, ks, start, end, leav
 def _walk_groups(g0, g1, group_start, group_end, X, Y, Z, ms, hs, inv_h, start, end, skip, mass, com, quad, eps,
                  reach, theta, AX, AY, AZ, P):
     """The accelerations where AX, AY, AZ have N entries, and the potentials where P has
-    N entries (both without G), of the targets of groups g0 <= g < g1: one walk a group, then its lists on its targets
-    (cells, far pairs, near pairs: each target's sum in the same order on any thread)."""
+    N entries (both without G), of the targets of groups g0 <= g < g1: one walk a group,
+    then its lists on its targets (cells, far pairs, near pairs: each target's sum in the
+    same order on any thread)."""
     cells = skip.shape[0]
     cell_list, far, near = np.empty(cells, np.int64), np.empty(cells, np.int64), np.empty(cells, np.int64)
     for g in range(g0, g1):
