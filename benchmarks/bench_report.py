@@ -112,9 +112,7 @@ def report(results):
             "(benchmarks/pysph_peer.py), time loops, median of the rounds' ratios:")
         add(f"  (after one step the two codes' densities agree to "
             f"{results['peer']['one_step_density_agreement']:.1e})")
-        for name, r in results["peer"].items():
-            if name == "one_step_density_agreement":
-                continue
+        for name, r in results["peer"]["rows"].items():
             if name.startswith("PySPH"):
                 add(f"  {name:38s} {_fmt_s(r['median_seconds'])}: {r['ratio']:.2f}x {r['against']} "
                     f"({r['ratio_range'][0]:.2f}-{r['ratio_range'][1]:.2f}), interior rms {100 * r['rms']:.2f} %")

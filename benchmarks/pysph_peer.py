@@ -208,22 +208,29 @@ def main(argv=None):
     with tempfile.TemporaryDirectory(prefix="toystar-peer-") as tmp:
         work = Path(tmp)
         scene = table1_scene(a.n, a.t_end, work)
-        first = toystar.run(scene, outdir=work / "toystar", overwrite=True, plot=False)  # writes the particle file
-        star, lam, dt = scene["star"], first.summary["lambda"], scene["time"]["dt"]
+        star, dt = scene["star"], scene["time"]["dt"]
         nu, h = scene["effects"]["damping"]["nu"], scene["effects"]["pressure"]["h"]
-        profile = toystar.load(work / "toystar" / "final.hdf5").profile
+        # one step of toystar writes the particle file both codes start from, and gives
+        # lambda, the analytic profile and the densities to compare PySPH's step with
+        one = toystar.run(dict(scene, time=dict(scene["time"], t_end=dt)), outdir=work / "one-step",
+                          overwrite=True, plot=False)
+        one_step = toystar.load(work / "one-step" / "final.hdf5")
+        profile = one_step.profile
         x, v, m = read_particles(work / "particles.dat")
         np.savez(work / "particles.npz", x=x, v=v, m=m)
         common = {"particles": str(work / "particles.npz"), "h": h, "K": star["K"], "gamma": 1.0 + 1.0 / star["n"],
-                  "lambda": lam, "nu": nu, "dt": dt, "t_end": a.t_end, "work": str(work / "pysph")}
+                  "lambda": one.summary["lambda"], "nu": nu, "dt": dt, "work": str(work / "pysph"),
+                  "out": str(work / "pysph.npz"), "script": str(work / "pysph_child.py")}
         toy_cfg = {"scene": scene, "out": str(work / "toystar"), "script": str(work / "toystar_child.py")}
         toy_env = dict(env, PYTHONPATH=str(ROOT))
 
+        def pysph(args, t_end):
+            """(time loop, final state) of one PySPH run."""
+            seconds = child(a.pysph_python, PYSPH_CHILD, dict(common, args=args, t_end=t_end), env)["seconds"]
+            return seconds, np.load(work / "pysph.npz")
+
         def pysph_run(name):
-            cfg = dict(common, args=CONFIGURATIONS[name][0], out=str(work / "pysph.npz"),
-                       script=str(work / "pysph_child.py"))
-            seconds = child(a.pysph_python, PYSPH_CHILD, cfg, env)["seconds"]
-            d = np.load(work / "pysph.npz")
+            seconds, d = pysph(CONFIGURATIONS[name][0], a.t_end)
             x = d["x"] - np.average(d["x"], axis=0, weights=d["m"])
             return seconds, density_error(x, d["m"], d["rho"], profile, 0.8 * star["R"])[0]
 
@@ -231,13 +238,8 @@ def main(argv=None):
             t = child(sys.executable, TOYSTAR_CHILD, toy_cfg, dict(toy_env, **TOYSTAR_THREADS[threads]))
             return t["seconds"], t["rms"]
 
-        # the same problem: one step of each from the same file, the densities compared
-        one = dict(scene, time=dict(scene["time"], t_end=dt))
-        toystar.run(one, outdir=work / "one-step", overwrite=True, plot=False)
-        rho_toystar = toystar.load(work / "one-step" / "final.hdf5")["Density"]
-        child(a.pysph_python, PYSPH_CHILD, dict(common, t_end=dt, args=["--no-openmp"], out=str(work / "one.npz"),
-                                                script=str(work / "pysph_child.py")), env)
-        agreement = float(np.max(np.abs(np.load(work / "one.npz")["rho"] / rho_toystar - 1.0)))
+        # the same problem: after one step from the same file the densities agree
+        agreement = float(np.max(np.abs(pysph(["--no-openmp"], dt)[1]["rho"] / one_step["Density"] - 1.0)))
         print(f"the same problem: after one step the densities of the two codes agree to {agreement:.1e} (relative)")
         print(f"Table 1, N = {a.n} to t = {a.t_end:g} (dt = {dt:g}), the same particle file; "
               f"{a.rounds} rounds, alternating{', OMP_WAIT_POLICY=passive' if a.omp == 'passive' else ''}")
@@ -252,20 +254,21 @@ def main(argv=None):
             for name in [*ours, *configurations]:
                 seconds, errors[name] = toystar_run(name) if name in ours else pysph_run(name)
                 times[name].append(seconds)
-    results = {"one_step_density_agreement": agreement}
+    rows = {}
     for threads in ours:
-        results[f"toystar, {threads}"] = {"median_seconds": statistics.median(times[threads]), "rms": errors[threads]}
+        rows[f"toystar, {threads}"] = {"median_seconds": statistics.median(times[threads]), "rms": errors[threads]}
         print(f"  toystar, {threads:32s} time loop median {statistics.median(times[threads]):.3f} s, "
               f"interior rms {100 * errors[threads]:.2f} %")
     for name in configurations:
-        base = times[CONFIGURATIONS[name][1]]
-        ratios = sorted(t / b for t, b in zip(times[name], base))
-        results[f"PySPH, {name}"] = {"median_seconds": statistics.median(times[name]),
-                                     "ratio": statistics.median(ratios), "ratio_range": [ratios[0], ratios[-1]],
-                                     "against": f"toystar, {CONFIGURATIONS[name][1]}", "rms": errors[name]}
-        print(f"  PySPH, {name:33s} time loop median {statistics.median(times[name]):.3f} s, "
-              f"{results[f'PySPH, {name}']['ratio']:.2f}x toystar's on {CONFIGURATIONS[name][1]} "
-              f"({ratios[0]:.2f}-{ratios[-1]:.2f}), interior rms {100 * errors[name]:.2f} %")
+        against = CONFIGURATIONS[name][1]
+        ratios = sorted(t / b for t, b in zip(times[name], times[against]))
+        row = rows[f"PySPH, {name}"] = {"median_seconds": statistics.median(times[name]),
+                                        "ratio": statistics.median(ratios), "ratio_range": [ratios[0], ratios[-1]],
+                                        "against": f"toystar, {against}", "rms": errors[name]}
+        print(f"  PySPH, {name:33s} time loop median {row['median_seconds']:.3f} s, "
+              f"{row['ratio']:.2f}x toystar's on {against} ({ratios[0]:.2f}-{ratios[-1]:.2f}), "
+              f"interior rms {100 * errors[name]:.2f} %")
+    results = {"one_step_density_agreement": agreement, "rows": rows}
     return results
 
 
