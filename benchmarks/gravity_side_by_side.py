@@ -9,12 +9,10 @@ the medians of the rounds. The thread count is the environment's (NUMBA_NUM_THRE
 """
 
 import argparse
-import json
 import os
 import statistics
-import subprocess
-import sys
-from pathlib import Path
+
+from checkout_runs import alternate, json_child
 
 SIZES = (10_000, 100_000)
 CHILD = r'''
@@ -25,25 +23,14 @@ print("JSON" + json.dumps(gravity_cost(SIZES, direct_max=10_000)))
 '''.replace("SIZES", repr(list(SIZES)))
 
 
-def measure(checkout):
-    env = dict(os.environ, PYTHONPATH=str(checkout))
-    out = subprocess.run([sys.executable, "-c", CHILD], cwd=checkout, env=env, capture_output=True, text=True)
-    lines = [line for line in out.stdout.splitlines() if line.startswith("JSON")]
-    if not lines:
-        raise SystemExit(f"gravity_side_by_side.py: {checkout}: the measurement failed:\n{out.stderr[-2000:]}")
-    return json.loads(lines[-1][4:])
-
-
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("base", help="the checkout before")
     p.add_argument("now", help="the checkout now")
     p.add_argument("--rounds", type=int, default=3)
     a = p.parse_args(argv)
-    rounds = {"base": [], "now": []}
-    for _ in range(a.rounds):
-        for label in rounds:
-            rounds[label].append(measure(Path(getattr(a, label)).resolve()))
+    rounds = alternate({"base": a.base, "now": a.now},
+                       lambda checkout: json_child(CHILD, checkout, who="gravity_side_by_side.py"), a.rounds)
     threads = os.environ.get("NUMBA_NUM_THREADS", "all cores")
     print(f"self-gravity (theta = 0.5) against linear gravity, medians of {a.rounds} rounds, threads: {threads}")
     figures = {}

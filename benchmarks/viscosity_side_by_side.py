@@ -9,12 +9,9 @@ fresh processes, the medians of the rounds.
 """
 
 import argparse
-import json
-import os
 import statistics
-import subprocess
-import sys
-from pathlib import Path
+
+from checkout_runs import alternate, json_child
 
 CHILD = r'''
 import json, sys, tempfile, time, tomllib
@@ -57,25 +54,15 @@ print("JSON" + json.dumps({k: min(t) for k, t in times.items()}))
 '''
 
 
-def measure(checkout):
-    env = dict(os.environ, PYTHONPATH=str(checkout), NUMBA_NUM_THREADS="1")
-    out = subprocess.run([sys.executable, "-c", CHILD], cwd=checkout, env=env, capture_output=True, text=True)
-    lines = [line for line in out.stdout.splitlines() if line.startswith("JSON")]
-    if not lines:
-        raise SystemExit(f"viscosity_side_by_side.py: {checkout}: the measurement failed:\n{out.stderr[-2000:]}")
-    return json.loads(lines[-1][4:])
-
-
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("base", help="the checkout before")
     p.add_argument("now", help="the checkout now")
     p.add_argument("--rounds", type=int, default=3)
     a = p.parse_args(argv)
-    rounds = {"base": [], "now": []}
-    for _ in range(a.rounds):
-        for label in rounds:
-            rounds[label].append(measure(Path(getattr(a, label)).resolve()))
+    rounds = alternate({"base": a.base, "now": a.now},
+                       lambda checkout: json_child(CHILD, checkout, {"NUMBA_NUM_THREADS": "1"},
+                                                   who="viscosity_side_by_side.py"), a.rounds)
     print(f"Table 1 (N = 1000, one thread), ms a step, best of 10 x 200, medians of {a.rounds} rounds:")
     figures = {}
     for label, runs in rounds.items():
