@@ -16,6 +16,7 @@ exclude_docs: |
   *.json
 hooks:
   - docs/_hooks/parameters.py
+  - docs/_hooks/code_layout.py
 markdown_extensions:
   - admonition
   - tables

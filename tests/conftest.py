@@ -39,6 +39,7 @@ FILE_KINDS = {
     "unit": ["test_kernels.py", "test_neighbours.py", "test_polytrope.py", "test_sph.py", "test_properties.py",
              "test_progress.py", "test_layers.py", "test_balsara.py", "test_affine.py", "test_compile_cache.py",
              "test_cullen_dehnen.py",
+             "test_docs_drift.py",
              "test_threads_by_load.py"],
     "physics": ["test_regression.py", "test_run.py", "test_breathing.py", "test_stability.py", "test_scenes.py",
                 "test_self_gravity.py", "test_viscosity.py", "test_adaptive_h.py", "test_initial_profiles.py",

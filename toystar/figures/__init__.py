@@ -1,1 +1,2 @@
-
+"""The figures: a run's radial density and diagnostics plots, and a study's figures
+(matplotlib)."""
