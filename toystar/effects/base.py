@@ -42,17 +42,33 @@ class Effect:
     """Base: no acceleration, no drag, no energy, no time scale, nothing in the outputs."""
 
     name = ""
+    """The effect's name in a scene: its table is ``[effects.NAME]``."""
     summary = ""
+    """One line on what it is (the parameter reference opens its table with it)."""
     equation = ""
+    """Its force law in one line of plain text (the parameter reference shows it)."""
     params: dict = {}
-    drag_rate = 0.0  # a = -drag_rate v, integrated exactly by the kicks
-    # accelerate(state, a): add the effect's acceleration at state.x to a (N, 3); None for
-    # an effect that acts only through its drag
+    """{key: Param} of its table: every key it accepts, typed and checked."""
+
+    # The three extension points below are class attributes, not methods, so that an
+    # effect without one is told apart without a call: System gathers only the effects
+    # whose accelerate / after_step is not None, and sums every drag_rate.
+    drag_rate: float = 0.0
+    """nu of the effect's linear drag a = -nu v (0: none). The integrators' kicks solve
+    the scene's total drag exactly (``damping.kick_weights``) instead of adding it to the
+    acceleration; an effect sets it in ``__init__`` (damping: ``nu``)."""
+
     accelerate = None
-    # after_step(state, dt): look at the synchronous state after every step of dt, and
-    # with dt = 0 at the state a run starts or resumes from (viscosity books its energy
-    # loss); None for the effects that need not (no call at all)
+    """``accelerate(state, a)``: a method that adds the effect's acceleration at
+    ``state.x`` to ``a``, an (N, 3) array that holds the sum of the effects before it
+    (the pressure force, a = -lambda x). ``None`` (the default) for an effect that acts
+    only through its drag: it is then never called."""
+
     after_step = None
+    """``after_step(state, dt)``: a method that looks at the synchronous state after
+    every step of ``dt``, and with ``dt = 0`` at the state a run starts or resumes from
+    (the viscosity books its energy loss there). ``None`` (the default) for the effects
+    that need not: no call at all."""
 
     def __init__(self, values, star):
         # the defaults of the keys a caller left out (a scene's values come complete)
