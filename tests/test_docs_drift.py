@@ -104,3 +104,19 @@ def test_quoted_code_is_in_the_file_it_names(page, path, body):
         found = source.find(run, at)
         assert found >= 0, f"{page} quotes {path}, which no longer has (after what came before):\n{run}"
         at = found + len(run)
+
+
+# files a walk-through creates, which the repository does not hold
+EXAMPLE_FILES = {"toystar/physics/smoothing_kernels/wendland_c6.py"}  # add-a-kernel.md's new kernel
+
+
+def test_paths_the_pages_name_exist():
+    """Every `toystar/...`, `tests/...`, `benchmarks/...` or `docs/...` path a page names
+    in code is a file or folder of the repository (a path with a glob or a placeholder in
+    capitals is a pattern, not a path)."""
+    stale = []
+    for page in PAGES:
+        for path in re.findall(r"`((?:toystar|tests|benchmarks|docs)/[\w./-]*)`", page.read_text()):
+            if path not in EXAMPLE_FILES and not re.search(r"[A-Z]{3}", path) and not (ROOT / path).exists():
+                stale.append(f"{page.relative_to(ROOT)}: `{path}`")
+    assert not stale, stale
