@@ -1,5 +1,10 @@
 site_name: toystar
 site_description: A fast, tested SPH simulator of a polytropic toy star
+# The address the site is served from: its pages' links and 404.html's assets are made
+# absolute from it, so the site works under a sub-path. toystar has no public host yet
+# (pyproject.toml: no [project.urls]); this placeholder is the local server's
+# (`mkdocs serve`). Set the real address here when the site is published.
+site_url: http://127.0.0.1:8000/toystar/
 docs_dir: docs
 # the site is built offline (no fonts or inventories fetched), and checked with --strict
 theme:
@@ -23,7 +28,18 @@ markdown_extensions:
   - toc:
       permalink: true
   - pymdownx.superfences
-  - pymdownx.highlight
+  - pymdownx.highlight:
+      pygments_lang_class: true  # the block's language as a class (assets/extra.css reads it)
+  # $...$ and $$...$$ in the pages, rendered by the KaTeX vendored in docs/assets/katex/
+  - pymdownx.arithmatex:
+      generic: true
+extra_css:
+  - assets/katex/katex.min.css
+  - assets/extra.css
+extra_javascript:
+  - assets/katex/katex.min.js
+  - assets/katex/contrib/auto-render.min.js
+  - assets/math.js
 plugins:
   - search
   - mkdocstrings:

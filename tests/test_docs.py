@@ -43,6 +43,32 @@ def test_adding_an_effect_is_one_click_from_the_front_page(site):
     assert 'href="developer/add-an-effect/"' in front
 
 
+def test_the_site_loads_nothing_from_the_network(site):
+    """Every script, stylesheet and image a page loads is the site's own (KaTeX vendored
+    in docs/assets/katex/), so the site, its math included, works offline."""
+    import re
+
+    for page in site.rglob("*.html"):
+        html = page.read_text()
+        loads = re.findall(r'<script[^>]* src="([^"]+)"', html) + re.findall(r'<img[^>]* src="([^"]+)"', html) \
+            + re.findall(r'<link rel="(?:stylesheet|preload|icon)" href="([^"]+)"', html)
+        remote = [url for url in loads if re.match(r"(?:[a-z]+:)?//", url)]
+        assert not remote, (page.relative_to(site), remote)
+
+
+def test_the_physics_page_has_its_math_for_katex(site):
+    """The equations are math (arithmatex's elements, which the vendored KaTeX renders),
+    and no $ of the Markdown is left in the page's text."""
+    import re
+
+    html = (site / "physics" / "index.html").read_text()
+    assert html.count('<div class="arithmatex">') >= 30  # the display equations
+    assert html.count('<span class="arithmatex">') >= 200
+    text = re.sub(r'<(?:span|div) class="arithmatex">.*?</(?:span|div)>|<code>.*?</code>|<script.*?</script>', "",
+                  html, flags=re.S)
+    assert "$" not in re.sub(r"<[^>]+>", "", text)
+
+
 def test_no_file_points_outside_the_repository():
     """A user of the package has neither the project's shared notes nor its design file."""
     paths = [*ROOT.glob("docs/**/*.md"), *ROOT.glob("*.md"), *ROOT.glob("*.toml"), *ROOT.glob("*.py"),
