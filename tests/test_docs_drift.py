@@ -120,3 +120,12 @@ def test_paths_the_pages_name_exist():
             if path not in EXAMPLE_FILES and not re.search(r"[A-Z]{3}", path) and not (ROOT / path).exists():
                 stale.append(f"{page.relative_to(ROOT)}: `{path}`")
     assert not stale, stale
+
+
+def test_the_readme_keeps_the_newcomers_path_short():
+    """The README stays a front page (250 lines at most) whose first two code blocks are
+    its two commands: run the exercise, run the tests."""
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.splitlines()) <= 250
+    blocks = re.findall(r"```bash\n(.*?)```", readme, re.S)
+    assert blocks[0].strip().endswith("toystar run params.toml") and "pytest" in blocks[1]
