@@ -79,3 +79,31 @@ def test_branch_free_shapes_are_the_kernels(name):
     scale = np.max(np.abs(dwdr(q * H, k)))
     assert np.allclose(shape_dq, dwdr(q * H, k), rtol=1e-13, atol=1e-13 * scale)
     assert np.all(shape[q >= 1.0] == 0.0) and np.all(shape_dq[q >= 1.0] == 0.0)
+
+
+# SWIFT's kernel_gamma (src/kernel_hydro.h): H / h, h = 2 sigma, for each kernel it has
+SWIFT_KERNEL_GAMMA = {"cubic_spline": 1.825742, "quartic_spline": 2.018932, "quintic_spline": 2.195775,
+                      "wendland_c2": 1.936492, "wendland_c4": 2.207940, "wendland_c6": 2.449490}
+
+
+@pytest.mark.parametrize("name", KERNELS)
+def test_kernel_gamma_is_swifts_for_its_kernel(name):
+    """Kernel.gamma is computed from the kernel's own second moment; it matches SWIFT's
+    table for every registered kernel SWIFT also has (issue 34: Wendland C4 carried the
+    quartic spline's 2.018932), and the snapshots write that value."""
+    from toystar.io.snapshot_layout import KERNEL_GAMMA
+    from toystar.physics.smoothing_kernels import BY_NAME
+
+    assert name in SWIFT_KERNEL_GAMMA, f"{name}: no SWIFT counterpart in the table; add SWIFT's value or mark it"
+    assert BY_NAME[name].gamma == SWIFT_KERNEL_GAMMA[name]
+    assert KERNEL_GAMMA[name] == SWIFT_KERNEL_GAMMA[name]
+
+
+def test_kernel_gamma_of_a_kernel_not_registered_follows_its_shape():
+    """The definition itself on a kernel SWIFT has and toystar does not: Wendland C6,
+    (1 - q)^8 (1 + 8q + 25q^2 + 32q^3), gives SWIFT's 2.449490 = sqrt(6)."""
+    from toystar.physics.smoothing_kernels.kernel import Kernel
+
+    c6 = Kernel("c6", "", 1365.0 / (64.0 * pi), None, None,
+                lambda q: max(1 - q, 0) ** 8 * (1 + 8 * q + 25 * q * q + 32 * q ** 3), None)
+    assert c6.gamma == SWIFT_KERNEL_GAMMA["wendland_c6"]

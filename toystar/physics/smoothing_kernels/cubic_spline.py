@@ -44,5 +44,5 @@ def shape_dq(q):
     return 24.0 * b * b - 6.0 * a * a
 
 
-KERNEL = Kernel("cubic_spline", "cubic B-spline, support h (the sheet's kernel)", 8.0 / pi, 1.825742,
+KERNEL = Kernel("cubic_spline", "cubic B-spline, support h (the sheet's kernel)", 8.0 / pi,
                 w, dw_dr, shape, shape_dq)

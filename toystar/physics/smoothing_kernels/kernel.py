@@ -15,11 +15,19 @@ and is normalised to 1 over that support. With q = r/H:
   dW/dH = -norm/H^4 (3 shape(q) + q shape_dq(q));
 * ``norm``: the constant above;
 * ``gamma``: SWIFT's kernel gamma = H / h (support radius over SWIFT's smoothing
-  length, Dehnen & Aly 2012), which the snapshots write for SWIFT's readers.
+  length h = 2 sigma, sigma^2 the kernel's variance per dimension; Dehnen & Aly 2012),
+  which the snapshots write for SWIFT's readers: computed from the kernel itself, so a
+  new kernel cannot carry another kernel's constant.
 """
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
+from math import pi
+
+# Simpson's rule on this many intervals of [0, 1]: q = 1/2, where the cubic spline's
+# pieces meet, is a panel boundary; the moment is then exact to about 1e-13
+MOMENT_INTERVALS = 2000
 
 
 @dataclass(frozen=True)
@@ -27,7 +35,6 @@ class Kernel:
     name: str
     help: str
     norm: float
-    gamma: float
     w: Callable
     dw_dr: Callable
     shape: Callable
@@ -37,3 +44,15 @@ class Kernel:
         """dW/dH (r, H) = -norm/H^4 (3 shape(q) + q shape_dq(q)), q = r/H (plain Python)."""
         q = r / H
         return -self.norm / H ** 4 * (3.0 * self.shape(q) + q * self.shape_dq(q))
+
+    @cached_property
+    def gamma(self):
+        """H / (2 sigma) with sigma^2 = (1/3) int r^2 W d^3r = (4 pi/3) norm int_0^1 q^4 shape(q) dq
+        (H = 1), to SWIFT's six decimals (kernel_hydro.h: 1.825742 for the cubic spline)."""
+        n = MOMENT_INTERVALS
+        total = 0.0
+        for k in range(n + 1):
+            q = k / n
+            total += (1 if k in (0, n) else 4 if k % 2 else 2) * q ** 4 * self.shape(q)
+        variance = 4.0 * pi / 3.0 * self.norm * total / (3 * n)
+        return round(1.0 / (2.0 * variance ** 0.5), 6)

@@ -39,4 +39,4 @@ def shape_dq(q):
 
 
 KERNEL = Kernel("wendland_c2", "Wendland C2, support h: free of the pairing instability", 21.0 / (2.0 * pi),
-                1.936492, w, dw_dr, shape, shape_dq)
+                w, dw_dr, shape, shape_dq)

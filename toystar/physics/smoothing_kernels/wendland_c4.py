@@ -39,4 +39,4 @@ def shape_dq(q):
 
 
 KERNEL = Kernel("wendland_c4", "Wendland C4, support h: smoother, more neighbours per particle",
-                495.0 / (32.0 * pi), 2.018932, w, dw_dr, shape, shape_dq)
+                495.0 / (32.0 * pi), w, dw_dr, shape, shape_dq)
