@@ -124,7 +124,7 @@ def test_control_characters_in_the_title(project, capsys, line, expected):
 
 def test_control_characters_in_a_path(project, capsys):
     (project / "s.toml").write_text(scene_text(output='dir = "out\\u0000x"'))
-    fails_cleanly(project, capsys, ["run", "s.toml"], "[output] dir must be a string without control characters")
+    fails_cleanly(project, capsys, ["run", "s.toml"], "[output] dir must be a file name without control characters")
 
 
 def test_animate_with_a_negative_frame_rate_is_refused(project, capsys):

@@ -105,9 +105,11 @@ def cmd_init(args):
     """Write a built-in scene as an editable file: the exercise's as params.toml, another as NAME.toml."""
     from pathlib import Path
 
+    from toystar.io.output_names import check_file_to_write
     from toystar.io.particles import atomic_write
     text = _builtin_scene_path(args.scene).read_text()
     out = Path(args.output or ("params.toml" if args.scene == "toystar" else f"{args.scene}.toml"))
+    check_file_to_write(args.output or out, "-o")  # (-o sub/: a folder, not the file "sub")
     if out.exists() or out.is_symlink():
         raise ToystarError(f"{out}: already exists; give another name with -o, or remove it first")
     with atomic_write(out) as tmp:
@@ -193,7 +195,7 @@ def _positive_int(text, most=10_000):
     return value
 def cmd_relax(args):
     from toystar.tools.relax import relax
-    path, summary = relax(args.scene, args.output, args.time, args.nu)
+    path, summary = relax(args.scene, args.output, args.time, args.nu, args.overwrite)
     if not args.quiet:
         print(f"wrote {path}: N = {summary['N']}, relaxed with nu = {args.nu:g} to t = {summary['t']:g}, at rest")
     return 0
@@ -283,10 +285,11 @@ def build_parser():
     p.add_argument("scene", nargs="?", default="toystar",
                    help="the built-in scene to copy (default: toystar, the exercise; 'toystar scenes' lists them)")
     p.add_argument("-o", "--output", help="file to write (default: params.toml for toystar, else NAME.toml); "
-                   "an existing file is never replaced")
+                   "an existing file is never replaced, and a folder or a name with a control character is "
+                   "refused")
     from toystar.tools.mkini import add_arguments as add_mkini_arguments
     add_mkini_arguments(add("mkini", "write an initial particle file, as the course's mk_ini.py does "
-                                     "(the same options)", cmd_mkini))
+                                     "(the same options, and --overwrite)", cmd_mkini), overwrite_option=True)
     p = add("plot", "redraw the radial density plot from a snapshot, or a run's figures from its folder",
             cmd_plot)
     p.add_argument("path", metavar="SNAPSHOT|OUTDIR", help="an HDF5 snapshot, or a run's output folder")
@@ -326,7 +329,10 @@ def build_parser():
     p = add("relax", "relax a scene's star into SPH's own equilibrium (damped, without its deform) and write it "
             "as a particle file, at rest", cmd_relax)
     p.add_argument("scene", help="scene file or built-in scene name")
-    p.add_argument("-o", "--output", required=True, help="particle file to write (x y z vx vy vz m)")
+    p.add_argument("-o", "--output", required=True, help="particle file to write (x y z vx vy vz m); never the "
+                   "scene or its [initial] file")
+    p.add_argument("--overwrite", action="store_true", help="replace the -o file where it exists (without it, an "
+                   "existing file is refused before the relaxation runs)")
     p.add_argument("--time", type=float, default=10.0, help="how long to relax (default 10)")
     p.add_argument("--nu", type=float, default=2.0, help="the damping a = -nu v while relaxing (default 2)")
     add_bench_arguments(add("bench", "measure speed: production run, O(N^2) reference, scaling to "
@@ -387,6 +393,11 @@ def main(argv=None):
     except KeyboardInterrupt:  # before the time loop's own handler is installed, or after it
         print("toystar: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError as exc:
+        if _stdout_gone():  # `toystar scenes | head -1`: the reader has what it wanted
+            return 141  # (128 + SIGPIPE, as a shell reports a tool that the signal ended)
+        print(f"toystar: error: {_one_line(exc.strerror or exc)}", file=sys.stderr)
+        return 1
     except MemoryError as exc:  # the machine's limit (ulimit -v, a cgroup), not the input: one line too
         print(f"toystar: error: out of memory ({_one_line(exc) or 'MemoryError'}): the run needs more memory than "
               f"this process may use; try fewer particles, or more memory", file=sys.stderr)
@@ -395,6 +406,36 @@ def main(argv=None):
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"toystar: error: {where}{_one_line(exc.strerror or exc)}", file=sys.stderr)
         return 1
+
+
+def _stdout_gone():
+    """Whether standard output is a pipe whose reader has gone; if so it is pointed at
+    the null device (what the process prints or flushes from here reaches nobody, and
+    raises nothing)."""
+    try:
+        sys.stdout.flush()
+        gone = False
+    except BrokenPipeError:
+        gone = True
+    except (OSError, ValueError):
+        return False
+    if not gone:  # nothing left in the buffer to tell: ask the pipe itself
+        import select
+
+        try:
+            poll = select.poll()
+            poll.register(sys.stdout.fileno(), select.POLLOUT)
+            gone = any(events & select.POLLERR for _, events in poll.poll(0))
+        except (OSError, ValueError, AttributeError):  # (no fileno: a caller's stream; no poll)
+            return False
+    if gone:
+        try:
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, sys.stdout.fileno())
+            os.close(null)
+        except (OSError, ValueError):
+            pass
+    return gone
 
 
 def _open_closed_standard_streams():

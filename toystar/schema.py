@@ -84,8 +84,11 @@ def _convert(kind, value):
                 raise TypeError("an integer of at most 19 digits")
             return value
         if k in ("str", "path") and isinstance(value, str):
-            if has_control_characters(value):
-                raise TypeError("a string without control characters (NUL, ESC, ...)")
+            # a file name holds no control character at all: it reaches lines of text
+            # (the messages, the scene copy's comment) and terminals
+            if has_control_characters(value, allowed="\t\n" if k == "str" else ""):
+                raise TypeError("a string without control characters (NUL, ESC, ...)" if k == "str" else
+                                "a file name without control characters (a newline, a tab, NUL, ESC, ...)")
             return value
         if k == "bool" and isinstance(value, bool):
             return value

@@ -26,8 +26,15 @@ from toystar.errors import ConfigError, NumericalError
 from toystar.io.diagnostics_file import NAME as DIAGNOSTICS
 from toystar.io.particles import atomic_write
 from toystar.simulation.final_outputs import finish_run
-from toystar.simulation.folder import SCENE_COPY, FolderLock, check_outdir, claim_outdir, prepare_outdir
-from toystar.simulation.initial import check_counts, make_initial_state
+from toystar.simulation.folder import (
+    SCENE_COPY,
+    FolderLock,
+    check_claim,
+    check_outdir,
+    claim_outdir,
+    prepare_outdir,
+)
+from toystar.simulation.initial import check_counts, initial_state
 from toystar.simulation.resume import resume_run
 from toystar.simulation.run import Run, RunResult
 from toystar.simulation.scene import apply_overrides, dump_toml, parse_scene, scene_and_text
@@ -60,12 +67,16 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False,
         # an overflow is the checks' to report (below, and the watchdog's in the loop), in
         # one line, not numpy's warning with its source line
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            run, state = _set_up(scene, text, outdir, progress, regenerate)
+            run, state, write_particle_file = _set_up(scene, text, outdir, progress, regenerate)
     except (ArithmeticError, np.linalg.LinAlgError) as exc:
         # values each in its range whose combination overflows (h = 1e300, K = 1e300 ...)
         raise ConfigError(f"{scene.source}: the scene's values overflow the floating-point range while setting up "
                           f"the run ({exc.__class__.__name__}: {exc}); bring [star], [initial] and the effects' "
                           f"parameters nearer to 1") from None
+    # every refusal comes before the first write: the folder's, then the [initial] file
+    check_claim(run.outdir, overwrite)
+    if write_particle_file is not None:
+        write_particle_file()
     prepare_outdir(run.outdir)
     with FolderLock(run.outdir):  # one writer at a time, from the scene copy to the summary
         claim_outdir(run.outdir, overwrite)
@@ -83,9 +94,10 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False,
 
 
 def _set_up(scene, text, outdir, progress, regenerate=False):
-    """The run and its initial state, checked: everything that can fail on the input
-    comes before the first byte of output."""
-    state = make_initial_state(scene, regenerate)
+    """The run, its initial state and what writes its [initial] file (None where none is
+    to be written), checked: everything that can fail on the input comes before the
+    first byte of output."""
+    state, write_particle_file = initial_state(scene, regenerate)
     log.debug("initial state: %d particles (%s)", state.n, scene.initial["file"] or "drawn in memory")
     run = Run(scene, text, outdir, progress)
     run.system.prepare(state)
@@ -108,5 +120,5 @@ def _set_up(scene, text, outdir, progress, regenerate=False):
     warn_if_unstable(scene, run.effects, state)
     check_auto_steps(scene, run.effects, state)
     run.set_diagnostics_every(state)
-    return run, state
+    return run, state, write_particle_file
 

@@ -12,18 +12,31 @@ import tempfile
 from pathlib import Path
 
 from toystar.errors import ConfigError, InputError
+from toystar.io.output_names import check_name
 from toystar.io.own_files import NOFOLLOW, regular_files, remove_own
 from toystar.simulation.initial import MOST_SNAPSHOTS
 from toystar.version import __version__
 
 
 def check_outdir(outdir):
-    """Fail early, writing nothing, when the output folder cannot be made: its nearest
-    existing ancestor is not a folder (prepare_outdir then tries a real write)."""
+    """Fail early, writing nothing, when the output folder cannot be made: a name with a
+    control character, a nearest existing ancestor that is not a folder or cannot be
+    written (prepare_outdir then tries a real write)."""
+    check_name(outdir, "output folder")
     path = Path(outdir)
     existing = next((p for p in (path, *path.absolute().parents) if p.exists()), None)
     if existing is not None and not existing.is_dir():
         raise ConfigError(f"{path}: output folder cannot be created ({existing} is not a folder)")
+    if existing is not None and not os.access(existing, os.W_OK | os.X_OK):
+        raise ConfigError(f"{path}: output folder cannot be written ({existing} is not writable)")
+
+
+def check_claim(outdir, overwrite):
+    """Refuse as claim_outdir would, removing and writing nothing: the folder held by
+    another writer, or holding another run without `overwrite`."""
+    if Path(outdir).is_dir():
+        FolderLock(outdir).check_free()
+        _files_to_replace(outdir, overwrite)
 
 
 def prepare_outdir(outdir):
@@ -268,6 +281,13 @@ def claim_outdir(outdir, overwrite):
     there is none or it is not toystar's, the files with toystar's output names (the
     refusal names them). A file of another name stays. Called with the folder's lock
     held."""
+    for path in _files_to_replace(outdir, overwrite):
+        remove_own(path)
+    remove_own(Path(outdir) / MANIFEST)
+
+
+def _files_to_replace(outdir, overwrite):
+    """The files claim_outdir removes (the manifest apart), or its refusal."""
     outdir = Path(outdir)
     try:
         files, manifest = run_files(outdir)
@@ -275,7 +295,7 @@ def claim_outdir(outdir, overwrite):
     except InputError as exc:  # a manifest.json that is not toystar's
         files, manifest, damaged = [outdir / n for n in named_files(outdir)], None, exc
     if manifest is None and not files and damaged is None:
-        return
+        return []
     if not overwrite:
         names = [p.name for p in files]
         shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
@@ -292,9 +312,7 @@ def claim_outdir(outdir, overwrite):
                           + (f" and files named as toystar's outputs ({shown})" if names else "")
                           + f"; pass --overwrite to remove {'them' if names else 'it'} and run, or choose another "
                           f"folder (-o)")
-    for path in files:
-        remove_own(path)
-    remove_own(outdir / MANIFEST)
+    return files
 
 
 # what the bundle and the printout read from a summary.json, and its JSON types

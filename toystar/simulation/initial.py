@@ -14,6 +14,7 @@ import numpy as np
 
 from toystar.effects import build_effects, equilibrium_profile
 from toystar.errors import ConfigError
+from toystar.io.output_names import check_file_to_write
 from toystar.io.particles import read_particles, read_record, write_particles
 from toystar.physics.polytrope import ToyStarProfile, sample_ball
 from toystar.physics.sampling import lattice_profile, sample_profile
@@ -167,22 +168,43 @@ def _refusal(scene, path, said, held):
 
 
 def make_initial_state(scene, regenerate=False):
-    """The particles of [initial]: a particle file (created with star_particles if it
-    does not exist, or if `regenerate`), generated bodies, or the [star]'s particles
-    (star_particles). An existing file is checked against the scene (check_particle_file)."""
+    """The particles of [initial] (initial_state), their [initial] file written at once
+    where it is to be created."""
+    state, write = initial_state(scene, regenerate)
+    if write is not None:
+        write()
+    return state
+
+
+def initial_state(scene, regenerate=False):
+    """(State, write) of the particles of [initial]: a particle file (drawn with
+    star_particles if it does not exist, or if `regenerate`), generated bodies, or the
+    [star]'s particles (star_particles). An existing file is checked against the scene
+    (check_particle_file). `write` is None, or what writes the [initial] file the
+    particles were drawn for: the run calls it once every check that can refuse the run
+    has passed, so that a refused run leaves the file as it was (the particles are the
+    same either way: the file holds them in %.18e, which reads back bit for bit)."""
     if regenerate and scene.initial["file"] is None:
         raise ConfigError(f"{scene.source}: --regenerate recreates the [initial] file, and this scene names none "
                           f"(its particles are drawn anew each run)")
+    write = None
     if scene.initial["file"] is not None:
         path = Path(scene.initial["file"])
         if regenerate or not path.exists():
+            check_file_to_write(path, f"{scene.source}: [initial] file")
             existed = path.exists()
-            x, v, m = write_star_particles(path, scene)
-            log.info("%s %s: N = %d, distribution %s in R = %g (stretch %g), M = %g, seed %d",
-                     "recreated" if existed else "created", path, len(m), scene.initial["distribution"],
-                     scene.star["R"], scene.initial["stretch"], scene.star["M"], scene.initial["seed"])
-        x, v, m = read_particles(path)
-        check_particle_file(scene, path, len(m))
+            # as read_particles gives them back from the file
+            x, v, m = (np.ascontiguousarray(a, dtype=np.float64) for a in star_particles(scene))
+
+            def write(x=x, v=v, m=m):  # (before the first step: the arrays are still the drawn ones)
+                Path(path).parent.mkdir(parents=True, exist_ok=True)
+                write_particles(path, x, v, m, record=particle_record(scene))
+                log.info("%s %s: N = %d, distribution %s in R = %g (stretch %g), M = %g, seed %d",
+                         "recreated" if existed else "created", path, len(m), scene.initial["distribution"],
+                         scene.star["R"], scene.initial["stretch"], scene.star["M"], scene.initial["seed"])
+        else:
+            x, v, m = read_particles(path)
+            check_particle_file(scene, path, len(m))
         if not math.isclose(m.sum(), scene.star["M"], rel_tol=1e-6):
             log.warning("%s: total particle mass %.6g differs from [star] M = %g", path,
                         m.sum(), scene.star["M"])
@@ -197,4 +219,4 @@ def make_initial_state(scene, regenerate=False):
             parts.append((xb + np.array(body.offset), vb + np.array(body.velocity), mb))
         x, v, m = (np.concatenate(p) for p in zip(*parts))
     x, v = deform_particles(scene, x, v, m)  # [initial] deform, velocity_gradient, rotate
-    return State(x=x, v=v, m=m, ids=np.arange(1, len(m) + 1))
+    return State(x=x, v=v, m=m, ids=np.arange(1, len(m) + 1)), write

@@ -11,7 +11,7 @@ from importlib import resources
 from pathlib import Path
 
 from toystar.effects import REGISTRY
-from toystar.errors import ConfigError
+from toystar.errors import UNPRINTABLE, ConfigError, escaped
 from toystar.integrators import INTEGRATORS
 from toystar.schema import (
     REQUIRED,
@@ -31,22 +31,43 @@ def _det3(A):
     return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
 
-# the smallest det A / (product of A's row lengths) accepted (1 for a rotation times a
-# diagonal, 0 for a singular A): below it x -> A x flattens the star onto a plane
-LEAST_HADAMARD_RATIO = 1e-6
+# how far an affine start may squeeze or stretch the star along any axis: every
+# singular value of A(0) within [1/MOST_STRETCH, MOST_STRETCH]. Beyond it the star is
+# flattened onto a plane or a line (a det of 1e-300, or det = 1 from 1e-100 x 1e50 x 1e50),
+# its density past the float range and the affine ODE's step overflows
+MOST_STRETCH = 1e3
+# the largest singular value of A'(0): a velocity of 1e3 times the star's size per unit
+# time, beyond any oscillation of a toy star (its periods are of order 1)
+MOST_VELOCITY_GRADIENT = 1e3
+
+
+def _singular_values(A):
+    import numpy as np
+
+    return np.linalg.svd(np.asarray(A, dtype=np.float64), compute_uv=False)
 
 
 def invertible(A):
     """None, or why the 3x3 A cannot map a star: det A <= 0 (singular or a reflection),
-    or nearly singular (det A tiny against the product of its rows' lengths)."""
+    or a singular value beyond [1/MOST_STRETCH, MOST_STRETCH] (nearly singular, or
+    stretched past what the run and the affine ODE can follow)."""
     det = _det3(A)
     if det <= 0.0:
         return f"must have det > 0 (a star cannot be mapped by a singular or reflecting matrix), got det = {det:.6g}"
-    rows = 1.0
-    for row in A:
-        rows *= sum(c * c for c in row) ** 0.5
-    if det < LEAST_HADAMARD_RATIO * rows:
-        return f"is nearly singular (det = {det:.3g} against {rows:.3g}, the product of its rows' lengths)"
+    s = _singular_values(A)
+    if not (s.min() >= 1.0 / MOST_STRETCH and s.max() <= MOST_STRETCH):
+        return (f"is nearly singular or stretched too far: its singular values are {s.min():.3g} to {s.max():.3g}, "
+                f"and each must lie in [{1.0 / MOST_STRETCH:g}, {MOST_STRETCH:g}] (a squeeze or stretch of at most "
+                f"{MOST_STRETCH:g} along any axis)")
+    return None
+
+
+def bounded_gradient(A):
+    """None, or why A'(0) is too large: a singular value above MOST_VELOCITY_GRADIENT."""
+    s = _singular_values(A).max()
+    if s > MOST_VELOCITY_GRADIENT:
+        return (f"is too large: its largest singular value is {s:.3g}, more than {MOST_VELOCITY_GRADIENT:g} (the "
+                f"velocity per unit distance; a toy star's motions are of order 1)")
     return None
 
 
@@ -82,7 +103,7 @@ INITIAL = {
                     "particle x -> A(0) x about the centre of mass, after the draw (or the file), e.g. "
                     "[[1.1, 0, 0], [0, 0.95, 0], [0, 0, 0.95]]; det > 0", invertible),
     "velocity_gradient": Param("mat3", None, "A'(0) of an affine star: v -> v + A'(0) x, x the undeformed "
-                               "position about the centre of mass"),
+                               "position about the centre of mass", bounded_gradient),
 }
 # [initial.rotate]: the steadily rotating spheroid A = Rot_z(omega t) diag(a, a, c)
 ROTATE = {
@@ -207,14 +228,19 @@ def scene_and_text(name_or_path, overrides=()):
         return parse_scene(raw, str(path)), text
     raw = apply_overrides(raw, overrides)
     parse_scene(raw, str(path))  # the file's own one-line errors, before anything is written
-    text = (f"# {path} with {' '.join('--set ' + o for o in overrides)}\n" + dump_toml(raw))
+    text = recorded_text(path, overrides, raw)
     return parse_scene(tomllib.loads(text), str(path)), text
 
 
 def parse_override(text):
     """(["initial", "N"], 4000) of a ``--set`` text "initial.N=4000": the value is read as a
     TOML value (4000, 0.1, true, "x", [1, 2, 3]), or taken as a bare string where it is
-    none (adaptive, auto)."""
+    none (adaptive, auto). A text holding a control character (a newline, which would
+    start a TOML line of its own) is refused: a string value carries one as TOML's
+    escape, --set 'description="two\\nlines"'."""
+    if UNPRINTABLE.search(text.replace("\t", " ")):
+        raise ConfigError(f"--set {text}: holds a control character; give one KEY=VALUE on one line (a string "
+                          f"value may hold TOML's escapes, \\n for a newline)")
     key, eq, value = text.partition("=")
     path = key.strip().split(".")
     if not eq or not all(part.strip() for part in path):
@@ -226,6 +252,13 @@ def parse_override(text):
     except tomllib.TOMLDecodeError:
         parsed = value
     return [part.strip() for part in path], parsed
+
+
+def recorded_text(path, overrides, raw):
+    """The TOML text of the tables `raw` that ran: file `path` with the --set texts
+    `overrides` applied, under a comment naming them (escaped: one comment line,
+    whatever the file's name holds)."""
+    return f"# {escaped(path)} with {escaped(' '.join('--set ' + o for o in overrides))}\n" + dump_toml(raw)
 
 
 def apply_overrides(raw, overrides):

@@ -20,13 +20,16 @@ for other particles stops instead of running with this file. The particles are
 drawn as a run draws them for a missing [initial] file (simulation.initial), so
 ``toystar mkini -N 500`` writes the file that ``[initial] N = 500`` would.
 
-Unlike the course script the seed is fixed by default, so runs are reproducible.
+Unlike the course script the seed is fixed by default, so runs are reproducible, and
+``toystar mkini`` replaces an existing file (the particles, the --plot figure) only with
+``--overwrite``; ``python mk_ini.py`` replaces it, as the course's script does.
 """
 
 import argparse
 import sys
 
 from toystar.errors import ConfigError, ToystarError
+from toystar.io.output_names import check_file_to_write
 from toystar.physics.polytrope import linear_gravity_constant
 from toystar.simulation.initial import write_star_particles
 from toystar.simulation.scene import parse_scene
@@ -34,8 +37,9 @@ from toystar.simulation.scene import parse_scene
 EXAMPLE = "example:\n  toystar mkini -N 1000 --seed 42 --plot"
 
 
-def add_arguments(p):
-    """The options of ``toystar mkini`` and ``mk_ini.py``."""
+def add_arguments(p, overwrite_option=False):
+    """The options of ``toystar mkini`` and ``mk_ini.py`` (which has no --overwrite: it
+    replaces its files, as the course's script does)."""
     p.add_argument("-N", type=int, default=1000, help="number of particles (100 for debugging, "
                    "1000 for the production run; default 1000)")
     p.add_argument("-R", type=float, default=0.75, help="radius of the ball (default 0.75)")
@@ -52,6 +56,9 @@ def add_arguments(p):
                    "(default random_distribution.dat)")
     p.add_argument("--plot", nargs="?", const="random_distribution.png", metavar="PNG",
                    help="also save the x-y, x-z, y-z projections (default file random_distribution.png)")
+    if overwrite_option:
+        p.add_argument("--overwrite", action="store_true", help="replace the -o file (and the --plot figure) "
+                       "where it exists; without it an existing file is refused (mk_ini.py replaces it)")
     return p
 
 
@@ -64,6 +71,10 @@ def make_initial_file(args):
             raise ConfigError(f"{dash}{name} must be > 0, got {getattr(args, name)}")
     if args.seed < 0:
         raise ConfigError(f"--seed must be >= 0, got {args.seed}")
+    overwrite = getattr(args, "overwrite", True)  # (mk_ini.py's: the course's script replaces its file)
+    check_file_to_write(args.output, "-o", overwrite=overwrite)
+    if args.plot:
+        check_file_to_write(args.plot, "--plot", inputs=(args.output,), overwrite=overwrite)
     # the toy star under linear gravity: the scene a run would draw the same file from
     scene = parse_scene({"star": {"R": args.R, "M": args.M, "n": args.n, "K": args.K},
                          "initial": {"N": args.N, "seed": args.seed, "distribution": args.distribution,

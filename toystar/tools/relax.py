@@ -9,14 +9,16 @@ deforms it.
 """
 
 import copy
+import math
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from toystar.errors import ConfigError
+from toystar.errors import ConfigError, NumericalError
+from toystar.io.output_names import check_file_to_write
 from toystar.io.particles import write_particles
-from toystar.simulation.driver import run_scene
+from toystar.simulation.driver import Interrupted, run_scene
 from toystar.simulation.scene import load_scene
 
 
@@ -35,15 +37,27 @@ def relaxation_scene(raw, t_relax, nu):
     return raw
 
 
-def relax(scene_ref, path, t_relax=10.0, nu=2.0):
+def relax(scene_ref, path, t_relax=10.0, nu=2.0, overwrite=False):
     """Relax the scene's star (relaxation_scene) and write its particles, at rest, to
-    path; returns (path, the relaxation run's summary)."""
-    if not (t_relax > 0 and nu > 0):
-        raise ConfigError(f"toystar relax: --time and --nu must be > 0, got {t_relax:g} and {nu:g}")
+    path; returns (path, the relaxation run's summary). `path` may not be the scene
+    file or its [initial] file, nor, unless `overwrite`, another existing file: all
+    checked before the relaxation runs."""
+    for name, value in (("--time", t_relax), ("--nu", nu)):
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"toystar relax: {name} must be a finite number > 0, got {value:g}")
     scene = load_scene(scene_ref)
+    inputs = [Path(scene.source)] + ([Path(scene.initial["file"])] if scene.initial["file"] is not None else [])
+    check_file_to_write(path, "-o", inputs=inputs, overwrite=overwrite)
     raw = relaxation_scene(scene.raw, t_relax, nu)
     with tempfile.TemporaryDirectory(prefix="toystar-relax-") as tmp:
-        result = run_scene(raw, outdir=Path(tmp) / "run")
+        try:
+            result = run_scene(raw, outdir=Path(tmp) / "run")
+        except (Interrupted, NumericalError) as exc:
+            # the run's advice (--resume, last_good.hdf5) names the temporary folder, removed
+            # on the way out: there is nothing to resume or read
+            what = str(exc).split(";")[0]
+            raise type(exc)(f"toystar relax {scene.source}: the relaxation stopped ({what}); nothing was written "
+                            f"and there is nothing to resume: run the relax again") from None
     state = result.state
     write_particles(Path(path), state.x, np.zeros_like(state.v), state.m)
     return Path(path), result.summary

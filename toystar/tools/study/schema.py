@@ -13,7 +13,15 @@ from toystar.errors import ConfigError
 from toystar.integrators import INTEGRATORS
 from toystar.physics import KERNELS
 from toystar.schema import Param, non_negative, one_of, positive, read_table
-from toystar.simulation.scene import apply_overrides, dump_toml, load_scene, parse_scene, read_toml, table_1
+from toystar.simulation.scene import (
+    apply_overrides,
+    dump_toml,
+    load_scene,
+    parse_scene,
+    read_toml,
+    recorded_text,
+    table_1,
+)
 
 # The sheet's Table 1 (the built-in toystar scene): every run starts from it.
 _T1 = table_1()
@@ -282,7 +290,7 @@ def load_study(path=None, overrides=()):
     raw, text = read_toml(path, "study")
     if overrides:  # the merged tables are the study that runs, and its study.toml
         raw = apply_overrides(raw, overrides)
-        text = f"# {path} with {' '.join('--set ' + o for o in overrides)}\n" + dump_toml(raw)
+        text = recorded_text(path, overrides, raw)
     source = str(path)
     unknown = [k for k in raw if k not in TOP]
     if unknown:
