@@ -15,6 +15,7 @@ from pathlib import Path
 
 from toystar.analysis.report import run_printout
 from toystar.errors import ToystarError
+from toystar.io.streams import open_closed_standard_streams, stdout_gone
 from toystar.version import __version__
 
 log = logging.getLogger("toystar")
@@ -394,7 +395,7 @@ def main(argv=None):
         print("toystar: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError as exc:
-        if _stdout_gone():  # `toystar scenes | head -1`: the reader has what it wanted
+        if stdout_gone():  # `toystar scenes | head -1`: the reader has what it wanted
             return 141  # (128 + SIGPIPE, as a shell reports a tool that the signal ended)
         print(f"toystar: error: {_one_line(exc.strerror or exc)}", file=sys.stderr)
         return 1
@@ -408,53 +409,6 @@ def main(argv=None):
         return 1
 
 
-def _stdout_gone():
-    """Whether standard output is a pipe whose reader has gone; if so it is pointed at
-    the null device (what the process prints or flushes from here reaches nobody, and
-    raises nothing)."""
-    try:
-        sys.stdout.flush()
-        gone = False
-    except BrokenPipeError:
-        gone = True
-    except (OSError, ValueError):
-        return False
-    if not gone:  # nothing left in the buffer to tell: ask the pipe itself
-        import select
-
-        try:
-            poll = select.poll()
-            poll.register(sys.stdout.fileno(), select.POLLOUT)
-            gone = any(events & select.POLLERR for _, events in poll.poll(0))
-        except (OSError, ValueError, AttributeError):  # (no fileno: a caller's stream; no poll)
-            return False
-    if gone:
-        try:
-            null = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(null, sys.stdout.fileno())
-            os.close(null)
-        except (OSError, ValueError):
-            pass
-    return gone
-
-
-def _open_closed_standard_streams():
-    """A standard stream closed by the caller (``toystar run s.toml >&-``) is opened on
-    the null device: the file the run opens next would otherwise get its descriptor,
-    and a library's write to "stdout" would land in it; Python's sys.stdout is None
-    then, and prints and flushes need a stream."""
-    for fd, name, mode in ((0, "stdin", "r"), (1, "stdout", "w"), (2, "stderr", "w")):
-        try:
-            os.fstat(fd)
-        except OSError:
-            null = os.open(os.devnull, os.O_RDWR)  # (the lowest free descriptor: `fd` itself, in this order)
-            if null != fd:
-                os.dup2(null, fd)
-                os.close(null)
-        if getattr(sys, name) is None:
-            setattr(sys, name, open(os.devnull, mode))  # noqa: SIM115 - for the process's life
-
-
 def entry():
     """The `toystar` program (the console script and ``python -m toystar``): main(),
     then the exit without the interpreter's teardown.
@@ -466,7 +420,7 @@ def entry():
     (logging's flush, weakref finalizers), then the standard streams flushed. While
     another thread still runs (a Dask client's), the exit is the usual one, which
     joins it."""
-    _open_closed_standard_streams()
+    open_closed_standard_streams()
     code = main()
     if threading.active_count() == 1:
         atexit._run_exitfuncs()

@@ -44,10 +44,20 @@ def _front_and_targets(ax, front, error_key, targets, x_max):
         ax.step(xs + [x_max], ys + [ys[-1]], where="post", color="k", lw=1.2, label="Pareto front")
     for target in targets:
         ax.axhline(100 * target["target"], color="0.7", lw=0.8, ls=":", zorder=0)
+        # (clipped as its line is: a target below every run's error is off the axes, and
+        # its label outside them would leave tight_layout no room)
         ax.text(x_max, 100 * target["target"], f"target {100 * target['target']:g} % ", fontsize=7,
-                ha="right", va="bottom", color="0.45")
+                ha="right", va="bottom", color="0.45", clip_on=True)
     if targets:
         ax.plot([], [], color="0.7", lw=0.8, ls=":", label="error targets (cheapest run\nto each: findings.md)")
+
+def _legend(ax, **options):
+    """The axes' legend, where something on them has a label: a series with no run to
+    draw (a study of one series draws every other figure empty) gets none, rather than
+    matplotlib's warning that there is nothing to put in it."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**options)
+
 
 def _save(fig, path):
     fig.tight_layout()
@@ -142,7 +152,7 @@ def pareto_plot(path, rows, findings):
     ax.set_title(f"What accuracy costs: the relaxed star (ν = {relax['nu']:g} to t = {relax['t_end']:g})",
                  fontsize=11)
     ax.grid(True, which="major", color="0.92", lw=0.6)
-    ax.legend(fontsize=7.5, frameon=False, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    _legend(ax, fontsize=7.5, frameon=False, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     _save(fig, path)
 
 
@@ -194,13 +204,13 @@ def energy_plot(path, rows, findings):
     left.set_xlabel("fixed time step dt [code units]")
     left.set_ylabel(f"|E(t) − E(0)| / |E(0)| at t = {findings['energy_time']:g}")
     left.set_title("Undamped star: energy error against dt", fontsize=11)
-    left.legend(fontsize=7, frameon=False)
+    _legend(left, fontsize=7, frameon=False)
     left.grid(True, color="0.92", lw=0.6)
     _log_axes(right)
     right.set_xlabel(findings["time_label"])
     right.set_ylabel("|E(t) − E(0)| / |E(0)|")
     right.set_title("… and against run time (all dt, C and kernels)", fontsize=11)
-    right.legend(fontsize=7.5, frameon=False)
+    _legend(right, fontsize=7.5, frameon=False)
     right.grid(True, color="0.92", lw=0.6)
     _save(fig, path)
 
@@ -258,7 +268,7 @@ def convergence_plot(path, rows, findings):
         ax.set_ylabel("rms density error, r < 0.8 R [% of ρ(0)]")
         ax.grid(True, which="both", color="0.92", lw=0.5)
         # below the panels, off the data
-        ax.legend(fontsize=7, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1)
+        _legend(ax, fontsize=7, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1)
     left.set_title("Density error against h", fontsize=11)
     right.set_title("… and against N", fontsize=11)
     _save(fig, path)
@@ -316,13 +326,13 @@ def breathing_plot(path, rows, findings):
     left.set_title("Breathing mode (stretch 1.15, ν = 0): error against run time\n(numbers: N)", fontsize=10)
     left.grid(True, which="major", color="0.92", lw=0.6)
     # the legends below the panels, off the data
-    left.legend(fontsize=7, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
+    _legend(left, fontsize=7, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     _log_axes(right)
     right.set_xlabel("number of particles N")
     right.set_ylabel("max |R(t)/R0 − ODE| [% of R0]")
     right.set_title("… and against N\n(dashed: fixed h, solid: adaptive h, open: lattice start)", fontsize=10)
     right.grid(True, which="major", color="0.92", lw=0.6)
-    right.legend(fontsize=7, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1)
+    _legend(right, fontsize=7, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1)
     _save(fig, path)
 
 
@@ -362,5 +372,5 @@ def affine_plot(path, rows, findings):
     ax.set_title(f"Affine quadrupole (lattice start, N = {first['N']}, {first['kernel'].replace('_', ' ')}, "
                  f"dt = {first['dt']:g}): error against time", fontsize=10)
     ax.grid(True, color="0.92", lw=0.6)
-    ax.legend(fontsize=7.5, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
+    _legend(ax, fontsize=7.5, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
     _save(fig, path)

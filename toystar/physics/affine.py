@@ -14,6 +14,52 @@ from math import ceil, sqrt
 
 import numpy as np
 
+# The checks of an affine start's matrices, which the scene schema applies to [initial]
+# deform and velocity_gradient and simulation.affine_start to [initial.rotate]'s.
+
+def _det3(A):
+    (a, b, c), (d, e, f), (g, h, i) = A
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
+# how far an affine start may squeeze or stretch the star along any axis: every
+# singular value of A(0) within [1/MOST_STRETCH, MOST_STRETCH]. Beyond it the star is
+# flattened onto a plane or a line (a det of 1e-300, or det = 1 from 1e-100 x 1e50 x 1e50),
+# its density past the float range and the affine ODE's step overflows
+MOST_STRETCH = 1e3
+# the largest singular value of A'(0): a velocity of 1e3 times the star's size per unit
+# time, beyond any oscillation of a toy star (its periods are of order 1)
+MOST_VELOCITY_GRADIENT = 1e3
+
+
+def _singular_values(A):
+    return np.linalg.svd(np.asarray(A, dtype=np.float64), compute_uv=False)
+
+
+def invertible(A):
+    """None, or why the 3x3 A cannot map a star: det A <= 0 (singular or a reflection),
+    or a singular value beyond [1/MOST_STRETCH, MOST_STRETCH] (nearly singular, or
+    stretched past what the run and the affine ODE can follow)."""
+    det = _det3(A)
+    if det <= 0.0:
+        return f"must have det > 0 (a star cannot be mapped by a singular or reflecting matrix), got det = {det:.6g}"
+    s = _singular_values(A)
+    if not (s.min() >= 1.0 / MOST_STRETCH and s.max() <= MOST_STRETCH):
+        return (f"is nearly singular or stretched too far: its singular values are {s.min():.3g} to {s.max():.3g}, "
+                f"and each must lie in [{1.0 / MOST_STRETCH:g}, {MOST_STRETCH:g}] (a squeeze or stretch of at most "
+                f"{MOST_STRETCH:g} along any axis)")
+    return None
+
+
+def bounded_gradient(A):
+    """None, or why A'(0) is too large: a singular value above MOST_VELOCITY_GRADIENT."""
+    s = _singular_values(A).max()
+    if s > MOST_VELOCITY_GRADIENT:
+        return (f"is too large: its largest singular value is {s:.3g}, more than {MOST_VELOCITY_GRADIENT:g} (the "
+                f"velocity per unit distance; a toy star's motions are of order 1)")
+    return None
+
+
 # the generator of rotations about z: Rot_z(w t)' = w JZ Rot_z(w t)
 JZ = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from toystar.effects.base import constant_for_star
 from toystar.errors import ConfigError
-from toystar.physics.affine import JZ, apply_affine, spheroid_axis, spheroid_rate
+from toystar.physics.affine import JZ, apply_affine, bounded_gradient, invertible, spheroid_axis, spheroid_rate
 from toystar.physics.polytrope import linear_gravity_constant
 
 
@@ -60,6 +60,12 @@ def affine_start(scene):
         else:
             omega = rotate["omega"]
         Adot0 = omega * JZ @ A0  # A = Rot_z(omega t) A0: A'(0) = omega Jz A0
+        # the bounds [initial] deform and velocity_gradient are checked against, on the
+        # matrices a and c (given or "auto") and omega make
+        why = invertible(A0.tolist()) or bounded_gradient(Adot0)
+        if why is not None:
+            raise ConfigError(f"{scene.source}: [initial.rotate] a = {a:g}, c = {c:g}, omega = {omega:g}: its A(0) "
+                              f"or A'(0) {why}")
     else:
         A0 = np.eye(3) if initial["deform"] is None else np.array(initial["deform"])
         Adot0 = np.zeros((3, 3)) if initial["velocity_gradient"] is None else np.array(initial["velocity_gradient"])

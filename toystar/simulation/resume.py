@@ -22,18 +22,40 @@ log = logging.getLogger("toystar")
 
 
 def resume_run(outdir, progress=None, plot=None):
-    """Continue the run in outdir from its latest snapshot (interrupted.hdf5 included)."""
+    """Continue the run in outdir from its latest snapshot (interrupted.hdf5 included).
+    Every refusal (another writer, a scene copy or snapshot toystar did not write, a
+    finished run) comes before the first write, the folder's lock included."""
     started = wallclock.perf_counter()
     outdir = Path(outdir)
     scene_path = outdir / SCENE_COPY
     if not scene_path.exists():
         raise InputError(f"{outdir}: no {SCENE_COPY} here; not a toystar output folder")
-    # before anything is read or cleaned: a run still writing here owns its files
-    with FolderLock(outdir):
-        return _resume(outdir, scene_path, progress, plot, started)
+    lock = FolderLock(outdir)
+    lock.check_free()  # a run still writing here owns its files: refused before anything is read
+    seen = _folder_state(outdir)
+    prepared = _prepare(outdir, scene_path, progress)
+    with lock:
+        if _folder_state(outdir) != seen:  # another writer came and went between the checks and the lock
+            raise InputError(f"{outdir}: the run's files changed while the resume read them; resume again")
+        run, state, manifest = prepared
+        for stale in own_temp_files(outdir, manifest.lists):  # half-written files of a killed run (only toystar's)
+            stale.unlink()
+        return finish_run(run, state, plot, started)
 
 
-def _resume(outdir, scene_path, progress, plot, started):
+def _folder_state(outdir):
+    """What a writer changes in the folder: its manifest's and scene copy's bytes."""
+    found = []
+    for name in ("manifest.json", SCENE_COPY):
+        try:
+            found.append((outdir / name).read_bytes())
+        except OSError:
+            found.append(None)
+    return found
+
+
+def _prepare(outdir, scene_path, progress):
+    """The Run and state to continue, every file read and checked; nothing written."""
     try:
         text = scene_path.read_text()
         raw = tomllib.loads(text)
@@ -50,8 +72,6 @@ def _resume(outdir, scene_path, progress, plot, started):
                                                          "interrupted.hdf5") if n in names)]
         manifest = Manifest(outdir, scene_digest(text), "done" if "summary.json" in names else "running", files,
                             max(numbers) + 1 if numbers else 0)
-    for stale in own_temp_files(outdir, manifest.lists):  # half-written files of a killed run (only toystar's)
-        stale.unlink()
     # final.hdf5 is written only when the time loop is done (killed at once, the phase
     # may still say "running")
     finishing = manifest.has("final.hdf5")
@@ -100,4 +120,4 @@ def _resume(outdir, scene_path, progress, plot, started):
                  snap.step)
     else:
         log.info("resuming %s from %s (t = %g, step %d)", outdir, Path(snap.path).name, snap.time, snap.step)
-    return finish_run(run, state, plot, started)
+    return run, state, manifest

@@ -10,6 +10,7 @@ from pathlib import Path
 from toystar.effects import build_effects
 from toystar.errors import ConfigError, InputError
 from toystar.io.diagnostics_file import read_columns
+from toystar.io.output_names import check_name
 from toystar.io.snapshots import load_snapshot
 from toystar.simulation.folder import (
     KNOWN_NAME,
@@ -161,7 +162,9 @@ def check_tool_output(path, products=(), inputs=()):
     the files it reads (`inputs`) or a file of a run: the manifest, the lock, or a name
     the manifest of the run folder it lands in lists (without a manifest, one of
     toystar's output names), unless it is one of the tool's own `products`, which it
-    may write again. The path is taken as given and as its links resolve."""
+    may write again; or a name with a control character. The path is taken as given and
+    as its links resolve."""
+    check_name(path, "-o")
     path = Path(path)
     for target in {path.parent.resolve() / path.name, path.resolve()}:
         for given in inputs:

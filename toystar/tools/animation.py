@@ -210,11 +210,11 @@ def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0, partial=False):
         raise InputError(f"{folder.path}: the run has not finished (continue it with 'toystar run --resume "
                          f"{folder.path}', or pass --partial for a movie of its snapshots so far)")
     snaps = folder.snapshots(_frame_paths(folder))
-    for path in paths:  # (refused here while a run writes into the folder)
-        folder.register(path)
     if len(snaps) < 2:
         raise InputError(f"{folder.path}: {len(snaps)} snapshot(s); a movie needs at least two "
                          "(set [output] snapshot_interval > 0)")
+    for path in paths:  # (the first write, after every refusal; refused here while a run writes into the folder)
+        folder.register(path)
     scene = folder.scene
     deformations = deformation_at(scene, [snap.time for snap in snaps])
     movie = Movie(snaps, scene.star, folder.profile, scene.title, dpi, deformations)

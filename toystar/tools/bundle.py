@@ -149,6 +149,7 @@ def make_bundle(outdir, path=None, allow_changed_source=False):
                          "the code that made the results, or pass --allow-changed-source")
     # a figure missing (a run with plot = false; a scene without density has no radial plot,
     # and the redraw draws what the run's files allow)
+    initial, initial_note = initial_file(folder)  # (read, and so refused, before a figure is drawn)
     if not all(folder.has(name) for name in ("diagnostics.png", "radial_density.png")):
         from toystar.simulation.run_folder import redraw_run_figures
         redraw_run_figures(folder.path)
@@ -156,7 +157,6 @@ def make_bundle(outdir, path=None, allow_changed_source=False):
     top = f"toystar-{folder.scene.title}".replace(" ", "_").replace("/", "_")
     folder.manifest = Manifest.load(folder.path)  # with the figures just drawn
     members = [(name, folder.path / name, what) for name, what in RESULTS.items() if folder.has(name)]
-    initial, initial_note = initial_file(folder)
     if initial is not None:
         members.append((initial.name, initial, "the initial particle file the run read"))
         initial_note = f"{initial.name} (checked against snapshot_0000.hdf5)"

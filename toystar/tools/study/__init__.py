@@ -108,11 +108,12 @@ def run_study(study, outdir=None, quick=False, jobs=None, scheduler=None, fresh=
     study cut short by Ctrl-C, SIGTERM or a lost scheduler goes on where it stopped;
     `fresh` runs everything again (it removes the rows it recorded in its folder's
     .toystar-study.json, and nothing else: a user's file under runs/ stays)."""
-    from toystar.simulation.folder import prepare_outdir
+    from toystar.simulation.folder import check_outdir, prepare_outdir
 
     specs = sorted(expand(study, quick), key=RunSpec.cost_estimate, reverse=True)
     check_scenes(study, specs)
     outdir = Path(outdir or study.output["dir"])
+    check_outdir(outdir)
     record = _read_record(outdir)
     _check_study_copy(outdir, study, record)
     outdir = prepare_outdir(outdir)
