@@ -207,6 +207,12 @@ API_MUTATION = st.one_of(
     st.tuples(st.tuples(ODD_KEYS), API_VALUES))
 
 
+def one_line(exc):
+    """The one-line rule: the message the API raises is the line the command line prints,
+    one line (no newline, nor any other character str.splitlines breaks at)."""
+    return len(str(exc).splitlines()) == 1
+
+
 def run_api(mutations):
     """toystar.run on the mutated dict: a result or a ToystarError, whatever the input; a
     refusal of the input (exit 2) writes nothing."""
@@ -226,7 +232,7 @@ def run_api(mutations):
         except _Overtime:
             return
         except ToystarError as exc:
-            assert str(exc).count("\n") == 0 or isinstance(exc.args[0], str)
+            assert one_line(exc), repr(str(exc))
             if exc.exit_code == 2:
                 assert not out.exists(), sorted(p.name for p in out.iterdir())
         finally:

@@ -35,7 +35,14 @@ def check_file_to_write(path, what="-o", inputs=(), overwrite=True, hint="--over
             raise ConfigError(f"{what} {text}: is the input {given}; give another file to write")
     if not overwrite and (path.exists() or path.is_symlink()):
         raise ConfigError(f"{what} {text}: already exists; pass {hint} to replace it, or give another name")
-    folder = next((p for p in path.absolute().parents if p.exists()), None)
+    check_folder_of(path, what)
+
+
+def check_folder_of(path, what="-o"):
+    """Refuse a file to write whose nearest existing folder is not one (-o notes.txt/x)
+    or cannot be written."""
+    text = os.fspath(path)
+    folder = next((p for p in Path(text).absolute().parents if p.exists()), None)
     if folder is not None and not folder.is_dir():
         raise ConfigError(f"{what} {text}: cannot be written ({folder} is not a folder)")
     if folder is not None and not os.access(folder, os.W_OK | os.X_OK):

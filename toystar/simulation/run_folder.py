@@ -10,7 +10,7 @@ from pathlib import Path
 from toystar.effects import build_effects
 from toystar.errors import ConfigError, InputError
 from toystar.io.diagnostics_file import read_columns
-from toystar.io.output_names import check_name
+from toystar.io.output_names import check_folder_of, check_name
 from toystar.io.snapshots import load_snapshot
 from toystar.simulation.folder import (
     KNOWN_NAME,
@@ -165,6 +165,7 @@ def check_tool_output(path, products=(), inputs=()):
     may write again; or a name with a control character. The path is taken as given and
     as its links resolve."""
     check_name(path, "-o")
+    check_folder_of(path, "-o")
     path = Path(path)
     for target in {path.parent.resolve() / path.name, path.resolve()}:
         for given in inputs:

@@ -191,9 +191,9 @@ def parse_override(text):
     """(["initial", "N"], 4000) of a ``--set`` text "initial.N=4000": the value is read as a
     TOML value (4000, 0.1, true, "x", [1, 2, 3]), or taken as a bare string where it is
     none (adaptive, auto). A text holding a control character (a newline, which would
-    start a TOML line of its own) is refused: a string value carries one as TOML's
+    start a TOML line of its own; a tab too) is refused: a string value carries one as TOML's
     escape, --set 'description="two\\nlines"'."""
-    if UNPRINTABLE.search(text.replace("\t", " ")):
+    if UNPRINTABLE.search(text):
         raise ConfigError(f"--set {text}: holds a control character; give one KEY=VALUE on one line (a string "
                           f"value may hold TOML's escapes, \\n for a newline)")
     key, eq, value = text.partition("=")

@@ -203,8 +203,8 @@ def animate(outdir, paths=None, fps=None, dpi=80, hold=1.0, partial=False):
             paths.append(folder.path / "animation.mp4")
     paths = [Path(p) for p in paths]
     for path in paths:
-        _check_format(path)
         check_tool_output(path, products=PRODUCTS)
+        _check_format(path)
     if not folder.finished and not partial:
         FolderLock(folder.path).check_free()  # a run still writing here is named as such
         raise InputError(f"{folder.path}: the run has not finished (continue it with 'toystar run --resume "
