@@ -129,6 +129,7 @@ NAME_ARGV = {
     "run --set key": lambda bad: ["run", "s.toml", "-o", "x", "--set", f"star.n{bad}=1.0"],
     "run --set value": lambda bad: ["run", "s.toml", "-o", "x", "--set", f"star.n=1.0{bad}"],
     "study --set": lambda bad: ["study", "--quick", "-o", "sout", "--set", f"study.seed=7{bad}"],
+    "run --resume": lambda bad: ["run", "--resume", f"do{bad}ne"],
 }
 
 
@@ -186,6 +187,7 @@ def test_init_into_a_folder_is_refused_not_a_file_named_as_it(project, capsys):
     (["study", "--quick", "-o", "s.dat"], "s.dat is not a folder"),
     (["study", "--quick", "-o", "s.dat/sout"], "s.dat is not a folder"),
     (["study", "--quick", "--set", "study.nosuch=1"], "nosuch"),
+    (["study", "--quick", "-o", "sout", "--scheduler", "not-an-address"], "cannot reach a Dask scheduler"),
     (["run", "--resume", "done"], "nothing to resume"),
     (["run", "--resume", "done", "--set", "star.n=2"], "takes no --set"),
     (["run", "--resume", "s.dat"], "no scene.toml here"),

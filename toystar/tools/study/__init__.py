@@ -59,6 +59,7 @@ from toystar.tools.study.scheduling import (  # noqa: F401 - (SchedulerError, St
     _stop_on_signals,
     _Stopped,
     available_cpus,
+    check_scheduler,
 )
 from toystar.tools.study.schema import (  # noqa: F401 - the study's API, for the command line and tests
     AXES,
@@ -114,6 +115,8 @@ def run_study(study, outdir=None, quick=False, jobs=None, scheduler=None, fresh=
     check_scenes(study, specs)
     outdir = Path(outdir or study.output["dir"])
     check_outdir(outdir)
+    if scheduler is not None:  # (its refusal too comes before the folder is made)
+        check_scheduler(scheduler)
     record = _read_record(outdir)
     _check_study_copy(outdir, study, record)
     outdir = prepare_outdir(outdir)

@@ -147,6 +147,20 @@ class SchedulerError(ToystarError):
 CONNECT_SECONDS = 10
 
 
+def check_scheduler(address):
+    """Refuse, in one line, a --scheduler without dask.distributed installed or whose
+    address is not a Dask scheduler's (the study checks it before it writes anything)."""
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise ConfigError(f"--scheduler {address}: the cluster needs dask.distributed "
+                          "(pip install 'toystar[cluster]')") from None
+    # dask logs a lost connection with a traceback of its own: the one line below says it
+    for name in ("distributed", "tornado"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    _probe_scheduler(address)
+
+
 def _probe_scheduler(address, timeout=CONNECT_SECONDS):
     """Ask `address` who it is (Dask's "identity" call) within `timeout` seconds, before
     a Client is made: what is not a Dask scheduler (an HTTP server that waits for a
@@ -184,16 +198,9 @@ def _run_on_cluster(specs, address, args, finished, done, total, runs):
     """The runs on the Dask cluster at `address`, each a task of one numba thread (give
     the workers one thread each for CPU-time clocks); rows come back to this process,
     which keeps them as they arrive."""
-    try:
-        from distributed import Client
-        from distributed import as_completed as completed
-    except ImportError:
-        raise ConfigError(f"--scheduler {address}: the cluster needs dask.distributed "
-                          "(pip install 'toystar[cluster]')") from None
-    # dask logs a lost connection with a traceback of its own: the one line below says it
-    for name in ("distributed", "tornado"):
-        logging.getLogger(name).setLevel(logging.CRITICAL)
-    _probe_scheduler(address)
+    check_scheduler(address)
+    from distributed import Client
+    from distributed import as_completed as completed
     try:
         client = Client(address, timeout=f"{CONNECT_SECONDS}s", set_as_default=False)
     except Exception as exc:  # noqa: BLE001 - whatever the address did, one line
