@@ -1,8 +1,10 @@
 """The names of the files and folders a command is asked to write, checked before it
-writes anything: a name with a control character (a newline would break the line
-it is recorded or printed in), a file name that names a folder (``-o sub/``), one of
-the command's own inputs, or an existing file where the command replaces nothing
-unless asked; each a one-line ConfigError naming the option."""
+writes anything (one-line ConfigErrors naming the option).
+
+Refused: a name with a control character (a newline would break the line it is
+recorded or printed in), a file name that names a folder (``-o sub/``), one of the
+command's own inputs, an existing file where the command replaces nothing unless
+asked, a folder to write in that is not one or is not writable."""
 
 import os
 from pathlib import Path
