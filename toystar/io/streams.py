@@ -1,6 +1,6 @@
 """The standard streams as the command line finds them: closed by the caller
-(``toystar run s.toml >&-``), or a pipe whose reader has gone (``toystar scenes |
-head -1``)."""
+(``toystar run s.toml >&-``), or a pipe whose reader has gone (``toystar scenes``
+piped into ``head -1``)."""
 
 import os
 import sys
