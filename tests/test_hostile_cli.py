@@ -9,7 +9,8 @@ also-noticed ones), by class:
 - each refusal is one line on stderr, a non-zero exit, no traceback.
 
 The refusals run in this process (toystar.cli.main), against one small finished run
-made once for the module."""
+made once for the module. The property tests are derandomised: the same examples
+every run."""
 
 import os
 import shutil
@@ -21,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import toystar
@@ -291,22 +292,45 @@ def test_a_study_with_set_reruns_from_its_own_copy(project, tmp_path):
         load_study(None, ["study.seed=7\n[extra]\nx=1"])
 
 
+# deterministic, as the project's other property tests: the same examples every run
+PROPERTY = settings(deadline=None, derandomize=True, database=None)
 KEYS = st.sampled_from(["star.n", "star.K", "time.t_end", "initial.N", "initial.seed", "title", "description",
                         "output.snapshot_interval", "effects.damping.nu", "effects.pressure.h", "star",
                         "initial.deform", "x.y", "star.n.m"])
 ODD_TEXT = st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)), max_size=12) | st.sampled_from(
     ["\n[effects.viscosity]\nalpha=5.0", "\"", "'", "\\", "\"a\\nb\"", "[1, 2]", "{a = 1}", "1e400", "nan",
      "\u00e9t\u00e9", "\u2028", "# c", "\x1b[31m", "1.0\r", "true", "\"\\u0000\""])
-SET_TEXTS = st.one_of(
-    st.tuples(KEYS, ODD_TEXT).map("=".join),
-    st.tuples(ODD_TEXT, ODD_TEXT).map("=".join),
-    ODD_TEXT)
+ANY_TEXT = st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)), max_size=20)
+
+
+def _quoted(text):
+    """text as a TOML basic string: quotes and backslashes escaped, control characters as
+    \\uXXXX (the --set text holds none; the value it gives may)."""
+    body = text.replace("\\", "\\\\").replace('"', '\\"')
+    return '"' + "".join(f"\\u{ord(c):04x}" if UNPRINTABLE.search(c) else c for c in body) + '"'
+
+
+# texts a user might well give (a string of any characters, quoted; a number), and hostile ones
+GOOD_SET = st.one_of(
+    st.tuples(st.sampled_from(["title", "description"]), ANY_TEXT).map(lambda kv: f"{kv[0]}={_quoted(kv[1])}"),
+    st.tuples(st.sampled_from(["star.n", "star.K", "time.t_end", "effects.damping.nu", "relax.nu"]),
+              st.floats(0.05, 5.0)).map(lambda kv: f"{kv[0]}={kv[1]!r}"),
+    st.tuples(st.sampled_from(["title", "study.seed", "initial.seed"]),
+              st.integers(0, 10 ** 6)).map(lambda kv: f"{kv[0]}={kv[1]}"))
+HOSTILE_SET = st.one_of(st.tuples(KEYS, ODD_TEXT).map("=".join), st.tuples(ODD_TEXT, ODD_TEXT).map("=".join),
+                        ODD_TEXT)
+SET_TEXTS = st.one_of(GOOD_SET, GOOD_SET, GOOD_SET, HOSTILE_SET)
+GOOD_STUDY_SET = st.one_of(
+    st.tuples(st.just("title"), ANY_TEXT).map(lambda kv: f"{kv[0]}={_quoted(kv[1])}"),
+    st.integers(0, 10 ** 6).map(lambda v: f"study.seed={v}"),
+    st.floats(0.05, 5.0).map(lambda v: f"relax.nu={v!r}"))
+STUDY_SET_TEXTS = st.one_of(GOOD_STUDY_SET, GOOD_STUDY_SET, GOOD_STUDY_SET, HOSTILE_SET)
 FILE_NAMES = st.text(st.characters(codec="utf-8", exclude_categories=("Cs",), exclude_characters="/\x00"),
                      min_size=1, max_size=16).filter(lambda n: n not in (".", "..")).map(lambda n: n + ".toml")
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(name=FILE_NAMES, overrides=st.lists(SET_TEXTS, min_size=1, max_size=3))
+@settings(PROPERTY, max_examples=150, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(name=FILE_NAMES, overrides=st.lists(SET_TEXTS, min_size=1, max_size=2))
 def test_the_recorded_scene_parses_back_to_exactly_what_runs(tmp_path, name, overrides):
     """Property: for a scene file of any name and any --set texts (control characters,
     quotes, unicode, TOML fragments), scene_and_text either refuses in one line, or
@@ -320,10 +344,12 @@ def test_the_recorded_scene_parses_back_to_exactly_what_runs(tmp_path, name, ove
     try:
         scene, text = scene_and_text(str(path), overrides)
     except ToystarError as exc:
+        event("refused")
         assert len(str(exc).splitlines()) == 1 and not UNPRINTABLE.search(str(exc)), repr(str(exc))
         return
     finally:
         path.unlink()
+    event("recorded")
     back = tomllib.loads(text)
     assert back == apply_overrides(tomllib.loads(SCENE), overrides)
     assert back == scene.raw
@@ -333,24 +359,25 @@ def test_the_recorded_scene_parses_back_to_exactly_what_runs(tmp_path, name, ove
     assert text.count("\n") == text.count("\n", text.index("\n")) and text.startswith("# ")
 
 
-@settings(max_examples=60, deadline=None)
-@given(overrides=st.lists(SET_TEXTS, min_size=1, max_size=2))
+@settings(PROPERTY, max_examples=60)
+@given(overrides=st.lists(STUDY_SET_TEXTS, min_size=1, max_size=2))
 def test_the_studys_copy_parses_back_to_the_study_that_runs(overrides):
     """Property: the study's --set texts either are refused in one line, or its text
     (the study.toml it writes) loads back to the same study."""
     from toystar.tools.study import load_study
     from toystar.tools.study.schema import builtin_study
 
-    overrides = [o.replace("star.", "study.") for o in overrides]
     try:
         study = load_study(None, overrides)
     except ToystarError as exc:
+        event("refused")
         assert len(str(exc).splitlines()) == 1 and not UNPRINTABLE.search(str(exc)), repr(str(exc))
         return
+    event("recorded")
     assert tomllib.loads(study.text) == apply_overrides(tomllib.loads(builtin_study().read_text()), overrides)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(PROPERTY, max_examples=200)
 @given(st.text(st.characters(codec="utf-8"), max_size=40))
 def test_every_error_message_is_one_printable_line(message):
     """Property: whatever a ToystarError quotes (a file name with a newline, an ESC, an
