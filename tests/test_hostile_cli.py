@@ -468,3 +468,19 @@ def test_the_fuzz_tests_one_line_rule_can_fail():
     bare = ConfigError("x")
     bare.args = ("two\nlines",)
     assert not one_line(bare)
+
+
+@pytest.mark.slow
+def test_a_one_series_study_draws_its_figures_without_warnings(tmp_path):
+    """Also noticed in issue 34: a study of one density series printed matplotlib's 'No
+    artists with labels found to put in legend' and 'Tight layout not applied' (the
+    error targets' labels drawn outside the axes) for the figures of the series it
+    does not have."""
+    (tmp_path / "st.toml").write_text('[study]\nrepeats = 1\n[relax]\nt_end = 0.1\n[[density]]\nname = "two"\n'
+                                      'N = [100, 120]\nh = 0.3\n')
+    done = subprocess.run([sys.executable, "-W", "always", "-m", "toystar", "study", "st.toml", "-o", "sout", "-j",
+                           "1", "-q"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "Warning" not in done.stderr, done.stderr
+    assert all((tmp_path / "sout" / f"{name}.png").stat().st_size > 0
+               for name in ("pareto", "energy", "convergence", "breathing", "affine"))
