@@ -484,3 +484,19 @@ def test_a_one_series_study_draws_its_figures_without_warnings(tmp_path):
     assert "Warning" not in done.stderr, done.stderr
     assert all((tmp_path / "sout" / f"{name}.png").stat().st_size > 0
                for name in ("pareto", "energy", "convergence", "breathing", "affine"))
+
+
+def test_mkini_and_relax_replace_a_file_only_when_asked_and_mk_ini_py_as_the_course_does(project, capsys):
+    """Issue 34 item 3's choice: `toystar mkini` and `toystar relax` refuse an existing -o
+    (above) and replace it with --overwrite; the course's mk_ini.py replaces its file."""
+    import mk_ini
+
+    (project / "old.dat").write_text("# mine\n")
+    assert main(["mkini", "-N", "10", "-o", "old.dat", "-q", "--overwrite"]) == 0
+    assert len(np.loadtxt(project / "old.dat")) == 10
+    (project / "old.dat").write_text("# mine\n")
+    assert mk_ini.main(["-N", "12", "-o", "old.dat"]) == 0
+    assert len(np.loadtxt(project / "old.dat")) == 12
+    assert main(["relax", "s.toml", "-o", "old.dat", "--time", "0.05", "-q", "--overwrite"]) == 0
+    relaxed = np.loadtxt(project / "old.dat")
+    assert relaxed.shape == (60, 7) and not relaxed[:, 3:6].any()  # the scene's 60 particles, at rest
