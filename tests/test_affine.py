@@ -32,7 +32,7 @@ from toystar.physics.breathing import breathing_radius
 from toystar.physics.polytrope import analytic_density, linear_gravity_constant
 from toystar.simulation.driver import run_scene
 from toystar.simulation.run_folder import snapshot_deformation
-from toystar.simulation.scene import dump_toml, load_scene
+from toystar.simulation.scene import builtin_scenes, dump_toml, load_scene
 
 LAM = 2.01203286081606  # Table 1
 S = np.array([[1.0, 0.5, 0.0], [0.5, -0.5, 0.3], [0.0, 0.3, -0.5]])  # symmetric, traceless
@@ -337,3 +337,48 @@ def test_deformed_star_without_its_ode_says_its_density_error_means_nothing(in_t
     line = next(k for k in done.stdout.splitlines() if "interior density error" in k)
     assert "against the undeformed profile, not meaningful" in line
     assert "affine start" not in done.stdout
+
+
+def test_tumbling_strong_scene_reaches_the_strong_deformations_its_header_says():
+    """The tumbling-strong scene's exact ODE (its A(0), A'(0) and lambda as a run reads
+    them) takes the singular values of A below 0.75 and above 1.3 within t <= 10, where
+    the tumbling scene stays within 0.88-1.135: the strong case the schemes are measured on."""
+    from toystar.simulation.affine_start import affine_ode
+
+    t = np.linspace(0.0, 10.0, 1001)
+    ranges = {}
+    for name in ("tumbling-strong", "tumbling"):
+        A0, Adot0, lam, gamma, nu = affine_ode(load_scene(name))
+        assert nu == 0.0 and lam == pytest.approx(LAM, rel=1e-12)
+        A, _ = solve_affine(t, A0, Adot0, lam, gamma)
+        sv = np.linalg.svd(A, compute_uv=False)
+        ranges[name] = (sv.min(), sv.max(), np.linalg.det(A).min(), np.linalg.det(A).max())
+    lo, hi, det_lo, det_hi = ranges["tumbling-strong"]
+    assert lo <= 0.75 and hi >= 1.3, ranges  # measured 0.730 and 1.363
+    assert 0.88 < det_lo and det_hi < 1.3  # det A 0.886-1.283: no collapse, no runaway
+    assert ranges["tumbling"][0] > 0.85 and ranges["tumbling"][1] < 1.15
+    # the header's figures are the ODE's
+    header = builtin_scenes()["tumbling-strong"].read_text()
+    assert f"{lo:.3f}-{hi:.3f}" in header and f"{det_lo:.3f}-{det_hi:.3f}" in header
+
+
+@pytest.mark.slow
+def test_tumbling_strong_runs_stably_and_follows_its_ode_at_first(in_tmp):
+    """The tumbling-strong scene at N = 1000 to t = 1 (200 steps): I(t)'s eigenvalues move
+    by tens of per cent and the run follows the ODE's to a small part of that, the energy
+    is kept to 1e-3 and the angular momentum to round-off (pair forces along the pair, a
+    central gravity)."""
+    from toystar.simulation.affine_start import affine_ode
+
+    raw = small("tumbling-strong", initial={"N": 1000}, time={"t_end": 1.0})
+    summary = run_scene(raw, outdir="out").summary
+    columns = read_columns(in_tmp / "out" / "diagnostics.csv")
+    t, I, L = moments_history(columns)
+    done = compare_affine(t, I, L, 2.0, *affine_ode(load_scene("tumbling-strong")))
+    moved = np.max(np.abs(done.ode_eigenvalues / done.ode_eigenvalues[0] - 1.0))
+    # measured: the eigenvalues move by up to 59 %, the run is off by 3.2 % (N = 1000, raw lattice)
+    assert moved > 0.3 and done.max_eigenvalue_error < 0.1 * moved, (moved, done.max_eigenvalue_error)
+    assert done.max_eigenvalue_error == pytest.approx(summary["affine_max_eigenvalue_error"], rel=1e-9)
+    E = columns["E_total"]
+    assert np.max(np.abs(E - E[0])) < 1e-3 * abs(E[0])
+    assert np.max(np.abs(L - L[0])) < 1e-9 * np.max(np.abs(L[0]))

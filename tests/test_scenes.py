@@ -15,7 +15,7 @@ from toystar.simulation.driver import run_scene
 from toystar.simulation.scene import builtin_scenes, dump_toml, load_scene
 
 SCENES = ["breathing", "collision-fast", "collision", "damped-harmonic", "free-expansion", "harmonic", "lane-emden",
-          "polytrope-n1.5", "quadrupole", "rotating-spheroid", "toystar", "tumbling", "undamped"]
+          "polytrope-n1.5", "quadrupole", "rotating-spheroid", "toystar", "tumbling-strong", "tumbling", "undamped"]
 LAM = linear_gravity_constant(2.0, 0.75, 0.1, 1.0)
 
 
