@@ -5,6 +5,7 @@ nu = 0) on the stretch-mapped fcc lattice, taken apart at its first force and, w
 
     python benchmarks/static_start.py --N 1000,2000,4000,8000,16000,32000   # the first force
     python benchmarks/static_start.py --N 4000,16000 --eta 3.2
+    python benchmarks/static_start.py --N 4000,16000 --lattice rank           # another fcc mapping
     python benchmarks/static_start.py --N 16000 --run --t-end 4              # and a run to t = 4
     python benchmarks/static_start.py --N 16000 --run --t-end 4 --dt 0.0025
     python benchmarks/static_start.py --N 16000 --run --t-end 4 --stretch 1.00073
@@ -42,8 +43,9 @@ from toystar.io.diagnostics_file import read_columns  # noqa: E402
 from toystar.physics import KERNELS  # noqa: E402
 from toystar.physics.kernels import kernel_w  # noqa: E402
 from toystar.physics.polytrope import analytic_density  # noqa: E402
+from toystar.physics.sampling import fcc_ball, profile_radius  # noqa: E402
 from toystar.simulation.affine_start import scene_lambda  # noqa: E402
-from toystar.simulation.initial import make_initial_state  # noqa: E402
+from toystar.simulation.initial import make_initial_state, scene_profile  # noqa: E402
 from toystar.simulation.scene import load_scene, parse_scene  # noqa: E402
 
 IDENTITY = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
@@ -59,10 +61,24 @@ def static_scene(N, eta, kernel, t_end=1.0, dt=0.005, stretch=1.0):
                 output=dict(raw["output"], snapshot_interval=0.0, plot=False))
 
 
-def first_force(N, eta, kernel):
+def rank_lattice(x):
+    """The same fcc points stretch-mapped by their rank instead: the k-th nearest the
+    centre (ties in a fixed order) takes the mass fraction u = (k + 1/2)/N, the count a
+    lattice holds rather than toystar's continuous (r/r_N)^3 (physics.sampling)."""
+    N = len(x)
+    profile = scene_profile(load_scene("quadrupole"))
+    p, r = fcc_ball(N)
+    u = np.empty(N)
+    u[np.argsort(r, kind="stable")] = (np.arange(N) + 0.5) / N
+    return p * np.divide(profile_radius(u, profile), r, out=np.zeros(N), where=r > 0.0)[:, None]
+
+
+def first_force(N, eta, kernel, lattice="toystar"):
     """(q, q by radius, density bias) of the first force on the static star at N."""
     scene = parse_scene(static_scene(N, eta, kernel), "static_start")
     state = make_initial_state(scene)
+    if lattice == "rank":
+        state.x[:] = rank_lattice(state.x)
     system = System(build_effects(scene.effects, scene.star))
     system.prepare(state)
     system.accelerate(state)
@@ -109,7 +125,9 @@ def main(argv=None):
     p.add_argument("--N", default="1000,4000,16000", help="particle numbers (default 1000,4000,16000)")
     p.add_argument("--eta", type=float, default=2.6)
     p.add_argument("--kernel", default="wendland_c4", choices=tuple(KERNELS))
-    p.add_argument("--run", action="store_true", help="also run the star to --t-end")
+    p.add_argument("--lattice", choices=("toystar", "rank"), default="toystar",
+                   help="of the first force: toystar's, or the fcc points mapped by their rank (rank_lattice)")
+    p.add_argument("--run", action="store_true", help="also run the star to --t-end (toystar's lattice)")
     p.add_argument("--t-end", type=float, default=4.0)
     p.add_argument("--dt", type=float, default=0.005)
     p.add_argument("--stretch", type=float, default=1.0, help="of the lattice, in the run (default 1)")
@@ -119,7 +137,7 @@ def main(argv=None):
           f"{100 * fcc_offset(a.eta, a.kernel):+.3f} % off its true density")
     print("radial split of q by r/R in " + ", ".join(f"[{lo:g}, {hi:g})" for lo, hi in zip(EDGES, EDGES[1:])))
     for N in sorted(int(n) for n in a.N.split(",") if n):
-        q, split, bias = first_force(N, a.eta, a.kernel)
+        q, split, bias = first_force(N, a.eta, a.kernel, a.lattice)
         print(f"N = {N}: q = {100 * q:+.3f} % (" + " ".join(f"{100 * v:+.3f}" for v in split)
               + f"), density bias inside 0.8 R {100 * bias:+.3f} % of rho_c", flush=True)
         if a.run:
