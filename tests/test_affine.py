@@ -350,7 +350,7 @@ def test_tumbling_strong_scene_reaches_the_strong_deformations_its_header_says()
     for name in ("tumbling-strong", "tumbling"):
         A0, Adot0, lam, gamma, nu = affine_ode(load_scene(name))
         assert nu == 0.0 and lam == pytest.approx(LAM, rel=1e-12)
-        A, _ = solve_affine(t, A0, Adot0, lam, gamma)
+        A, _ = solve_affine(t, A0, Adot0, lam, gamma, max_step=1e-2)  # RK4: 1e-8, ample here
         sv = np.linalg.svd(A, compute_uv=False)
         ranges[name] = (sv.min(), sv.max(), np.linalg.det(A).min(), np.linalg.det(A).max())
     lo, hi, det_lo, det_hi = ranges["tumbling-strong"]
