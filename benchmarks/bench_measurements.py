@@ -384,7 +384,7 @@ def speed_check(repeats=300):
     while it ran."""
     import numpy as np
 
-    from toystar.neighbours.pair_passes import empty_particles, pair_pass
+    from toystar.compile.pair_passes import empty_particles, pair_pass
     from toystar.neighbours.verlet import VerletList
     from toystar.physics.polytrope import sample_ball
     from toystar.physics.sph import DENSITY

@@ -1,5 +1,5 @@
-"""numba's on-disk cache of the generated pair passes (toystar/neighbours/pair_passes.py)
-and of the kernels' specialised copies (toystar/physics/specialise.py): a second
+"""numba's on-disk cache of the generated pair passes (toystar/compile/pair_passes.py)
+and of the kernels' specialised copies (toystar/compile/specialise.py): a second
 process loads every one from the cache and compiles none of them."""
 
 import json
@@ -14,7 +14,7 @@ import pytest
 SCRIPT = """
 import json
 import numpy as np
-from toystar.neighbours.pair_passes import empty_particles, pair_pass
+from toystar.compile.pair_passes import empty_particles, pair_pass
 from toystar.physics import KERNELS
 from toystar.physics.kernels import _W
 from toystar.physics.sph import DENSITY, PRESSURE_FORCE
@@ -49,13 +49,13 @@ def test_a_second_process_loads_the_pair_passes_from_the_cache(tmp_path):
     assert len(list((tmp_path / "toystar" / "pair_passes").glob("*.py"))) == 1  # the one generated source
 
 
-# the chunked dispatch (toystar/physics/chunked.py) of an elementwise pass, of a pass
+# the chunked dispatch (toystar/compile/chunked.py) of an elementwise pass, of a pass
 # that returns the first row found and of a generated pair pass, each run in parallel
 CHUNKED = """
 import json
 import numpy as np
 from toystar.integrators.passes import _kick
-from toystar.neighbours.pair_passes import empty_particles, pair_pass
+from toystar.compile.pair_passes import empty_particles, pair_pass
 from toystar.parallel import PARALLEL_MIN_PARTICLES, PARALLEL_SUMS_MIN_PARTICLES
 from toystar.physics import KERNELS
 from toystar.physics.external import _linear, add_linear_force

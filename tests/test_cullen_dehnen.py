@@ -6,7 +6,7 @@ from math import exp
 import numpy as np
 import pytest
 
-from toystar.neighbours.pair_passes import empty_particles, pair_pass
+from toystar.compile.pair_passes import empty_particles, pair_pass
 from toystar.neighbours.velocities import gather_velocities
 from toystar.neighbours.verlet import VerletList
 from toystar.physics import KERNELS

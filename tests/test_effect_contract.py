@@ -9,9 +9,9 @@ import math
 import pytest
 from test_resume import assert_resumed_after_snapshot_equals
 
+from toystar.compile.pair_passes import passes_made
 from toystar.effects import REGISTRY
 from toystar.errors import ConfigError
-from toystar.neighbours.pair_passes import passes_made
 from toystar.simulation.driver import run_scene
 from toystar.simulation.scene import load_scene
 

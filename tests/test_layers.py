@@ -13,6 +13,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "toystar"
 # lowest first; a module may import its own layer and the layers below it
 LAYERS = [
     {"toystar.version", "toystar.errors", "toystar.parallel", "toystar.state", "toystar.schema"},
+    {"toystar.compile"},  # the loop machinery: specialised copies, chunked loops, generated passes
     {"toystar.physics"},
     {"toystar.neighbours"},
     {"toystar.integrators"},

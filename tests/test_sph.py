@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from scenes import TABLE_1
 
+from toystar.compile.pair_passes import empty_particles, pair_pass
 from toystar.effects.pressure import Pressure
 from toystar.neighbours import loops
-from toystar.neighbours.pair_passes import empty_particles, pair_pass
 from toystar.neighbours.verlet import VerletList
 from toystar.physics import KERNELS
 from toystar.physics.eos import equation_of_state

@@ -16,8 +16,8 @@ import pytest
 from test_bad_input import GOOD_PARTICLE, fails_cleanly, scene_text
 
 from toystar.cli import main
+from toystar.compile.pair_passes import empty_particles, pair_pass
 from toystar.io.snapshots import load_snapshot
-from toystar.neighbours.pair_passes import empty_particles, pair_pass
 from toystar.neighbours.velocities import gather_velocities
 from toystar.neighbours.verlet import VerletList
 from toystar.physics import KERNELS
@@ -200,7 +200,7 @@ def test_a_scene_without_viscosity_pays_nothing(in_tmp):
     code = ("import sys, json\n"
             "from toystar.simulation.driver import run_scene\n"
             "from scenes import scene\n"
-            "from toystar.neighbours.pair_passes import passes_made\n"
+            "from toystar.compile.pair_passes import passes_made\n"
             "s = scene(time={'t_end': 0.05}, output={'dir': 'out'})\n"
             "result = run_scene(s)\n"
             "made = {' + '.join(p.names): p.compiled() for p in passes_made()}\n"

@@ -87,7 +87,7 @@ class Effect:
         """{stage: (PairTerm, ...)} this effect adds to the passes over the neighbour
         list ("density": summed with eq. (1); "force": with eq. (2)), which the effect
         that runs them (pressure) composes into one pass per stage: the viscosity's
-        term in the force pass. Its declarations (physics/pair_term.py) say what it
+        term in the force pass. Its declarations (compile/pair_term.py) say what it
         reads and sums."""
         return {}
 

@@ -40,7 +40,7 @@ class Pressure(Effect):
     K and n come from [star]. Every particle has its own support radius H_i
     (state.h); with ``h`` a number, all are h (the sheet's fixed smoothing length), and
     H_ij = H. The pair terms are in toystar/physics/sph.py; the passes that run them
-    (toystar/neighbours/pair_passes.py) are composed from them and from the terms the
+    (toystar/compile/pair_passes.py) are composed from them and from the terms the
     scene's other effects register (Effect.pair_terms), which this effect's passes run.
 
     With ``h = "adaptive"`` each H_i follows the density, H_i = eta (m_i/rho_i)^(1/3)
@@ -71,7 +71,8 @@ class Pressure(Effect):
         super().__init__(values, star)
         values = self.values
         # the compiled parts, imported only when a scene with pressure runs
-        from toystar.neighbours import loops, pair_passes
+        from toystar.compile import pair_passes
+        from toystar.neighbours import loops
         from toystar.neighbours.smoothing import TOLERANCE
         from toystar.neighbours.verlet import VerletList
         from toystar.physics import reference, sph

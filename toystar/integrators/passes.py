@@ -9,8 +9,8 @@ result.
 
 from numba import njit
 
+from toystar.compile.chunked import chunked
 from toystar.parallel import PARALLEL_MIN_PARTICLES
-from toystar.physics.chunked import chunked
 
 
 @njit(cache=True)

@@ -1,11 +1,11 @@
 """The particle data back out of the neighbour list's cell order after the passes
 (into it: the list's update, toystar/neighbours/verlet.py; the pair passes
-themselves: toystar/neighbours/pair_passes.py)."""
+themselves: toystar/compile/pair_passes.py)."""
 
 from numba import njit
 
+from toystar.compile.chunked import chunked
 from toystar.parallel import PARALLEL_MIN_PARTICLES
-from toystar.physics.chunked import chunked
 
 # -- into and out of cell order ------------------------------------------------------
 

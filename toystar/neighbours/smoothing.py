@@ -35,11 +35,12 @@ from math import sqrt
 
 from numba import njit
 
+from toystar.compile import SIMD_FASTMATH
+from toystar.compile.chunked import chunked
+from toystar.compile.specialise import id_chain, specialise
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
-from toystar.physics import KERNELS, SIMD_FASTMATH
-from toystar.physics.chunked import chunked
+from toystar.physics import KERNELS
 from toystar.physics.eos import polytrope
-from toystar.physics.specialise import specialise
 from toystar.physics.sph import density_and_dh_term
 
 TOLERANCE = 1e-4  # relative change of H at which the iteration stops (Phantom's default)
@@ -51,7 +52,7 @@ _CHUNK = 512
 def _row_density(k, inv_h, X, Y, Z, m, start, end, index):
     """(rho_k, sum_j m_j dW/dH) at the trial support 1/inv_h, over row k and k itself.
     A template: KERNEL is bound per kernel (below), a constant, so that the kernel's
-    branches are compiled away (as in the pair passes, neighbours/pair_passes.py)."""
+    branches are compiled away (as in the pair passes, compile/pair_passes.py)."""
     rho, drho = density_and_dh_term(0.0, inv_h, m[k], KERNEL)  # noqa: F821
     for t in range(start[k], end[k]):
         j = index[t]
@@ -66,24 +67,21 @@ def _row_density(k, inv_h, X, Y, Z, m, start, end, index):
 
 def _select_row_density(kernel, k, inv_h, X, Y, Z, m, start, end, index):
     if kernel == ID:  # noqa: F821
-        return ROWS(k, inv_h, X, Y, Z, m, start, end, index)  # noqa: F821
+        return FORM(k, inv_h, X, Y, Z, m, start, end, index)  # noqa: F821
     return OTHERWISE(kernel, k, inv_h, X, Y, Z, m, start, end, index)  # noqa: F821
 
 
 def _last_row_density(kernel, k, inv_h, X, Y, Z, m, start, end, index):
-    return ROWS(k, inv_h, X, Y, Z, m, start, end, index)  # noqa: F821
+    return FORM(k, inv_h, X, Y, Z, m, start, end, index)  # noqa: F821
 
 
 def _row_density_by_kernel():
     """_row_density(kernel, k, ...) of the kernel with that id: one compiled copy per
-    kernel of the registry, behind a chain of ``if kernel == id`` (as physics/kernels.py)."""
+    kernel of the registry, behind a chain of ``if kernel == id`` (id_chain, as
+    physics/kernels.py)."""
     rows = [specialise(_row_density, f"row_density_k{kernel}", fastmath=SIMD_FASTMATH, KERNEL=kernel)
             for kernel in range(len(KERNELS))]
-    chain = specialise(_last_row_density, f"row_density_select{len(rows) - 1}", inline="always", ROWS=rows[-1])
-    for kernel in range(len(rows) - 2, -1, -1):
-        chain = specialise(_select_row_density, f"row_density_select{kernel}", inline="always", ID=kernel,
-                           ROWS=rows[kernel], OTHERWISE=chain)
-    return chain
+    return id_chain(_select_row_density, _last_row_density, rows, "row_density_select", inline="always")
 
 
 _ROW_DENSITY = _row_density_by_kernel()

@@ -21,10 +21,10 @@ from functools import partial
 import numpy as np
 from numba import njit
 
+from toystar.compile.chunked import chunked
 from toystar.neighbours.cells import most_candidates, sort_into_cells
 from toystar.neighbours.simd import compress8
 from toystar.parallel import PARALLEL_MIN_PARTICLES, PARALLEL_SUMS_MIN_PARTICLES
-from toystar.physics.chunked import chunked
 
 
 @njit(cache=True)

@@ -15,9 +15,9 @@ from math import sqrt
 
 from numba import njit
 
-from toystar.physics import SIMD_FASTMATH
+from toystar.compile import SIMD_FASTMATH
+from toystar.compile.pair_term import PairTerm
 from toystar.physics.kernels import kernel_gradient
-from toystar.physics.pair_term import PairTerm
 from toystar.physics.sph import R_TINY, VISCOSITY, viscosity_term
 
 _CURL = ("curl_x", "curl_y", "curl_z")

@@ -36,9 +36,9 @@ from math import exp
 
 from numba import njit
 
-from toystar.physics import SIMD_FASTMATH
+from toystar.compile import SIMD_FASTMATH
+from toystar.compile.pair_term import PairTerm
 from toystar.physics.kernels import kernel_gradient, kernel_value
-from toystar.physics.pair_term import PairTerm
 from toystar.physics.sph import R_TINY, VISCOSITY, viscosity_term
 
 # E (v_j - v_i by grad W, row a = the velocity component) and T (symmetric: 6 sums)

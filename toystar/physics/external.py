@@ -2,8 +2,8 @@
 
 from numba import njit
 
+from toystar.compile.chunked import chunked
 from toystar.parallel import PARALLEL_MIN_PARTICLES
-from toystar.physics.chunked import chunked
 
 
 @njit(cache=True)

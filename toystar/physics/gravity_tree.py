@@ -29,7 +29,7 @@ same way, with or without the forces. The force error falls as about theta^3
 import numpy as np
 from numba import njit
 
-from toystar.physics.chunked import chunked
+from toystar.compile.chunked import chunked
 
 LEAF_SIZE = 8
 GROUP_SIZE = 16

@@ -4,8 +4,8 @@ kernel in the registry (toystar/physics/smoothing_kernels), chosen by its id.
 A kernel is one object in a file of its own (``smoothing_kernels/kernel.py`` says what
 it gives); nothing here names one. Each function below takes the kernel's id and
 selects that kernel's form: a chain of compiled ``if kernel == id`` links (made from
-the registry with ``specialise``), which numba inlines. In the pair loops the id is a
-compile-time constant (neighbours/pair_passes.py), so the chain folds to the one kernel's
+the registry with ``id_chain``, toystar/compile/specialise.py), which numba inlines. In the pair loops the id is a
+compile-time constant (compile/pair_passes.py), so the chain folds to the one kernel's
 arithmetic: the same machine code a hand-written branch gives.
 
 The pair terms call kernel_value and kernel_gradient, which take 1/h (a multiplication
@@ -17,9 +17,9 @@ kernel_w / kernel_dwdr for every kernel in the registry.
 
 from numba import njit
 
+from toystar.compile.specialise import id_chain
 from toystar.physics import CUBIC_SPLINE, KERNEL_HELP, KERNELS  # noqa: F401
 from toystar.physics.smoothing_kernels import REGISTRY
-from toystar.physics.specialise import specialise
 
 KERNEL_NORM = tuple(kernel.norm for kernel in REGISTRY)
 
@@ -49,12 +49,8 @@ def _last_rh(r, h, kernel):
 def _by_kernel(form, select, last):
     """form(kernel) of every kernel in the registry, behind one function of the id (the
     last kernel's form where no id matched: ids outside the registry are never made)."""
-    inline = {"inline": "always"}
-    forms = [njit(cache=True, **inline)(getattr(kernel, form)) for kernel in REGISTRY]
-    chain = specialise(last, f"{form}_k{len(forms) - 1}", FORM=forms[-1], **inline)
-    for k in range(len(forms) - 2, -1, -1):
-        chain = specialise(select, f"{form}_k{k}", ID=k, FORM=forms[k], OTHERWISE=chain, **inline)
-    return chain
+    forms = [njit(cache=True, inline="always")(getattr(kernel, form)) for kernel in REGISTRY]
+    return id_chain(select, last, forms, f"{form}_k", inline="always")
 
 
 _W = _by_kernel("w", _select_rh, _last_rh)

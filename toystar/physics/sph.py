@@ -1,8 +1,8 @@
 """The pair terms of the sheet's SPH sums: each is one small compiled function of a
 particle i and one neighbour j, as SWIFT's ``runner_iact_*`` or PySPH's
 ``Equation.loop``, and its declaration (``PairTerm``: what it reads and what it sums,
-toystar/physics/pair_term.py), from which the passes over the neighbour list are
-composed (:mod:`toystar.neighbours.pair_passes`). The particle data they read is the
+toystar/compile/pair_term.py), from which the passes over the neighbour list are
+composed (:mod:`toystar.compile.pair_passes`). The particle data they read is the
 container ``P`` (a named tuple, in the list's cell order), whose fields the
 declarations name.
 
@@ -16,10 +16,10 @@ neighbour list also holds particles between H and H + skin, and they add nothing
 
 from numba import njit
 
-from toystar.physics import SIMD_FASTMATH
+from toystar.compile import SIMD_FASTMATH
+from toystar.compile.pair_term import PairTerm
 from toystar.physics.eos import polytrope
 from toystar.physics.kernels import KERNEL_NORM, kernel_gradient, kernel_shape, kernel_shape_dq, kernel_value
-from toystar.physics.pair_term import PairTerm
 
 # guards 1/r at r = 0 (coincident particles): every kernel's dW/dq is 0 there, so the
 # term is 0, as grad W is defined to be

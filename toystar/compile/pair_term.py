@@ -1,5 +1,5 @@
 """What a pair term declares: the declaration the pair passes are composed from
-(toystar/neighbours/pair_passes.py), as PySPH's ``Equation.loop`` names its arrays.
+(toystar/compile/pair_passes.py), as PySPH's ``Equation.loop`` names its arrays.
 
 A pair term is one compiled function of a particle i and a neighbour j,
 ``term(i, j, dx, dy, dz, r, P)`` with (dx, dy, dz) = x_i - x_j and r = |x_i - x_j|

@@ -1,5 +1,5 @@
 """The passes over the neighbour list, composed from the pair terms that a scene's
-effects register (their declarations: toystar/physics/pair_term.py).
+effects register (their declarations: toystar/compile/pair_term.py).
 
 A pass runs its terms over every particle's row of the Verlet list, as SWIFT's
 neighbour loops call its ``runner_iact_*`` functions: it reads the row, computes
@@ -42,11 +42,11 @@ from pathlib import Path
 
 import numpy as np
 
+from toystar.compile import SIMD_FASTMATH
+from toystar.compile.chunked import chunked
+from toystar.compile.specialise import DIGEST
 from toystar.errors import ToystarError
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
-from toystar.physics import SIMD_FASTMATH
-from toystar.physics.chunked import chunked
-from toystar.physics.specialise import DIGEST
 
 # the neighbour list's arrays in its cell order, which every container starts with
 LIST_FIELDS = ("x", "y", "z", "m", "inv_h")
@@ -95,10 +95,10 @@ def _import_from(func):
 
 def _source(terms, fields, kernel):
     """The module text of one pass: rows(first, last, *fields, start, end, index) (its
-    parallel chunks: toystar/physics/chunked.py)."""
+    parallel chunks: toystar/compile/chunked.py)."""
     args = ", ".join(fields)
     ctor = ", ".join(str(int(kernel)) if f == "kernel" else f for f in fields)
-    lines = [f"# toystar pair pass, generated (toystar/neighbours/pair_passes.py); physics {DIGEST}",
+    lines = [f"# toystar pair pass, generated (toystar/compile/pair_passes.py); physics {DIGEST}",
              "from collections import namedtuple", "from math import sqrt", "",
              "from numba import njit", ""]
     for k, term in enumerate(terms):

@@ -6,12 +6,12 @@ serial below a size threshold (toystar/parallel.py).
 
 ``chunked(rows, chunk, min_particles)`` takes a compiled ``rows(lo, hi, *args)`` (the
 loop over particles lo..hi-1) and returns the dispatch, called with ``*args``. The
-parallel loop is a specialised copy (toystar/physics/specialise.py) of one template
+parallel loop is a specialised copy (toystar/compile/specialise.py) of one template
 with `rows` and `chunk` bound, named by `rows`'s qualified name and the digest of its
 source file, so numba's on-disk cache serves it to a second process without a compile
 and never serves a stale one (tests/test_compile_cache.py).
 
-Here, not in toystar/parallel.py, because it needs specialise (the physics layer).
+Here, not in toystar/parallel.py, because it needs specialise (this package).
 """
 
 import hashlib
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from numba import prange
 
-from toystar.physics.specialise import specialise
+from toystar.compile.specialise import specialise
 
 ROWS = CHUNK = None  # bound in each copy of the templates
 
