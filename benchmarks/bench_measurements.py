@@ -54,13 +54,12 @@ def _pressure_floor(state, steps, repeats=200):
     what the production run would cost with free list builds, outputs and integrator."""
     import numpy as np
 
-    from toystar.effects.pressure import Pressure
+    from toystar.effects import build_effects
     from toystar.effects.system import System
     from toystar.state import State
     table_1 = _table_1()
-    pressure = Pressure({**table_1["effects"]["pressure"], "neighbours": "verlet", "skin": 0.0},
-                        table_1["star"])
-    system = System([pressure])
+    system = System(build_effects({"pressure": {**table_1["effects"]["pressure"], "neighbours": "verlet",
+                                                "skin": 0.0}}, table_1["star"]))
     probe = State(x=state.x.copy(), v=state.v.copy(), m=state.m, ids=state.ids, h=state.h)
     system.accelerate(probe)
     times = []
@@ -68,7 +67,7 @@ def _pressure_floor(state, steps, repeats=200):
         t0 = time.perf_counter()
         system.accelerate(probe)
         times.append(time.perf_counter() - t0)
-    return {"seconds": steps * float(np.median(times)), "entries_per_particle": pressure.verlet.entries / state.n}
+    return {"seconds": steps * float(np.median(times)), "entries_per_particle": system.scheme.verlet.entries / state.n}
 
 
 def baseline(steps, repeats):
@@ -196,8 +195,7 @@ def scaling(n, steps):
     state = make_initial_state(scene)
     run = Run(scene, "", tempfile.gettempdir())
     system, integrate, dt = run.system, run.integrator, scene.time["dt"]
-    pressure = system.find("pressure")
-    nl = pressure.verlet
+    nl = system.scheme.verlet
     system.prepare(state)
     system.accelerate(state)
     integrate(state, system, dt)  # warm-up: caches warm

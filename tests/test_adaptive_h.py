@@ -11,7 +11,7 @@ import pytest
 from scenes import scene
 
 from toystar.cli import main
-from toystar.effects.pressure import Pressure
+from toystar.effects import build_effects
 from toystar.effects.system import System
 from toystar.io.diagnostics_file import read_columns
 from toystar.physics.polytrope import sample_ball
@@ -22,10 +22,11 @@ STAR = {"n": 1.0, "K": 0.1, "R": 0.75, "M": 2.0}
 
 
 def adaptive_sums(x, m, neighbours, eta=2.2, kernel="cubic_spline", tolerance=1e-12):
-    p = Pressure({"h": "adaptive", "eta": eta, "kernel": kernel, "neighbours": neighbours, "skin": 0.25}, STAR)
+    system = System(build_effects({"pressure": {"h": "adaptive", "eta": eta, "kernel": kernel,
+                                                "neighbours": neighbours, "skin": 0.25}}, STAR))
+    p = system.scheme
     p.tolerance = tolerance
     state = State(x=x.copy(), v=np.zeros_like(x), m=m, ids=np.arange(len(m)))
-    system = System([p])
     system.prepare(state)
     system.accelerate(state)
     return state.h.copy(), p.rho.copy(), p.omega.copy(), state.a.copy()

@@ -17,6 +17,7 @@ LAYERS = [
     {"toystar.physics"},
     {"toystar.neighbours"},
     {"toystar.integrators"},
+    {"toystar.schemes"},  # the SPH formulations: the list, the container, H, the ordered passes
     {"toystar.effects"},
     {"toystar.io", "toystar.analysis"},
     {"toystar.figures"},

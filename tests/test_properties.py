@@ -8,7 +8,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from toystar.effects import REGISTRY
+from toystar.effects import REGISTRY, build_effects
+from toystar.effects.system import System
 from toystar.physics.kernels import KERNELS, kernel_w
 from toystar.schema import read_table
 from toystar.state import State
@@ -41,11 +42,11 @@ def particle_sets(draw):
 
 def pressure_pass(x, m, params, star, h):
     cls = REGISTRY["pressure"]
-    effect = cls(read_table(params, cls.params, "[effects.pressure]", "<hypothesis>"), star)
+    system = System(build_effects({"pressure": read_table(params, cls.params, "[effects.pressure]", "<hypothesis>")},
+                                  star))
     state = State(x=x, v=np.zeros_like(x), m=m, ids=np.arange(1, len(m) + 1), h=h)
-    a = np.zeros_like(x)
-    effect.accelerate(state, a)
-    return state.fields["density"].copy(), a
+    system.accelerate(state)
+    return state.fields["density"].copy(), state.a
 
 
 def direct_density(x, m, h, kernel):

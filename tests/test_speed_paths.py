@@ -49,7 +49,7 @@ def evolve(n, steps, threads):
             state.step += 1
     finally:
         numba.set_num_threads(before)
-    return state, run.system.find("pressure").verlet.builds
+    return state, run.system.scheme.verlet.builds
 
 
 @two_threads

@@ -6,7 +6,8 @@ import pytest
 from scenes import TABLE_1
 
 from toystar.compile.pair_passes import empty_particles, pair_pass
-from toystar.effects.pressure import Pressure
+from toystar.effects import build_effects
+from toystar.effects.system import System
 from toystar.neighbours import loops
 from toystar.neighbours.verlet import VerletList
 from toystar.physics import KERNELS
@@ -86,10 +87,10 @@ def test_pressure_effect_equals_its_all_pairs_reference():
     star_params = TABLE_1["star"]
     out = {}
     for mode in ("verlet", "all_pairs"):
-        effect = Pressure({"h": 0.2, "kernel": "cubic_spline", "neighbours": mode, "skin": 0.25},
-                          star_params)
+        system = System(build_effects({"pressure": {"h": 0.2, "kernel": "cubic_spline", "neighbours": mode,
+                                                    "skin": 0.25}}, star_params))
         state = State(x=x, v=np.zeros_like(x), m=m, ids=np.arange(len(m)))
-        effect.accelerate(state, state.a)
+        system.accelerate(state)
         out[mode] = state
     fast, ref = out["verlet"], out["all_pairs"]
     for name in ("density", "pressure", "sound_speed"):

@@ -27,9 +27,18 @@ def equilibrium_profile(star, attributes):
 
 
 def build_effects(effects_config, star):
-    """Instantiate the effects a scene names, in a fixed order (the registry's), and let
-    each meet the others (Effect.join)."""
+    """The run's parts: the effects a scene names, in a fixed order (the registry's),
+    each having met the others (Effect.join), and, where an effect's table configures
+    one (Effect.configures_scheme: [effects.pressure]), the SPH scheme
+    (toystar/schemes/) just before that effect, with the pair terms of all of them
+    joined to it. The scheme keeps an effect's hooks (schemes/base.py)."""
     effects = [REGISTRY[name](values, star) for name, values in effects_config.items()]
     for effect in effects:
         effect.join(effects)
-    return effects
+    owner = next((k for k, e in enumerate(effects) if e.configures_scheme), None)
+    if owner is None:
+        return effects
+    from toystar.schemes import build_scheme
+
+    scheme = build_scheme(effects[owner].values, star, effects)
+    return effects[:owner] + [scheme] + effects[owner:]

@@ -53,6 +53,9 @@ class Effect:
     # with dt = 0 at the state a run starts or resumes from (viscosity books its energy
     # loss); None for the effects that need not (no call at all)
     after_step = None
+    # whether this effect's table holds the settings of the run's SPH scheme
+    # (toystar/schemes/: [effects.pressure]'s h, kernel, ...), which is then built from them
+    configures_scheme = False
 
     def __init__(self, values, star):
         # the defaults of the keys a caller left out (a scene's values come complete)
@@ -85,10 +88,10 @@ class Effect:
 
     def pair_terms(self):
         """{stage: (PairTerm, ...)} this effect adds to the passes over the neighbour
-        list ("density": summed with eq. (1); "force": with eq. (2)), which the effect
-        that runs them (pressure) composes into one pass per stage: the viscosity's
-        term in the force pass. Its declarations (compile/pair_term.py) say what it
-        reads and sums."""
+        list ("density": summed with eq. (1); "force": with eq. (2)), which the run's
+        scheme (toystar/schemes/) composes into one pass per stage with its own terms
+        and the other effects': the pressure's and the viscosity's in the force pass.
+        Its declarations (compile/pair_term.py) say what it reads and sums."""
         return {}
 
     def pair_constants(self):
@@ -100,12 +103,11 @@ class Effect:
         list's cell order P (the viscosity gathers the velocities)."""
 
     def join(self, effects):
-        """Meet the scene's other effects, once all are built (the pressure effect takes
-        the pair terms the others register into its passes)."""
+        """Meet the scene's other effects, once all are built (the scheme takes their
+        pair terms: schemes/base.py)."""
 
     def prepare(self, state):
-        """Set up what the effect keeps in the state before the first step (the
-        pressure effect's smoothing lengths)."""
+        """Set up what the effect keeps in the state before the first step."""
 
     def energies(self, state):
         """{name: energy} this effect stores (potential, internal): an open set, summed

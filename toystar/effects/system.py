@@ -1,6 +1,8 @@
-"""The scene's effects as the integrators see them: one acceleration, one drag."""
+"""The scene's effects (and its SPH scheme) as the integrators see them: one
+acceleration, one drag."""
 
 from toystar.effects.damping import kick_weights
+from toystar.schemes.base import Scheme
 
 
 class System:
@@ -10,6 +12,8 @@ class System:
 
     def __init__(self, effects):
         self.effects = effects
+        # the run's SPH scheme among them (toystar/schemes/), or None
+        self.scheme = next((e for e in effects if isinstance(e, Scheme)), None)
         self.drag_rate = sum(e.drag_rate for e in effects)
         self.field_effects = [e for e in effects if e.accelerate is not None]
         self.stepped_effects = [e for e in effects if e.after_step is not None]
