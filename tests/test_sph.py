@@ -132,3 +132,32 @@ def test_pressure_force_conserves_momentum_to_round_off():
     total = np.sum(m[:, None] * a, axis=0)
     scale = np.sum(m[:, None] * np.abs(a), axis=0)
     assert np.all(np.abs(total) < 1e-13 * scale)
+
+
+def test_every_pair_term_declares_what_its_source_reads():
+    """The declarations of the shipped terms (arrays, constants) are exactly what their
+    functions, finishes and the terms they call read or sum."""
+    from toystar.compile.pair_passes import LIST_FIELDS
+    from toystar.compile.pair_term import PairTerm, check_declaration
+    from toystar.physics import balsara, cullen_dehnen, sph
+
+    terms = {v for mod in (sph, balsara, cullen_dehnen) for v in vars(mod).values() if isinstance(v, PairTerm)}
+    assert len(terms) == 9
+    for term in terms:
+        check_declaration(term, LIST_FIELDS)
+
+
+def test_a_declaration_that_leaves_out_an_array_is_refused_naming_it():
+    """The viscosity's term declared without the velocities' vz and with an array it
+    never reads: the check names the term and both."""
+    from dataclasses import replace
+
+    from toystar.compile.pair_passes import LIST_FIELDS
+    from toystar.compile.pair_term import check_declaration
+    from toystar.physics.sph import VISCOSITY
+
+    bad = replace(VISCOSITY, arrays=tuple(a for a in VISCOSITY.arrays if a != "vz") + ("omega",))
+    with pytest.raises(ValueError) as caught:
+        check_declaration(bad, LIST_FIELDS)
+    assert str(caught.value) == ("pair term viscosity_term: reads arrays it does not declare: vz; declares arrays "
+                                 "it neither reads nor sums: omega (compile/pair_term.py)")

@@ -44,6 +44,7 @@ import numpy as np
 
 from toystar.compile import SIMD_FASTMATH
 from toystar.compile.chunked import chunked
+from toystar.compile.pair_term import check_declaration
 from toystar.compile.specialise import DIGEST
 from toystar.errors import ToystarError
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
@@ -147,10 +148,10 @@ def _source(terms, fields, kernel):
     return "\n".join(lines)
 
 
-def _load(source):
+def _load(source, check=None):
     """The module of a generated source: written once into the cache folder (under the
     digest of its text: never rewritten, so numba's cache of it stays valid), imported
-    once per process."""
+    once per process. `check()` runs before the source is first written."""
     name = "toystar_pair_pass_" + hashlib.sha256(source.encode()).hexdigest()[:20]
     if name in sys.modules:
         return sys.modules[name]
@@ -158,6 +159,9 @@ def _load(source):
         path = folder / f"{name}.py"
         try:
             if not path.exists() or path.read_text() != source:
+                if check is not None:
+                    check()
+                    check = None
                 folder.mkdir(parents=True, exist_ok=True)
                 partial = folder / f".{name}.{os.getpid()}.tmp"
                 partial.write_text(source)
@@ -186,11 +190,16 @@ class PairPass:
     def __init__(self, terms, fields, kernel):
         self.terms, self.fields, self.kernel = tuple(terms), tuple(fields), int(kernel)
         self.source = _source(self.terms, self.fields, self.kernel)
-        module = _load(self.source)
+        module = _load(self.source, self._check)
         self.rows = module.rows
         self._loop = chunked(module.rows, _CHUNK, PARALLEL_SUMS_MIN_PARTICLES)
         self.parallel_rows = self._loop.parallel
         self.runs = 0
+
+    def _check(self):
+        """Each term's declaration against its source (compile/pair_term.py)."""
+        for term in self.terms:
+            check_declaration(term, LIST_FIELDS)
 
     @property
     def names(self):

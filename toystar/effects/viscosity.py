@@ -1,9 +1,11 @@
-"""Artificial viscosity: Monaghan's (1997) signal-velocity form, in the pressure pass."""
+"""Artificial viscosity: Monaghan's (1997) signal-velocity form, in the scheme's force
+pass, with a registered switch (toystar/effects/switches/)."""
 
 import numpy as np
 
 from toystar.effects.base import Effect
-from toystar.schema import Param, non_negative, one_of, positive
+from toystar.effects.switches import REGISTRY as SWITCHES
+from toystar.schema import Param, non_negative, one_of
 
 
 class Viscosity(Effect):
@@ -15,18 +17,21 @@ class Viscosity(Effect):
 
     alpha scales the whole term (the linear and the quadratic, beta, parts); alpha = 1,
     beta = 2 are Monaghan's. The pair term is ``viscosity_term`` in
-    toystar/physics/sph.py; it runs inside the pressure effect's force pass (one pass
-    for both), so this effect requires [effects.pressure] and has no pass of its own.
+    toystar/physics/sph.py; this effect contributes it to the force stage of the run's
+    scheme (toystar/schemes/: one pass for the pressure and the viscosity), so it
+    requires [effects.pressure] and has no pass of its own.
 
     The toy star is barotropic (no internal-energy equation to heat): the kinetic
     energy the viscosity removes leaves the system, as damping's does. It is booked in
     ``lost_energy`` (the diagnostics column E_lost_viscous), so that E_total +
     E_lost_viscous (+ the damping's loss) stays E(0) to the integrator's accuracy.
 
-    ``switch`` (docs/physics.md §18): "balsara" scales Pi_ij by Balsara's (1995) f
-    (physics/balsara.py); "cullen-dehnen" gives every particle its own alpha_i
-    (physics/cullen_dehnen.py), alpha then being the most it reaches, updated after
-    each step (it needs dt) and kept in the snapshots and their restart data.
+    ``switch`` (docs/physics.md §18) is one of the registered switches
+    (toystar/effects/switches/): "balsara" scales Pi_ij by Balsara's (1995) f;
+    "cullen-dehnen" gives every particle its own alpha_i, alpha then being the most it
+    reaches, updated after each step (it needs dt) and kept in the snapshots and their
+    restart data. The switch owns its terms and its state; this effect the velocities
+    its terms read and the energy the viscosity takes.
     """
 
     name = "viscosity"
@@ -36,28 +41,20 @@ class Viscosity(Effect):
         "alpha": Param("float", 1.0, "strength alpha of the viscosity (0 turns it off)", non_negative),
         "beta": Param("float", 2.0, "beta: the signal velocity's term in the approach speed, "
                       "v_sig = c_i + c_j - beta w_ij", non_negative),
-        "switch": Param("str", "none", "'cullen-dehnen': each particle's own alpha_i (Cullen & Dehnen 2010), up to "
-                        "alpha where the flow starts to converge, decaying elsewhere; 'balsara': Pi_ij scaled by the "
-                        "Balsara (1995) switch (f_i + f_j)/2, f = |div v|/(|div v| + |curl v| + 1e-4 c/H), off in "
-                        "shear flows; 'none': no switch", one_of("none", "balsara", "cullen-dehnen")),
-        "decay_length": Param("float", 0.05, "the Cullen-Dehnen switch's l: alpha_i decays on tau = H_i/(2 l c_i) "
-                              "(read with switch = 'cullen-dehnen' only)", positive),
+        "switch": Param("str", "none", "; ".join(cls.help for cls in reversed(SWITCHES.values())),
+                        one_of(*SWITCHES)),
+        **{k: p for cls in SWITCHES.values() for k, p in cls.params.items()},
     }
+
     def __init__(self, values, star):
         super().__init__(values, star)
         from toystar.neighbours import velocities
 
         self._passes = velocities
-        self.alpha, self.beta = values["alpha"], values["beta"]
-        self.switch = self.values["switch"]
-        # the switches that read the velocity's derivatives, summed in the density pass
-        self.derivatives = self.switch in ("balsara", "cullen-dehnen")
-        self.cullen_dehnen = self.switch == "cullen-dehnen"
-        self.decay_length = self.values["decay_length"]
-        # the Cullen-Dehnen switch's state, in the particles' order: alpha_i and the div v
-        # of the previous step (d(div v)/dt, R_i); a resumed run's first force pass takes
-        # the alpha_i the uninterrupted run's pass had (restart_data)
-        self.alpha_i = self._div_before = self._resumed_alpha = None
+        self.alpha, self.beta = self.values["alpha"], self.values["beta"]
+        self.switch = SWITCHES[self.values["switch"]](self.values)
+        # the velocities go into cell order before the step's first pass with these terms
+        self._first_stage = "density" if "density" in self.switch.pair_terms() else "force"
         self.lost_energy = 0.0  # the kinetic energy the viscous force has removed so far
         self._power = None  # sum m v . a_visc at the end of the last step (v synchronous)
         self._nl = self._sorted = None  # the list and the particles of the last force pass
@@ -72,65 +69,26 @@ class Viscosity(Effect):
 
     @staticmethod
     def provides(values):
-        if values["switch"] == "cullen-dehnen":
-            return {"viscosity_alpha": "alpha_i of the Cullen-Dehnen switch"}
-        return {}
+        return SWITCHES[values["switch"]].provides(values)
 
     def pair_terms(self):
-        if self.cullen_dehnen:  # the velocity gradient in the density pass, alpha_i in the force pass
-            from toystar.physics.cullen_dehnen import SWITCHED_VISCOSITY, VELOCITY_GRADIENT
-
-            return {"density": (VELOCITY_GRADIENT,), "force": (SWITCHED_VISCOSITY,)}
-        if self.switch == "balsara":  # div v and curl v in the density pass, the switched term in the force pass
-            from toystar.physics.balsara import SWITCHED_VISCOSITY, VELOCITY_DERIVATIVES
-
-            return {"density": (VELOCITY_DERIVATIVES,), "force": (SWITCHED_VISCOSITY,)}
-        from toystar.physics.sph import VISCOSITY
-
-        return {"force": (VISCOSITY,)}
+        return self.switch.pair_terms()
 
     def pair_constants(self):
-        # the Cullen-Dehnen term scales the viscosity of alpha = 1 by the pair's alpha_i
-        return {"alpha": 1.0 if self.cullen_dehnen else self.alpha, "beta": self.beta}
+        return {"alpha": self.switch.alpha_constant(self.alpha), "beta": self.beta}
 
     def before_pass(self, stage, state, nl, P):
-        """Before the first pass with its terms: the velocities into the list's cell
-        order (the viscous accelerations zeroed: the pass writes them). The first pass of
-        a resumed run takes the velocities its snapshot saved for it (restart_data). The
-        Cullen-Dehnen switch's density pass reads the previous step's div v, its force
-        pass alpha_i, both into cell order."""
-        if self.cullen_dehnen:
-            self._gather_switch(stage, state, nl, P)
-        if self.derivatives and stage == "force":  # gathered for the density pass already
+        """Before a pass with its terms: the switch's fields into the list's cell order
+        P, and before the first, the velocities (the viscous accelerations zeroed: the
+        pass writes them). The first pass of a resumed run takes the velocities its
+        snapshot saved for it (restart_data)."""
+        self.switch.before_pass(stage, state, nl, P)
+        if stage != self._first_stage:  # gathered for the density pass already
             return
         v = state.v if self._resumed_velocities is None else self._resumed_velocities
         self._resumed_velocities = None
         self._passes.gather_velocities(nl.perm, v, P.vx, P.vy, P.vz, P.avx, P.avy, P.avz)
         self._nl, self._sorted = nl, P
-
-    def _gather_switch(self, stage, state, nl, P):
-        if self.alpha_i is None or self.alpha_i.shape[0] != state.n:
-            self.alpha_i = np.zeros(state.n)  # alpha_min = 0: a quiet start has no viscosity
-        if stage == "density":  # (0 before the first step: R_i = 0 has no sign)
-            np.take(self._div_before if self._div_before is not None else np.zeros(state.n), nl.perm,
-                    out=P.div_v_before)
-        else:
-            alpha = self.alpha_i if self._resumed_alpha is None else self._resumed_alpha
-            self._resumed_alpha = None
-            np.take(alpha, nl.perm, out=P.alpha_visc)
-
-    def _update_switch(self, dt):
-        """alpha_i over the step of dt from the last density pass (dt = 0, the state a run
-        starts from: its div v becomes the previous step's; a resumed run keeps its own)."""
-        from toystar.physics.cullen_dehnen import update_alpha
-
-        P, perm = self._sorted, self._nl.perm
-        if self._div_before is None:
-            self._div_before = np.empty(perm.shape[0])
-            self._div_before[perm] = P.div_v
-        elif dt > 0.0:
-            update_alpha(perm, P.div_v, P.shear_limiter, P.c, P.inv_h, self._div_before, self.alpha_i, self.alpha,
-                         self.decay_length, dt)
 
     def _viscous_power(self, state):
         P = self._sorted
@@ -138,7 +96,7 @@ class Viscosity(Effect):
 
     def after_step(self, state, dt):
         """Book the energy the viscous force took over a step of dt (dt = 0: the state a
-        run starts or resumes from).
+        run starts or resumes from), then step the switch's state.
 
         With kick-drift-kick, the kicks that use the acceleration a_n = a(x_n, v_(n-1/2))
         move v from v_(n-1/2) to v_(n+1/2), a straight line through the synchronous v_n:
@@ -150,8 +108,7 @@ class Viscosity(Effect):
         every step.) With euler and yoshida4 the trapezoid is exact to their order or
         to 2nd order."""
         power = self._viscous_power(state)
-        if self.cullen_dehnen:
-            self._update_switch(dt)
+        self.switch.after_step(self._sorted, self._nl.perm, dt)
         if self._power is not None and dt > 0.0:
             self.lost_energy -= 0.5 * (self._power + power) * dt
         if dt > 0.0 or self._power is None:  # a resumed run keeps the saved power
@@ -170,18 +127,16 @@ class Viscosity(Effect):
         return {"viscous signal h/(2c + 2 beta |v|)": float(np.min(state.h)) / signal} if signal > 0 else {}
 
     def summary_entries(self, state):
-        out = {"viscous_energy_lost": self.lost_energy}
-        if self.alpha_i is not None:
-            out["viscosity_alpha_max"] = float(np.max(self.alpha_i))
-        return out
+        return {"viscous_energy_lost": self.lost_energy, **self.switch.summary_entries()}
 
     def snapshot_fields(self, state):
-        return {"viscosity_alpha": self.alpha_i} if self.alpha_i is not None else {}
+        return self.switch.snapshot_fields()
 
     def restart_data(self):
         if self._power is None:
             return {}
         data = {"viscous_energy_lost": np.array([self.lost_energy]), "viscous_power": np.array([self._power])}
+        perm = None
         if self._sorted is not None:
             # the last force pass saw the velocities of the step's last kick (leapfrog's
             # v_(n+1/2)), not the synchronous v_(n+1) the snapshot holds: the force at the
@@ -190,12 +145,7 @@ class Viscosity(Effect):
             v = np.empty((perm.shape[0], 3))
             v[perm] = np.column_stack((P.vx[:perm.shape[0]], P.vy[:perm.shape[0]], P.vz[:perm.shape[0]]))
             data["viscous_force_velocities"] = v
-            if self.cullen_dehnen:  # the alpha_i the last force pass read (alpha_i is one step on)
-                alpha = np.empty(perm.shape[0])
-                alpha[perm] = P.alpha_visc
-                data["viscosity_force_alpha"] = alpha
-        if self._div_before is not None:
-            data["viscosity_div_v_before"] = self._div_before
+        data.update(self.switch.restart_data(self._sorted, perm))
         return data
 
     def restore(self, data, state, fields):
@@ -208,17 +158,4 @@ class Viscosity(Effect):
             if saved.shape != state.v.shape:
                 raise ValueError(f"viscous_force_velocities of shape {saved.shape}, not {state.v.shape}")
             self._resumed_velocities = saved
-        if self.cullen_dehnen and "viscosity_div_v_before" in data:
-            if "viscosity_alpha" not in fields:
-                raise ValueError("no PartType0/ViscosityParameters (the switch's alpha_i) beside its restart data")
-            self.alpha_i, self._div_before = (self._saved_field(a, state) for a in
-                                              (fields["viscosity_alpha"], data["viscosity_div_v_before"]))
-            if "viscosity_force_alpha" in data:
-                self._resumed_alpha = self._saved_field(data["viscosity_force_alpha"], state)
-
-    @staticmethod
-    def _saved_field(a, state):
-        a = np.array(a, dtype=np.float64)
-        if a.shape != (state.n,):
-            raise ValueError(f"a viscosity switch field of shape {a.shape}, not ({state.n},)")
-        return a
+        self.switch.restore(data, state, fields)
