@@ -66,5 +66,7 @@ nav:
       - Add an effect: developer/add-an-effect.md
       - Add a pair term: developer/add-a-pair-term.md
       - Add a kernel: developer/add-a-kernel.md
+      - Schemes: developer/schemes.md
+      - The compile machinery: developer/compile-machinery.md
       - Add a scene: developer/add-a-scene.md
   - Cite and license: cite.md
