@@ -92,3 +92,28 @@ def test_a_scene_without_the_effect_runs_none_of_its_passes(name, tmp_path):
     assert ran or name == "pressure"  # the passes are counted: the other scenes run some
     assert not any(set(p.terms) & terms for p in ran), [p.names for p in ran]
     assert not set(effect.time_split()) & set(result.summary.get("time_split", {}))
+
+
+
+@pytest.mark.slow
+def test_a_scene_that_names_the_default_scheme_runs_as_one_that_names_none(tmp_path):
+    """[effects.pressure] scheme = "gradh" is the default: the same run, bit for bit."""
+    import numpy as np
+
+    from toystar.io.snapshots import load_snapshot
+
+    finals = []
+    for k, extra in enumerate(({}, {"scheme": '"gradh"'})):
+        path = tmp_path / f"s{k}.toml"
+        path.write_text(scene_text({**effects_with("pressure"), "pressure": {"h": "0.3", **extra}}))
+        run_scene(str(path), outdir=tmp_path / f"out{k}")
+        finals.append(load_snapshot(tmp_path / f"out{k}" / "final.hdf5"))
+    assert all(np.array_equal(finals[0][k], finals[1][k]) for k in ("Coordinates", "Velocities", "Density"))
+
+
+def test_an_unknown_scheme_is_a_one_line_error_naming_the_key(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(scene_text({"pressure": {"h": "0.3", "scheme": '"iad"'}, "linear_gravity": {}}))
+    with pytest.raises(ConfigError) as caught:
+        load_scene(str(path))
+    assert str(caught.value) == f"{path}: [effects.pressure] scheme must be one of 'gradh', got 'iad'"

@@ -28,13 +28,11 @@ def equilibrium_profile(star, attributes):
 
 def build_effects(effects_config, star):
     """The run's parts: the effects a scene names, in a fixed order (the registry's),
-    each having met the others (Effect.join), and, where an effect's table configures
-    one (Effect.configures_scheme: [effects.pressure]), the SPH scheme
-    (toystar/schemes/) just before that effect, with the pair terms of all of them
-    joined to it. The scheme keeps an effect's hooks (schemes/base.py)."""
+    and, where an effect's table configures one (Effect.configures_scheme:
+    [effects.pressure]), the SPH scheme (toystar/schemes/) just before that effect, with
+    the pair terms of all of them joined to it (Scheme.join). The scheme keeps an
+    effect's hooks (schemes/base.py)."""
     effects = [REGISTRY[name](values, star) for name, values in effects_config.items()]
-    for effect in effects:
-        effect.join(effects)
     owner = next((k for k, e in enumerate(effects) if e.configures_scheme), None)
     if owner is None:
         return effects

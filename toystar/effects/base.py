@@ -102,10 +102,6 @@ class Effect:
         """Before a pass that runs this effect's terms: ready what they read in the
         list's cell order P (the viscosity gathers the velocities)."""
 
-    def join(self, effects):
-        """Meet the scene's other effects, once all are built (the scheme takes their
-        pair terms: schemes/base.py)."""
-
     def prepare(self, state):
         """Set up what the effect keeps in the state before the first step."""
 
