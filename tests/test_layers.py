@@ -177,3 +177,16 @@ def test_the_snapshot_writer_and_reader_are_apart():
         path = PACKAGE.parent / (name.replace(".", "/") + ".py")
         assert set(toystar_imports(path)) & set(SNAPSHOT_IMPORTS) == allowed, name
         assert path.read_text().count("\n") <= 300, name
+
+
+def test_specialised_copies_are_made_in_the_compile_package_only():
+    """physics/ holds no loop machinery: a compiled copy of a template (types.FunctionType
+    over its code, with globals bound) is made by toystar/compile/specialise.py alone,
+    which the kernels, the adaptive-h rows and the chunked loops call."""
+    makers = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (isinstance(node, ast.Attribute) and node.attr == "FunctionType" and isinstance(node.value, ast.Name)
+                    and node.value.id == "types") or (isinstance(node, ast.ImportFrom) and node.module == "types"):
+                makers.append(module_name(path))
+    assert makers == ["toystar.compile.specialise"], makers
