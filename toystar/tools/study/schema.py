@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from toystar.effects.switches import REGISTRY as SWITCHES
 from toystar.errors import ConfigError
 from toystar.integrators import INTEGRATORS
 from toystar.physics import KERNELS
@@ -87,9 +88,8 @@ AXES = {
     "viscosity": Param("float", None, "alpha of the artificial viscosity (Monaghan 1997, beta = 2 alpha); 0: none, "
                        "the sheet's", non_negative),
     # (its values are the viscosity's own [effects.viscosity] switch, checked with each run's scene)
-    "switch": Param("str", None, 'the viscosity\'s switch ([effects.viscosity] switch: "none", "balsara", '
-                    '"cullen-dehnen"); '
-                    "with viscosity = 0 it is none"),
+    "switch": Param("str", None, "the viscosity's switch ([effects.viscosity] switch: "
+                    + ", ".join(f'"{name}"' for name in SWITCHES) + "); with viscosity = 0 it is none"),
     "distribution": Param("str", None, 'the initial particles: "ball" (uniform in the ball, the sheet\'s), "profile" '
                           '(a random sample of the analytic profile, the breathing scene\'s) or "lattice" (a '
                           'stretch-mapped fcc lattice on it)', one_of("ball", "profile", "lattice")),
