@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 from scenes import TABLE_1
 
-from toystar.effects.pressure import Pressure
+from toystar.compile.pair_passes import empty_particles, pair_pass
+from toystar.effects import build_effects
+from toystar.effects.system import System
 from toystar.neighbours import loops
-from toystar.neighbours.pair_passes import empty_particles, pair_pass
 from toystar.neighbours.verlet import VerletList
 from toystar.physics import KERNELS
 from toystar.physics.eos import equation_of_state
@@ -86,10 +87,10 @@ def test_pressure_effect_equals_its_all_pairs_reference():
     star_params = TABLE_1["star"]
     out = {}
     for mode in ("verlet", "all_pairs"):
-        effect = Pressure({"h": 0.2, "kernel": "cubic_spline", "neighbours": mode, "skin": 0.25},
-                          star_params)
+        system = System(build_effects({"pressure": {"h": 0.2, "kernel": "cubic_spline", "neighbours": mode,
+                                                    "skin": 0.25}}, star_params))
         state = State(x=x, v=np.zeros_like(x), m=m, ids=np.arange(len(m)))
-        effect.accelerate(state, state.a)
+        system.accelerate(state)
         out[mode] = state
     fast, ref = out["verlet"], out["all_pairs"]
     for name in ("density", "pressure", "sound_speed"):
@@ -131,3 +132,32 @@ def test_pressure_force_conserves_momentum_to_round_off():
     total = np.sum(m[:, None] * a, axis=0)
     scale = np.sum(m[:, None] * np.abs(a), axis=0)
     assert np.all(np.abs(total) < 1e-13 * scale)
+
+
+def test_every_pair_term_declares_what_its_source_reads():
+    """The declarations of the shipped terms (arrays, constants) are exactly what their
+    functions, finishes and the terms they call read or sum."""
+    from toystar.compile.pair_passes import LIST_FIELDS
+    from toystar.compile.pair_term import PairTerm, check_declaration
+    from toystar.physics import balsara, cullen_dehnen, sph
+
+    terms = {v for mod in (sph, balsara, cullen_dehnen) for v in vars(mod).values() if isinstance(v, PairTerm)}
+    assert len(terms) == 9
+    for term in terms:
+        check_declaration(term, LIST_FIELDS)
+
+
+def test_a_declaration_that_leaves_out_an_array_is_refused_naming_it():
+    """The viscosity's term declared without the velocities' vz and with an array it
+    never reads: the check names the term and both."""
+    from dataclasses import replace
+
+    from toystar.compile.pair_passes import LIST_FIELDS
+    from toystar.compile.pair_term import check_declaration
+    from toystar.physics.sph import VISCOSITY
+
+    bad = replace(VISCOSITY, arrays=tuple(a for a in VISCOSITY.arrays if a != "vz") + ("omega",))
+    with pytest.raises(ValueError) as caught:
+        check_declaration(bad, LIST_FIELDS)
+    assert str(caught.value) == ("pair term viscosity_term: reads arrays it does not declare: vz; declares arrays "
+                                 "it neither reads nor sums: omega (compile/pair_term.py)")

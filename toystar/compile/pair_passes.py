@@ -1,5 +1,5 @@
 """The passes over the neighbour list, composed from the pair terms that a scene's
-effects register (their declarations: toystar/physics/pair_term.py).
+effects register (their declarations: toystar/compile/pair_term.py).
 
 A pass runs its terms over every particle's row of the Verlet list, as SWIFT's
 neighbour loops call its ``runner_iact_*`` functions: it reads the row, computes
@@ -42,11 +42,12 @@ from pathlib import Path
 
 import numpy as np
 
+from toystar.compile import SIMD_FASTMATH
+from toystar.compile.chunked import chunked
+from toystar.compile.pair_term import check_declaration
+from toystar.compile.specialise import DIGEST
 from toystar.errors import ToystarError
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
-from toystar.physics import SIMD_FASTMATH
-from toystar.physics.chunked import chunked
-from toystar.physics.specialise import DIGEST
 
 # the neighbour list's arrays in its cell order, which every container starts with
 LIST_FIELDS = ("x", "y", "z", "m", "inv_h")
@@ -95,10 +96,10 @@ def _import_from(func):
 
 def _source(terms, fields, kernel):
     """The module text of one pass: rows(first, last, *fields, start, end, index) (its
-    parallel chunks: toystar/physics/chunked.py)."""
+    parallel chunks: toystar/compile/chunked.py)."""
     args = ", ".join(fields)
     ctor = ", ".join(str(int(kernel)) if f == "kernel" else f for f in fields)
-    lines = [f"# toystar pair pass, generated (toystar/neighbours/pair_passes.py); physics {DIGEST}",
+    lines = [f"# toystar pair pass, generated (toystar/compile/pair_passes.py); physics {DIGEST}",
              "from collections import namedtuple", "from math import sqrt", "",
              "from numba import njit", ""]
     for k, term in enumerate(terms):
@@ -147,10 +148,10 @@ def _source(terms, fields, kernel):
     return "\n".join(lines)
 
 
-def _load(source):
+def _load(source, check=None):
     """The module of a generated source: written once into the cache folder (under the
     digest of its text: never rewritten, so numba's cache of it stays valid), imported
-    once per process."""
+    once per process. `check()` runs before the source is first written."""
     name = "toystar_pair_pass_" + hashlib.sha256(source.encode()).hexdigest()[:20]
     if name in sys.modules:
         return sys.modules[name]
@@ -158,6 +159,9 @@ def _load(source):
         path = folder / f"{name}.py"
         try:
             if not path.exists() or path.read_text() != source:
+                if check is not None:
+                    check()
+                    check = None
                 folder.mkdir(parents=True, exist_ok=True)
                 partial = folder / f".{name}.{os.getpid()}.tmp"
                 partial.write_text(source)
@@ -186,11 +190,16 @@ class PairPass:
     def __init__(self, terms, fields, kernel):
         self.terms, self.fields, self.kernel = tuple(terms), tuple(fields), int(kernel)
         self.source = _source(self.terms, self.fields, self.kernel)
-        module = _load(self.source)
+        module = _load(self.source, self._check)
         self.rows = module.rows
         self._loop = chunked(module.rows, _CHUNK, PARALLEL_SUMS_MIN_PARTICLES)
         self.parallel_rows = self._loop.parallel
         self.runs = 0
+
+    def _check(self):
+        """Each term's declaration against its source (compile/pair_term.py)."""
+        for term in self.terms:
+            check_declaration(term, LIST_FIELDS)
 
     @property
     def names(self):
