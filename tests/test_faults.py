@@ -605,11 +605,13 @@ def test_a_home_where_no_cache_can_be_made_still_runs(tmp_path):
 def test_with_no_writable_cache_anywhere_caching_is_off_with_one_line(monkeypatch, capsys):
     import numba.core.dispatcher
 
-    import toystar
-    monkeypatch.setattr(toystar, "_writable", lambda folder: False)
+    from toystar import caches
+    monkeypatch.setattr(caches, "private_folder", lambda *a, **k: (_ for _ in ()).throw(OSError("read-only")))
+    monkeypatch.setattr(caches, "fresh_private_folder", lambda prefix: None)
     monkeypatch.setattr(numba.core.dispatcher.Dispatcher, "enable_caching",
                         numba.core.dispatcher.Dispatcher.enable_caching)  # restored after the test
-    toystar._numba_cache()
+    monkeypatch.setenv("NUMBA_CACHE_DIR", os.environ.get("NUMBA_CACHE_DIR", ""))  # restored too
+    caches.choose_numba_cache(caches.__file__)
     err = capsys.readouterr().err
     assert err.startswith("toystar: warning: no writable folder for numba's cache") and err.count("\n") == 1
 

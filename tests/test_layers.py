@@ -12,7 +12,8 @@ PACKAGE = Path(__file__).resolve().parent.parent / "toystar"
 
 # lowest first; a module may import its own layer and the layers below it
 LAYERS = [
-    {"toystar.version", "toystar.errors", "toystar.parallel", "toystar.state", "toystar.schema"},
+    {"toystar.version", "toystar.errors", "toystar.parallel", "toystar.state", "toystar.schema", "toystar.caches",
+     "toystar.environment"},
     {"toystar.physics"},
     {"toystar.neighbours"},
     {"toystar.integrators"},

@@ -16,6 +16,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from toystar import environment
 from toystar.errors import ConfigError
 from toystar.io.snapshots import load_snapshot
 from toystar.simulation.driver import run_scene
@@ -70,6 +71,7 @@ def run(scene="params.toml", outdir=None, progress=False, plot=None, overwrite=F
     Raises:
         toystar.errors.ToystarError: bad input (a `ConfigError` for the scene, an
             `InputError` for a file), with the one line the command line prints."""
+    environment.check()
     if isinstance(scene, Scene):
         scene = scene.raw
     # what a notebook may pass: numpy scalars and arrays in a dict are the numbers they

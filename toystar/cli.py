@@ -13,6 +13,7 @@ import sys
 import threading
 from pathlib import Path
 
+from toystar import environment
 from toystar.analysis.report import run_printout
 from toystar.errors import ToystarError
 from toystar.version import __version__
@@ -380,6 +381,7 @@ def main(argv=None):
     log.setLevel(level)
     _ignore_unknown_backend()
     try:
+        environment.check()  # as the options are: before the command writes anything
         return args.func(args)
     except ToystarError as exc:
         print(f"toystar: error: {_one_line(exc)}", file=sys.stderr)

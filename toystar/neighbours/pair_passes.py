@@ -15,10 +15,11 @@ How a pass is made: its source is generated from the declarations (the signature
 the particles' container fields, one accumulator per declared sum component, the
 kernel's id a literal, so that each term's kernel branch is compiled away) and written
 into a cache folder (``$TOYSTAR_CACHE_DIR``, else ``$XDG_CACHE_HOME/toystar`` or
-``~/.cache/toystar``) under a name that is the digest of the source, as PySPH writes
-its generated code; the source carries the digest of the physics sources. The file is
-then imported and compiled with cache=True: numba's on-disk cache works on it as on
-any module, so a second process imports the same file and loads the loops from the
+``~/.cache/toystar``, each used only while private to the user: toystar/caches.py)
+under a name that is the digest of the source, as PySPH writes its generated code; the
+source carries the digest of the physics sources. The module is then run from that
+text (no bytecode is read or written) and compiled with cache=True: numba's on-disk
+cache works on it as on any module, so a second process imports the same file and loads the loops from the
 cache (tests/test_compile_cache.py). Generated source, not a copy of a fixed template,
 because the number of arguments and of sums varies with the terms: a fixed template
 could only take the container whole (numba checks a named tuple's types more slowly
@@ -33,15 +34,16 @@ bit (tests/test_resume.py).
 """
 
 import hashlib
-import importlib.util
+import logging
 import os
 import sys
-import tempfile
+import types
 from collections import namedtuple
 from pathlib import Path
 
 import numpy as np
 
+from toystar.caches import cache_places, check_given, first_private
 from toystar.errors import ToystarError
 from toystar.parallel import PARALLEL_SUMS_MIN_PARTICLES
 from toystar.physics import SIMD_FASTMATH
@@ -78,14 +80,33 @@ def empty_particles(terms, n, constants):
     return _CONTAINERS[fields](*(np.empty(n) for _ in arrays), *values)
 
 
-def _cache_folders():
-    """Where the generated passes may go, in order: $TOYSTAR_CACHE_DIR, the user's cache
-    ($XDG_CACHE_HOME or ~/.cache), the temporary folder (a read-only home still runs)."""
-    given = os.environ.get("TOYSTAR_CACHE_DIR")
-    home = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "toystar"
-    uid = os.getuid() if hasattr(os, "getuid") else 0
-    return [Path(root) / "pair_passes" for root in ([given] if given else [])
-            + [home, Path(tempfile.gettempdir()) / f"toystar-{uid}"]]
+def _cache_folder():
+    """Where the generated passes go (private to the user: toystar/caches.py): the
+    first of $TOYSTAR_CACHE_DIR, the user's cache ($XDG_CACHE_HOME or ~/.cache), the
+    temporary folder (a read-only home still runs) that is private and writable, else a
+    fresh private folder for this process; a TOYSTAR_CACHE_DIR others could write to is
+    refused. Chosen once a process for each set of those places."""
+    given = os.environ.get("TOYSTAR_CACHE_DIR") or None
+    places = cache_places(given, "pair_passes")
+    key = tuple((above, names) for above, names in places)
+    if key not in _FOLDERS:
+        why = given and check_given(given)
+        if why:
+            raise ToystarError(f"environment variable TOYSTAR_CACHE_DIR={given!r}: {why}: toystar runs "
+                               f"the code it generates from there; give a folder only you can write to")
+        folder, why = first_private(places, "toystar-pair-passes-", inside="__pycache__")
+        if folder is None:
+            raise ToystarError(f"no private writable folder for toystar's generated pair passes ({why}): set "
+                               f"TOYSTAR_CACHE_DIR to one")
+        if why:
+            logging.getLogger("toystar").warning(
+                "warning: no private folder for toystar's generated pair passes (%s): a fresh one for this run, "
+                "which compiles them", why)
+        _FOLDERS[key] = Path(folder)
+    return _FOLDERS[key]
+
+
+_FOLDERS = {}
 
 
 def _import_from(func):
@@ -149,30 +170,26 @@ def _source(terms, fields, kernel):
 
 def _load(source):
     """The module of a generated source: written once into the cache folder (under the
-    digest of its text: never rewritten, so numba's cache of it stays valid), imported
-    once per process."""
+    digest of its text: never rewritten, so numba's cache of it stays valid), run from
+    the source in hand (never from bytecode or text in the folder), once per process."""
     name = "toystar_pair_pass_" + hashlib.sha256(source.encode()).hexdigest()[:20]
     if name in sys.modules:
         return sys.modules[name]
-    for folder in _cache_folders():
-        path = folder / f"{name}.py"
+    folder = _cache_folder()
+    path = folder / f"{name}.py"
+    if not path.is_file() or path.read_text() != source:
+        partial = folder / f".{name}.{os.getpid()}.tmp"
         try:
-            if not path.exists() or path.read_text() != source:
-                folder.mkdir(parents=True, exist_ok=True)
-                partial = folder / f".{name}.{os.getpid()}.tmp"
-                partial.write_text(source)
-                os.replace(partial, path)  # whole or not at all: another process may import it now
-            break
-        except OSError:
-            continue
-    else:
-        tried = ", ".join(map(str, _cache_folders()))
-        raise ToystarError(f"no writable folder for toystar's generated pair passes ({tried}): set "
-                           f"TOYSTAR_CACHE_DIR to one")
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
+            partial.write_text(source)
+            os.replace(partial, path)  # whole or not at all: another process may import it now
+        except OSError as exc:
+            partial.unlink(missing_ok=True)  # (a full disk: no empty file left behind)
+            raise OSError(exc.errno, f"{exc.strerror} (toystar's generated code: free some room there, or set "
+                                     f"TOYSTAR_CACHE_DIR to another folder)", str(path)) from exc
+    module = types.ModuleType(name)
+    module.__file__ = str(path)  # numba's cache of the module's loops is named by its file
     sys.modules[name] = module  # before it runs: numba's cache names its types by module
-    spec.loader.exec_module(module)
+    exec(compile(source, str(path), "exec"), module.__dict__)  # noqa: S102 - the text generated above
     return module
 
 

@@ -79,6 +79,7 @@ def _row_density_by_kernel():
     kernel of the registry, behind a chain of ``if kernel == id`` (as physics/kernels.py)."""
     rows = [specialise(_row_density, f"row_density_k{kernel}", fastmath=SIMD_FASTMATH, KERNEL=kernel)
             for kernel in range(len(KERNELS))]
+    _ROWS.extend(rows)
     chain = specialise(_last_row_density, f"row_density_select{len(rows) - 1}", inline="always", ROWS=rows[-1])
     for kernel in range(len(rows) - 2, -1, -1):
         chain = specialise(_select_row_density, f"row_density_select{kernel}", inline="always", ID=kernel,
@@ -86,6 +87,7 @@ def _row_density_by_kernel():
     return chain
 
 
+_ROWS = []  # _row_density's copy for each kernel
 _ROW_DENSITY = _row_density_by_kernel()
 
 
@@ -172,8 +174,19 @@ def solve_smoothing_lengths(P, nl, h_state, omega_state, eta, h, limit, omega, s
             nl.start, nl.end, nl.index, nl.perm, h_state, nl.h_ref, nl.x_ref, float(nl.skin), float(nl.moved),
             omega_state, h, limit,
             float(eta) ** 3, tolerance, omega, status)
+    if P.kernel not in _ROWS_LOADED and P.x.shape[0]:
+        # the kernel's row density (its own compiled function, not inlined) loaded before
+        # the solve, in every process, as a compile of the solve loads it: the solve's
+        # cached machine code carries a copy of its own, optimised otherwise (the sums in
+        # another order), which a process runs when the function itself is not loaded yet
+        # and a compiling process never does; an evaluation of row 0 does it
+        _ROWS[P.kernel](0, 1.0, P.x, P.y, P.z, P.m, nl.start, nl.end, nl.index)
+        _ROWS_LOADED.add(P.kernel)
     _solve(*args)
     return status
+
+
+_ROWS_LOADED = set()
 
 
 @njit(cache=True)

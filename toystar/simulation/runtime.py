@@ -57,18 +57,24 @@ def numba_threads(threads=None):
 _threads_given = False  # within numba_threads(N): the count is the user's, not the load's
 
 
+PROC_STAT = "/proc/stat"  # (a module constant: the tests give it a file of their own)
+
+
 def _load_sample():
     """(wall clock, the machine's idle CPU seconds over all its cores (idle + iowait),
-    this process's CPU seconds over all its threads), or None where /proc/stat cannot
-    be read (not Linux)."""
+    this process's CPU seconds over all its threads), or None where the load is
+    unknown: /proc/stat cannot be read (not Linux) or does not hold the counts."""
     try:
-        with open("/proc/stat", "rb") as f:
+        with open(PROC_STAT, "rb") as f:
             fields = f.readline().split()
-    except OSError:
+        if len(fields) < 6 or fields[0] != b"cpu":
+            return None
+        idle = int(fields[4]) + int(fields[5])
+    except (OSError, ValueError):
         return None
-    if len(fields) < 6 or fields[0] != b"cpu":
+    if idle < 0:
         return None
-    return time.perf_counter(), (int(fields[4]) + int(fields[5])) / _TICKS, time.process_time()
+    return time.perf_counter(), idle / _TICKS, time.process_time()
 
 
 _TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
@@ -112,6 +118,10 @@ class ThreadsByLoad:
         if time.perf_counter() - self.sample[0] >= min(self.window, self.CHECK_SECONDS):
             self.window = self.CHECK_SECONDS
             sample = _load_sample()
+            if sample is None:  # the load no longer known: the pool's count, as from the start
+                self.choose(self.threads)
+                self.sample = None
+                return
             wall, idle, ours = (b - a for a, b in zip(self.sample, sample))
             self.sample = sample
             if wall > 0:
