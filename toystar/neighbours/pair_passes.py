@@ -168,11 +168,16 @@ def _source(terms, fields, kernel):
     return "\n".join(lines)
 
 
+def module_name(source):
+    """The module name of a generated source: the digest of its text."""
+    return "toystar_pair_pass_" + hashlib.sha256(source.encode()).hexdigest()[:20]
+
+
 def _load(source):
     """The module of a generated source: written once into the cache folder (under the
     digest of its text: never rewritten, so numba's cache of it stays valid), run from
     the source in hand (never from bytecode or text in the folder), once per process."""
-    name = "toystar_pair_pass_" + hashlib.sha256(source.encode()).hexdigest()[:20]
+    name = module_name(source)
     if name in sys.modules:
         return sys.modules[name]
     folder = _cache_folder()

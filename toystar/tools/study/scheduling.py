@@ -84,11 +84,12 @@ def _interrupted(signum, done, total, runs):
 
 
 def _run_locally(specs, jobs, study, outdir, args, finished, total, runs):
+    from toystar.simulation.runtime import most_threads
     from toystar.simulation.watchdog import Interrupted
 
     cpus = available_cpus()
     jobs = max(1, min(jobs or cpus, len(specs)))
-    threads = max(1, cpus // jobs)
+    threads = max(1, min(cpus // jobs, most_threads()))  # (NUMBA_NUM_THREADS caps numba's pool)
     log.info("%s: %d runs in %d processes x %d numba threads, into %s/", study.title, len(specs), jobs,
              threads, outdir)
     if study.study["clock"] == "cpu" and threads > 1:
