@@ -295,6 +295,14 @@ def test_a_given_numba_cache_dir_others_could_write_is_never_used(tmp_path, monk
     assert os.environ["NUMBA_CACHE_DIR"] == str(tmp_path / "home-cache" / "toystar" / "numba")
 
 
+def test_a_given_private_numba_cache_dir_is_used_as_it_is(tmp_path, monkeypatch):
+    given = tmp_path / "numba-cache"
+    monkeypatch.setattr(caches, "GIVEN_NUMBA_CACHE_DIR", str(given))
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(given))
+    caches.choose_numba_cache(str(tmp_path / "no-package"))
+    assert os.environ["NUMBA_CACHE_DIR"] == str(given) and caches.why_not_private(given) is None
+
+
 # -- a write that fails: no partial file -------------------------------------------------------
 
 @pytest.fixture

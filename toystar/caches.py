@@ -147,13 +147,19 @@ def _uid():
     return os.getuid() if hasattr(os, "getuid") else 0
 
 
+def given_place(folder):
+    """A folder the user named, as (above, names) for private_folder."""
+    folder = os.path.abspath(folder)
+    return os.path.dirname(folder), (os.path.basename(folder),)
+
+
 def cache_places(given, *names):
-    """The places for a cache, in order, as (above, names) for private_folder: the
-    folder the user `given` (may be None), the user's cache, the temporary folder."""
-    places = [(os.path.dirname(os.path.abspath(given)), (os.path.basename(os.path.abspath(given)),) + names)
-              ] if given else []
-    return places + [(user_cache(), ("toystar",) + names),
-                     (tempfile.gettempdir(), (f"toystar-{_uid()}",) + names)]
+    """The places for a cache, in order, as (above, names) for private_folder: `names`
+    in the folder the user `given` (None: none), in the user's cache, in the temporary
+    folder."""
+    above, root = given_place(given) if given else (None, None)
+    return ([(above, root + names)] if given else []) + [(user_cache(), ("toystar",) + names),
+                                                          (tempfile.gettempdir(), (f"toystar-{_uid()}",) + names)]
 
 
 def first_private(places, prefix, inside=None):
@@ -192,10 +198,10 @@ def choose_numba_cache(package):
     else caching off with one line: without a writable place numba's cache=True is a
     RuntimeError at import (a read-only install whose home is read-only too)."""
     given = GIVEN_NUMBA_CACHE_DIR
-    places = cache_places(given, "numba")
     if not given and _in_tree_private(package):
         return
-    folder, why = first_private(places if given else places[-2:], "toystar-numba-")
+    places = ([given_place(given)] if given else []) + cache_places(None, "numba")
+    folder, why = first_private(places, "toystar-numba-")
     if folder and folder != os.environ.get("NUMBA_CACHE_DIR"):
         os.environ["NUMBA_CACHE_DIR"] = folder
     if folder and why:
