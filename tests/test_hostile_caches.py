@@ -564,10 +564,10 @@ offset = [0.65, 0.0, 0.0]
 velocity = [-0.8, 0.0, 0.0]
 centre = true
 [time]
-t_end = 0.04
-dt = 0.01
+t_end = 0.2
+dt = "auto"
 [output]
-snapshot_interval = 0.02
+snapshot_interval = 0.05
 plot = false
 [effects.pressure]
 h = {h}
@@ -590,9 +590,10 @@ def datasets(path):
 @pytest.mark.parametrize("h, switch", [("0.2", "cullen-dehnen"), ('"adaptive"', "none")],
                          ids=["fixed-h-CD", "adaptive-h"])
 def test_a_run_from_a_cold_cache_equals_one_from_a_warm_cache_bit_for_bit(tmp_path, h, switch):
-    """Issue 34 (10): N = 1000 (the sums in parallel chunks), fresh empty numba and pair
-    pass caches: the run that compiles everything and the next, which loads it all,
-    give the same snapshots, dataset for dataset. (With adaptive h they differed by
+    """Issue 34 (10): N = 1000 (the sums in parallel chunks), the stars in contact by
+    the end (the switch's alpha_i working), fresh empty numba and pair pass caches: the
+    run that compiles everything and the next, which loads it all, give the same
+    snapshots, dataset for dataset. (With adaptive h they differed by
     6.7e-15 in the accelerations: the solve's cached code ran its own copy of the row
     density, toystar/neighbours/smoothing.py.)"""
     (tmp_path / "s.toml").write_text(COLLISION.format(h=h, switch=switch))
@@ -601,7 +602,7 @@ def test_a_run_from_a_cold_cache_equals_one_from_a_warm_cache_bit_for_bit(tmp_pa
         subprocess.run([sys.executable, "-m", "toystar", "run", "-q", "s.toml", "-o", out], cwd=tmp_path, env=env,
                        check=True, timeout=600)
     snapshots = sorted(p.name for p in (tmp_path / "cold").glob("*.hdf5"))
-    assert len(snapshots) == 4 and snapshots == sorted(p.name for p in (tmp_path / "warm").glob("*.hdf5"))
+    assert len(snapshots) == 6 and snapshots == sorted(p.name for p in (tmp_path / "warm").glob("*.hdf5"))
     for name in snapshots:
         cold, warm = datasets(tmp_path / "cold" / name), datasets(tmp_path / "warm" / name)
         assert sorted(cold) == sorted(warm) and "PartType0/Acceleration" in cold
