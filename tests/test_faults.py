@@ -85,8 +85,9 @@ def reference(tmp_path_factory):
 # -- signals at chosen moments -------------------------------------------------------
 
 @pytest.mark.parametrize("fault", [
-    "KILL@snapshot_0002.hdf5", "TERM@snapshot_0003.hdf5", "INT@diagnostics.csv",
-    "KILL@final.hdf5", "TERM@final.hdf5", "KILL@final.dat", "INT@final.dat", "KILL@radial_density.png",
+    "KILL@snapshot_0000.hdf5", "KILL@snapshot_0002.hdf5", "KILL@snapshot.xmf", "TERM@snapshot_0003.hdf5",
+    "INT@diagnostics.csv", "KILL@final.hdf5", "KILL@final.xmf", "TERM@final.xmf", "TERM@final.hdf5",
+    "KILL@final.dat", "INT@final.dat", "KILL@radial_density.png",
     "INT@radial_density.png", "TERM@diagnostics.png", "KILL@summary.json"])
 def test_a_signal_at_any_moment_leaves_a_folder_that_resume_completes_bit_for_bit(reference, tmp_path, capsys,
                                                                                 fault):
@@ -173,9 +174,10 @@ def test_a_folder_holding_another_run_is_refused_or_replaced_with_overwrite(in_t
 
     assert main(["run", "short.toml", "-q", "-o", "out", "--overwrite"]) == 0
     names = sorted(p.name for p in (in_tmp / "out").iterdir())
-    assert names == [".toystar.lock", "diagnostics.csv", "final.dat", "final.hdf5", "manifest.json", "notes.txt",
-                     "scene.toml", "snapshot_0000.hdf5", "snapshot_0001.hdf5", "snapshot_0002.hdf5",
-                     "snapshot_0003.hdf5", "snapshot_0099.hdf5", "summary.json"]  # animation.gif went with its run
+    assert names == [".toystar.lock", "diagnostics.csv", "final.dat", "final.hdf5", "final.xmf", "manifest.json",
+                     "notes.txt", "scene.toml", "snapshot.xmf", "snapshot_0000.hdf5", "snapshot_0001.hdf5",
+                     "snapshot_0002.hdf5", "snapshot_0003.hdf5", "snapshot_0099.hdf5",
+                     "summary.json"]  # animation.gif went with its run
     assert (in_tmp / "out" / "notes.txt").read_text() == "mine"
     folder = RunFolder(in_tmp / "out")
     assert [s.time for s in folder.snapshots()] == pytest.approx([0.0, 0.1, 0.2, 0.3])
@@ -206,7 +208,7 @@ def test_a_folder_of_an_older_toystar_without_manifest(reference, tmp_path, caps
     code, err = cli(capsys, "run", str(scene_path), "-o", str(out))
     assert code == 2
     one_line_error(err, "holds files named as toystar's outputs (snapshot_0000.hdf5, snapshot_0001.hdf5, "
-                        "snapshot_0002.hdf5 and 10 more) but no manifest.json", "pass --overwrite to remove them")
+                        "snapshot_0002.hdf5 and 12 more) but no manifest.json", "pass --overwrite to remove them")
     code, err = cli(capsys, "run", "--resume", str(out))
     assert code == 2 and "already reached t_end" in err
     assert main(["run", str(scene_path), "-q", "-o", str(out), "--overwrite"]) == 0
@@ -880,7 +882,8 @@ def test_an_unknown_matplotlib_backend_is_ignored_with_one_warning(reference, in
 
 # -- the two rules, over every name toystar writes in an output folder ---------------------------
 
-WRITTEN = ["snapshot_0000.hdf5", "snapshot_0003.hdf5", "interrupted.hdf5", "final.hdf5", "final.dat",
+WRITTEN = ["snapshot_0000.hdf5", "snapshot_0003.hdf5", "interrupted.hdf5", "final.hdf5", "snapshot.xmf", "final.xmf",
+           "final.dat",
            "summary.json", "scene.toml", "manifest.json", "diagnostics.csv", "diagnostics.png", "radial_density.png",
            "animation.gif", "toystar_submission.zip", ".toystar.lock", ".toystar-write-test"]
 # .toystar-tmp<PID>.<name> of each name above, and .<name>.tmp<PID>, the name toystar

@@ -235,7 +235,8 @@ class SnapshotWriter:
     def write(self, path, state, fields, restart):
         """Write `state` to `path` atomically, with `fields` {quantity: (N,) array} (the
         effects' snapshot_fields, by the code's names: DATASET_NAMES) and `restart` {name: array} (what a resumed
-        run needs)."""
+        run needs). Returns the /PartType0 datasets written, as (name, dtype string, shape): what the
+        file's XDMF sidecar describes (io/xdmf.py)."""
         if self.box_size is None:
             self.box_size = box_size_for(state)
         datasets, attributes = self._contents(state, fields, restart)
@@ -255,4 +256,6 @@ class SnapshotWriter:
                     raw = np.ascontiguousarray(values).reshape(-1).view(np.uint8)
                     out[offsets[place]:offsets[place] + raw.shape[0]] = memoryview(raw)
                 tmp.write_bytes(out)
+        return [(place.split("/", 1)[1], v.dtype.str, v.shape) for place, v in datasets.items()
+                if place.startswith("PartType0/")]
 

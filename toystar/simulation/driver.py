@@ -25,6 +25,7 @@ from toystar.analysis.diagnostics import energies
 from toystar.errors import ConfigError, NumericalError
 from toystar.io.diagnostics_file import NAME as DIAGNOSTICS
 from toystar.io.particles import atomic_write
+from toystar.io.xdmf import SERIES
 from toystar.simulation.final_outputs import finish_run
 from toystar.simulation.folder import SCENE_COPY, FolderLock, check_outdir, claim_outdir, prepare_outdir
 from toystar.simulation.initial import check_counts, make_initial_state
@@ -74,7 +75,7 @@ def run_scene(scene_ref, outdir=None, progress=None, plot=None, overwrite=False,
         # interval down, one more name is listed than can be written)
         every = scene.output["snapshot_interval"]
         run.manifest.snapshots = int(math.floor(scene.time["t_end"] / every + 1e-9)) + 2 if every else 1
-        run.manifest.add(SCENE_COPY, DIAGNOSTICS)
+        run.manifest.add(SCENE_COPY, DIAGNOSTICS, SERIES)
         with atomic_write(run.outdir / SCENE_COPY) as tmp:
             tmp.write_text(text)
         run.record(state)

@@ -16,6 +16,7 @@ from toystar.io.diagnostics_file import read_columns
 from toystar.io.own_files import remove_own
 from toystar.io.particles import atomic_write, write_particles
 from toystar.io.source import source_digest
+from toystar.io.xdmf import FINAL, entry_of_file, series_text
 from toystar.simulation.affine_start import affine_summary
 from toystar.simulation.run import RunResult
 from toystar.version import __version__
@@ -100,8 +101,8 @@ def write_final(run, state, summary, plot):
     importing matplotlib, when it is the first)."""
     out = run.outdir
     density_plot = plot and "density" in state.fields and run.profile is not None
-    run.manifest.add("final.hdf5", "final.dat", "summary.json", *(["radial_density.png"] if density_plot else []),
-                     *(["diagnostics.png"] if plot else []))
+    run.manifest.add("final.hdf5", FINAL, "final.dat", "summary.json",
+                     *(["radial_density.png"] if density_plot else []), *(["diagnostics.png"] if plot else []))
     clock = wallclock.perf_counter
     start = clock()
     if run.manifest.phase == "running":
@@ -109,6 +110,14 @@ def write_final(run, state, summary, plot):
         run.snapshot(state, "final.hdf5")
         run.manifest.set_phase("finishing")
     run.stop_if_signalled(state, "final.hdf5")
+    # final.hdf5's sidecar, and the series with it (read back: a resume that completes
+    # the outputs did not write it)
+    final = entry_of_file(out / "final.hdf5")
+    with atomic_write(out / FINAL) as tmp:
+        tmp.write_text(series_text([final]))
+    run._wrote(FINAL)
+    run.write_series(final)
+    run.stop_if_signalled(state, FINAL)
     write_particles(out / "final.dat", state.x, state.v, state.m,
                     state.fields.get("density"), state.fields.get("pressure"))
     run._wrote("final.dat")

@@ -119,13 +119,13 @@ class FolderLock:
 
 MANIFEST = "manifest.json"  # the run's own list of its files and how far it got
 PHASES = ("running", "finishing", "done")
-# every name a run (or animate, bundle) writes into its folder: a manifest lists only
+# every name a run (or animate, view, bundle) writes into its folder: a manifest lists only
 # these, so a crafted one cannot make --overwrite remove anything else; --overwrite of a
 # folder without a readable manifest (an older toystar's run, or one whose manifest was
 # damaged) removes exactly these
-KNOWN_NAME = re.compile(r"(snapshot_\d{4,}|final|interrupted|last_good)\.hdf5|final\.dat|scene\.toml|"
-                        r"summary\.json|diagnostics\.(csv|png)|radial_density\.png|animation\.(gif|mp4)|"
-                        r"toystar_submission\.zip")
+KNOWN_NAME = re.compile(r"(snapshot_\d{4,}|final|interrupted|last_good)\.hdf5|(snapshot|final)\.xmf|final\.dat|"
+                        r"scene\.toml|summary\.json|diagnostics\.(csv|png)|radial_density\.png|animation\.(gif|mp4)|"
+                        r"view\.html|toystar_submission\.zip")
 SNAPSHOT_NAME = re.compile(r"snapshot_(\d{4,})\.hdf5")
 # the most snapshots a manifest may claim: a run lists what its scene allows at most (its
 # t_end / snapshot_interval, bounded by MOST_SNAPSHOTS, and one more), a crafted count more

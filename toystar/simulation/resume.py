@@ -11,6 +11,7 @@ from toystar.errors import InputError
 from toystar.io.diagnostics_file import NAME as DIAGNOSTICS
 from toystar.io.own_files import own_temp_files
 from toystar.io.snapshots import load_snapshot
+from toystar.io.xdmf import entry_of_file
 from toystar.simulation.final_outputs import finish_run
 from toystar.simulation.folder import SCENE_COPY, SNAPSHOT_NAME, FolderLock, Manifest, scene_digest
 from toystar.simulation.initial import MOST_STEPS
@@ -82,6 +83,9 @@ def _resume(outdir, scene_path, progress, plot, started):
     run = Run(scene, text, outdir, progress)
     run.manifest = manifest
     run.writer.box_size = snap.box_size  # the same box as the snapshots before (None: a new one)
+    # the series so far, as the snapshots on disk are: the next snapshot's sidecar then
+    # lists what the uninterrupted run's would
+    run.series = [entry_of_file(p) for p in manifest.snapshot_paths()]
     run.system.prepare(state)
     try:
         for effect in run.effects:
@@ -95,6 +99,8 @@ def _resume(outdir, scene_path, progress, plot, started):
     run.system.after_step(state, 0.0)
     run.set_diagnostics_every(state, saved_every)
     run.diagnostics.take_back(snap.step)
+    if snap.step == 0 and not run.diagnostics.rows:  # killed before its first diagnostics.csv: the t = 0 row
+        run.record(state)
     if finishing:
         log.info("completing the final outputs of %s from final.hdf5 (t = %g, step %d)", outdir, snap.time,
                  snap.step)

@@ -16,8 +16,10 @@ from toystar.errors import ConfigError
 from toystar.integrators import integrator
 from toystar.io.diagnostics_file import NAME as DIAGNOSTICS
 from toystar.io.diagnostics_file import DiagnosticsFile
+from toystar.io.particles import atomic_write
 from toystar.io.snapshots import SnapshotWriter
-from toystar.simulation.folder import Manifest, scene_digest
+from toystar.io.xdmf import SERIES, Entry, series_text, with_final
+from toystar.simulation.folder import SNAPSHOT_NAME, Manifest, scene_digest
 from toystar.simulation.initial import MOST_STEPS
 from toystar.simulation.runtime import ThreadsByLoad
 from toystar.simulation.time_loop import TimeLoop
@@ -68,6 +70,9 @@ class Run(TimeLoop, Watchdog):
         self.writer = SnapshotWriter(scene, scene_text, self.attributes)
         self.output_seconds = 0.0  # wall time in snapshots and diagnostics (_output_timed)
         self.manifest = Manifest(self.outdir, scene_digest(scene_text))  # (a resume puts the folder's here)
+        # the numbered snapshots written, as their XDMF sidecar describes them (a resume
+        # puts the folder's here)
+        self.series = []
         # from here, so that the loop's first steps already have a measured load
         self.threads_by_load = ThreadsByLoad()
 
@@ -86,8 +91,21 @@ class Run(TimeLoop, Watchdog):
         if self.diagnostics_every is not None:
             restart["diagnostics_every"] = np.int64(self.diagnostics_every)
         self.manifest.add(name)
-        self.writer.write(self.outdir / name, state, fields, restart)
+        arrays = self.writer.write(self.outdir / name, state, fields, restart)
         self._wrote(name)
+        if SNAPSHOT_NAME.fullmatch(name):
+            self.series.append(Entry.of(name, state.t, arrays))
+            self.write_series()
+
+    @_output_timed
+    def write_series(self, final=None):
+        """snapshot.xmf, the series of the snapshots written so far (with final.hdf5's
+        Entry `final`, where its time is not the last snapshot's): written again whole
+        after each snapshot, so that it is always complete, as SWIFT's is."""
+        self.manifest.add(SERIES)
+        with atomic_write(self.outdir / SERIES) as tmp:
+            tmp.write_text(series_text(with_final(self.series, final)))
+        self._wrote(SERIES)
 
     @_output_timed
     def record(self, state):

@@ -174,13 +174,14 @@ def _density_bias(state, summary):
 
 
 def _prune(outdir):
-    """Keep each run's scene, summary and diagnostics; its snapshots would fill the disk."""
+    """Keep each run's scene, summary and diagnostics; its snapshots would fill the disk
+    (and their XDMF sidecars go with them)."""
     from toystar.simulation.folder import Manifest
 
     manifest = Manifest.load(outdir)
     if manifest is None:
         return
-    pruned = [name for name in manifest.names() if name.endswith(".hdf5") or name == "final.dat"]
+    pruned = [name for name in manifest.names() if name.endswith((".hdf5", ".xmf")) or name == "final.dat"]
     for name in pruned:
         (Path(outdir) / name).unlink(missing_ok=True)
     manifest.forget(pruned)
