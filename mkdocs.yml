@@ -25,6 +25,9 @@ markdown_extensions:
   - pymdownx.highlight
 plugins:
   - search
+  - mkdocs-jupyter:      # docs/notebook.ipynb as a page, with the outputs it holds (not executed here)
+      execute: false
+      include_source: true
   - mkdocstrings:
       handlers:
         python:
@@ -56,7 +59,9 @@ nav:
       - Failure modes: failure-modes.md
       - Performance: performance.md
       - Snapshots and the field's readers: snapshots.md
+      - "Looking at a run: ParaView, the browser": looking-at-a-run.md
       - Python API: api.md
+      - "The API in a notebook": notebook.ipynb
   - Reference:
       - Parameters: parameters.md
       - Physics: physics.md

@@ -885,7 +885,7 @@ def test_an_unknown_matplotlib_backend_is_ignored_with_one_warning(reference, in
 WRITTEN = ["snapshot_0000.hdf5", "snapshot_0003.hdf5", "interrupted.hdf5", "final.hdf5", "snapshot.xmf", "final.xmf",
            "final.dat",
            "summary.json", "scene.toml", "manifest.json", "diagnostics.csv", "diagnostics.png", "radial_density.png",
-           "animation.gif", "toystar_submission.zip", ".toystar.lock", ".toystar-write-test"]
+           "animation.gif", "view.html", "toystar_submission.zip", ".toystar.lock", ".toystar-write-test"]
 # .toystar-tmp<PID>.<name> of each name above, and .<name>.tmp<PID>, the name toystar
 # gave its temporary files before (whose writers truncated the file a link there named)
 TEMPORARY = "the temporary files"
@@ -903,6 +903,7 @@ def _steps(tmp_path, out):
             ("resume", ["run", "--resume", str(out), *quiet], None),
             ("plot", ["plot", str(out), *quiet], None),
             ("animate", ["animate", str(out), "-o", str(out / "animation.gif"), *quiet], None),
+            ("view", ["view", str(out), "--max-points", "50", *quiet], None),
             ("bundle", ["bundle", str(out), "--allow-changed-source", *quiet], None),
             ("overwrite", ["run", str(scene_path), "-o", str(out), "--overwrite", *quiet], None)]
 
@@ -953,5 +954,5 @@ def test_no_command_removes_a_file_toystar_did_not_create(tmp_path, capsys):
             code, err = cli(capsys, *argv)
         assert code == (130 if fault else 0), (what, err)
         assert {name: (out / name).read_text() for name in USERS} == USERS, what
-    assert not (out / "animation.gif").exists() and not (out / "toystar_submission.zip").exists()
+    assert not [name for name in ("animation.gif", "view.html", "toystar_submission.zip") if (out / name).exists()]
     assert not [p.name for p in out.iterdir() if p.name.startswith(".toystar-tmp") and p.name not in USERS]

@@ -5,6 +5,7 @@ In a notebook::
     import toystar
     result = toystar.run("params.toml")          # or a built-in scene's name, a dict, a Scene
     snap = toystar.load(result.paths["final"])   # positions centred on the star
+    toystar.view(result.outdir)                  # the run in 3D in a browser
 """
 
 import os
@@ -69,13 +70,13 @@ _numba_cache()
 
 from toystar.version import __version__  # noqa: E402
 
-__all__ = ["__version__", "load", "run"]
+__all__ = ["__version__", "load", "run", "view"]
 
 
 def __getattr__(name):
-    """toystar.run and toystar.load (toystar/api.py), imported on first use, so that
-    ``import toystar`` stays light."""
-    if name in ("run", "load"):
+    """toystar.run, toystar.load and toystar.view (toystar/api.py), imported on first
+    use, so that ``import toystar`` stays light."""
+    if name in ("run", "load", "view"):
         from toystar import api
 
         return getattr(api, name)

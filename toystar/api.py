@@ -1,4 +1,5 @@
-"""The Python API, for notebooks and scripts: ``toystar.run`` and ``toystar.load``.
+"""The Python API, for notebooks and scripts: ``toystar.run``, ``toystar.load`` and
+``toystar.view``.
 
     import toystar
     result = toystar.run("params.toml")        # a scene file, a built-in scene's name,
@@ -6,6 +7,7 @@
     result.summary["density_rms_error"]        # what summary.json holds
     result.state.x, result.state.fields["density"]
     snap = toystar.load(result.paths["final"]) # a snapshot, centred on the star
+    toystar.view(result.outdir)                # the run in 3D in a browser: view.html
 
 Nothing is printed unless asked (``progress=True`` draws the progress bar on stderr);
 bad input raises the same one-line ``toystar.errors.ToystarError`` the command line
@@ -92,3 +94,28 @@ def load(path, centred=True):
     mass (``snap.centre`` says where that lies in the file), and ``snap.r`` is each particle's radius."""
     snap = load_snapshot(path)
     return snap.centred() if centred else snap
+
+
+def view(outdir, output=None, field="density", max_points=20_000) -> Path:
+    """Write a run's 3D view, one self-contained HTML page that a browser opens with no
+    network (``toystar view OUTDIR``): the particles coloured by `field`, a time slider
+    over the snapshots, and the radial profile against the analytic equilibrium. Needs
+    plotly (``pip install 'toystar[view]'``).
+
+    Args:
+        outdir (str | os.PathLike): the run's output folder.
+        output (str | os.PathLike | None): the HTML file to write (default: `OUTDIR/view.html`).
+        field (str): what colours the particles: `"density"` (the default), `"pressure"`,
+            `"smoothing_length"`, `"sound_speed"`, `"internal_energy"`, `"speed"`, ...
+        max_points (int): the most particles drawn (a larger run is shown as a fixed random
+            subset of them, said on the page).
+
+    Returns:
+        pathlib.Path: the file written.
+
+    Raises:
+        toystar.errors.ToystarError: the folder is not a run's, the field is not in its
+            snapshots, or plotly is not installed."""
+    from toystar.tools.view import view as write_view
+
+    return write_view(outdir, output, field, max_points)

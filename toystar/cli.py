@@ -35,6 +35,8 @@ EXAMPLES = {
             "  toystar plot output                        # redraws radial_density.png, diagnostics.png",
     "animate": "examples:\n  toystar animate output                     # output/animation.gif "
                "(and .mp4 with ffmpeg)\n  toystar animate output -o star.mp4 --fps 10",
+    "view": "examples:\n  toystar view output                        # output/view.html: open it in a browser\n"
+            "  toystar view output --field pressure -o pressure.html --max-points 5000",
     "bundle": "example:\n  toystar bundle output                      # output/toystar_submission.zip, "
               "ready to email",
     "study": "examples:\n  toystar study                 # the built-in study (docs/accuracy.md: how long it takes)\n"
@@ -160,6 +162,14 @@ def cmd_animate(args):
     for path in animate(args.outdir, [args.output] if args.output else None, fps=args.fps, partial=args.partial):
         if not args.quiet:
             print(f"wrote {path}")
+    return 0
+
+
+def cmd_view(args):
+    from toystar.tools.view import view
+    path = view(args.outdir, args.output, field=args.field, max_points=args.max_points)
+    if not args.quiet:
+        print(f"wrote {path}: open it in a browser (it needs no network)")
     return 0
 
 
@@ -301,6 +311,15 @@ def build_parser():
                    "of movie)")
     p.add_argument("--partial", action="store_true", help="a movie of the snapshots so far of a run that has not "
                    "finished (killed or stopped), instead of the refusal")
+    p = add("view", "a run in 3D in the browser: one HTML page, with a time slider and the radial profile, that "
+            "needs no network (needs plotly: pip install 'toystar[view]')", cmd_view)
+    p.add_argument("outdir", metavar="OUTDIR", help="the run's output folder")
+    p.add_argument("-o", "--output", help="HTML file to write (default: OUTDIR/view.html)")
+    p.add_argument("--field", default="density", help="what colours the particles: density (default), pressure, "
+                   "smoothing_length, sound_speed, internal_energy, speed, ...")
+    p.add_argument("--max-points", type=lambda text: _positive_int(text, most=10 ** 7), default=20_000,
+                   metavar="N", help="the most particles drawn; a larger run is shown as a fixed random subset "
+                   "(default 20000)")
     p = add("bundle", "zip a run for the email submission: source, parameters, results, plots, summary",
             cmd_bundle)
     p.add_argument("outdir", metavar="OUTDIR", help="the run's output folder")
