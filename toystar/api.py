@@ -96,7 +96,7 @@ def load(path, centred=True):
     return snap.centred() if centred else snap
 
 
-def view(outdir, output=None, field="density", max_points=20_000) -> Path:
+def view(outdir, output=None, field=None, max_points=20_000) -> Path:
     """Write a run's 3D view, one self-contained HTML page that a browser opens with no
     network (``toystar view OUTDIR``): the particles coloured by `field`, a time slider
     over the snapshots, and the radial profile against the analytic equilibrium. Needs
@@ -105,8 +105,9 @@ def view(outdir, output=None, field="density", max_points=20_000) -> Path:
     Args:
         outdir (str | os.PathLike): the run's output folder.
         output (str | os.PathLike | None): the HTML file to write (default: `OUTDIR/view.html`).
-        field (str): what colours the particles: `"density"` (the default), `"pressure"`,
-            `"smoothing_length"`, `"sound_speed"`, `"internal_energy"`, `"speed"`, ...
+        field (str | None): what colours the particles: `"density"` (the default, or `"speed"`
+            in a scene without SPH), `"pressure"`, `"smoothing_length"`, `"sound_speed"`,
+            `"internal_energy"`, `"speed"`, ...
         max_points (int): the most particles drawn (a larger run is shown as a fixed random
             subset of them, said on the page).
 

@@ -315,7 +315,7 @@ def build_parser():
             "needs no network (needs plotly: pip install 'toystar[view]')", cmd_view)
     p.add_argument("outdir", metavar="OUTDIR", help="the run's output folder")
     p.add_argument("-o", "--output", help="HTML file to write (default: OUTDIR/view.html)")
-    p.add_argument("--field", default="density", help="what colours the particles: density (default), pressure, "
+    p.add_argument("--field", help="what colours the particles: density (default; speed without SPH), pressure, "
                    "smoothing_length, sound_speed, internal_energy, speed, ...")
     p.add_argument("--max-points", type=lambda text: _positive_int(text, most=10 ** 7), default=20_000,
                    metavar="N", help="the most particles drawn; a larger run is shown as a fixed random subset "

@@ -1,5 +1,6 @@
 """``toystar view OUTDIR``: a run as one self-contained HTML page that any browser opens
-with no network: the particles in 3D, coloured by a field (density by default), a
+with no network: the particles in 3D, coloured by a field (the density by default; the
+speed in a scene without SPH, which has none), a
 time slider (and a play button) over the snapshots, and beside them the radial
 profile rho_i(r_i) with its binned mean against the analytic equilibrium. A deformed
 (affine) star's particles are drawn mapped back, at |A^-1 x| with rho det A, against
@@ -90,8 +91,11 @@ class _Frame:
 
 def _read_frames(folder, paths, field, max_points, deformed):
     """The frames in time order (final.hdf5 left out where it repeats the last
-    snapshot), and the particle count of the run."""
+    snapshot), the particle count of the run and the field shown (None: the density,
+    or the speed where there is none)."""
     first = load_snapshot(paths[0])
+    if field is None:
+        field = "density" if "Density" in first else "speed"
     if _field(first, field) is None:
         present = [f for f in FIELDS if _field(first, f) is not None]
         raise InputError(f"{folder.path}: its snapshots have no {field} (--field: one of {', '.join(present)})")
@@ -109,13 +113,13 @@ def _read_frames(folder, paths, field, max_points, deformed):
         deformation = deformation_at(folder.scene, snap.time) if deformed else None
         frames.append(_Frame(snap, field, keep, deformation, folder.profile))
     frames.sort(key=lambda f: (f.time, f.step))
-    return frames, n
+    return frames, n, field
 
 
-def view(outdir, output=None, field="density", max_points=MAX_POINTS):
+def view(outdir, output=None, field=None, max_points=MAX_POINTS):
     """Write the run's view (default OUTDIR/view.html) and return its path."""
     folder = RunFolder(outdir)
-    if field not in FIELDS:
+    if field is not None and field not in FIELDS:
         raise InputError(f"--field {field}: not a field toystar writes (one of {', '.join(FIELDS)})")
     if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 1:
         raise InputError(f"--max-points {max_points}: must be a whole number of at least 1")
@@ -129,7 +133,7 @@ def view(outdir, output=None, field="density", max_points=MAX_POINTS):
         raise InputError(f"{folder.path}: no snapshots to view (the run wrote none yet)")
     scene = folder.scene
     deformed = deformation_at(scene, 0.0) is not None
-    frames, n = _read_frames(folder, paths, field, max_points, deformed)
+    frames, n, field = _read_frames(folder, paths, field, max_points, deformed)
     profile = folder.profile
     R = scene.star["R"] if profile is None else profile.radius
     for frame in frames:
