@@ -42,6 +42,9 @@ extra_javascript:
   - assets/math.js
 plugins:
   - search
+  - mkdocs-jupyter:      # docs/notebook.ipynb as a page, with the outputs it holds (not executed here)
+      execute: false
+      include_source: true
   - mkdocstrings:
       handlers:
         python:
@@ -73,7 +76,9 @@ nav:
       - Failure modes: failure-modes.md
       - Performance: performance.md
       - Snapshots and the field's readers: snapshots.md
+      - "Looking at a run: ParaView, the browser": looking-at-a-run.md
       - Python API: api.md
+      - "The API in a notebook": notebook.ipynb
   - Reference:
       - Parameters: parameters.md
       - Physics: physics.md
