@@ -109,7 +109,7 @@ def production(workdir, repeats, baseline_steps, t_end=20.0):
     runs = [result.summary for result in results]
     fast = _stats([s["compute_seconds"] for s in runs])
     fast.update(steps=runs[0]["steps"], density_rms_error=runs[0]["density_rms_error"],
-                neighbour_list_builds=runs[0]["neighbour_list_builds"],
+                neighbour_list_builds=runs[0]["neighbour_list_builds"], pair_evaluations=runs[0]["pair_evaluations"],
                 time_split=_median_split([s["time_split"] for s in runs]),
                 floor=_pressure_floor(results[-1].state, runs[0]["steps"]))
     base = baseline(baseline_steps, 1 if baseline_steps < fast["steps"] else 2)

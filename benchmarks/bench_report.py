@@ -40,6 +40,10 @@ def report(results):
         add(f"  honest baseline         {_fmt_s(b['seconds'])}{scaled}, best of {b['repeats']}: parallel O(N^2) "
             f"numba loop (benchmarks/baseline.py)")
         add(f"  toystar / baseline      {p['speedup']:.1f}x faster   (target >= {TARGETS['speedup']:g}x)")
+        if f.get("pair_evaluations"):  # every pair term of both passes (a list's skin entries too)
+            add(f"  all in, per pair term   {f['median'] * m['numba_threads'] / f['pair_evaluations'] * 1e9:.1f} ns "
+                f"a core ({f['pair_evaluations']:.3g} pair terms, the median time loop on "
+                f"{m['numba_threads']} threads)")
         base_error = (f"baseline {100 * b['density_rms_error']:.2f} %" if b["steps"] == f["steps"]
                       else f"baseline after {b['steps']} steps {100 * b['density_rms_error']:.2f} %")
         add(f"  interior density error  {100 * f['density_rms_error']:.2f} % rms "
