@@ -164,8 +164,13 @@ def test_init_from_a_wheel_in_an_empty_folder(tmp_path):
     """A wheel install holds the scenes: `toystar init` then `toystar scenes --show` in an
     empty folder, with nothing of the repository on the path."""
     source = tmp_path / "src"
-    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(".git", "__pycache__", "build", "*.egg-info",
-                                                                 ".pytest_cache", "output*", "tests", "docs"))
+    anywhere = shutil.ignore_patterns(".git", "__pycache__", "build", "*.egg-info", ".pytest_cache")
+
+    def ignore(folder, names):  # run folders and the tests only at the top: toystar/io/output_names.py stays
+        top = {name for name in names if name.startswith("output") or name in ("tests", "docs", ".venv")}
+        return anywhere(folder, names) | (top if Path(folder) == ROOT else set())
+
+    shutil.copytree(ROOT, source, ignore=ignore)
     built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path / "w"),
                             str(source)], capture_output=True, text=True, timeout=600)
     if built.returncode != 0:
