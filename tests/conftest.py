@@ -45,7 +45,8 @@ FILE_KINDS = {
                 "test_effect_contract.py", "test_viscosity_switch.py"],
     "cli": ["test_bad_input.py", "test_faults.py", "test_fuzz.py", "test_output_tools.py", "test_resume.py",
             "test_viscous_resume.py", "test_study.py", "test_study_faults.py", "test_input_faults.py",
-            "test_api.py", "test_speed_paths.py", "test_newcomer.py", "test_mk_ini.py", "test_docs.py"],
+            "test_api.py", "test_speed_paths.py", "test_newcomer.py", "test_mk_ini.py", "test_docs.py",
+            "test_phantom_peer.py"],
 }
 KIND_OF = {name: kind for kind, names in FILE_KINDS.items() for name in names}
 

@@ -1,0 +1,239 @@
+"""A peer on the same problem: Phantom (Price et al. 2018, Fortran and OpenMP) running
+the sheet's toy star from toystar's own particle file, with toystar's adaptive h,
+timed side by side with toystar, alternating processes.
+
+    python benchmarks/phantom_peer.py --phantom-src DIR [--rounds 3] [--sizes 1000,10000]
+        [--t-end 20,2] [--threads 1,2] [--phantom-cache DIR]
+
+Phantom is optional: the row runs only when it is given a Phantom source tree
+(--phantom-src) and gfortran is on PATH; without them the script says so in one line
+and exits 0. The tree is never changed: phantom_build.py builds a scratch copy with
+toystar's changes and its own setup, and caches the build (a second run does not
+rebuild).
+
+The same problem: P = K rho^gamma (Phantom's ieos = 2), the sheet's a = -lambda x with
+phi = lambda r^2 / 2, damping -nu v (idamp = 1), no artificial viscosity, dt = 0.01
+fixed (dtmax, with C_cour = C_force = 1), and the smoothing lengths of toystar's
+adaptive h: toystar's support H_i = eta (m_i/rho_i)^(1/3) is Phantom's 2h, so
+hfact = eta / 2. Phantom has no fixed-h mode, so this row compares toystar's adaptive
+h, not the sheet's h = 0.2. Before timing, each N checks that it is the same problem:
+the densities at t = 0 agree to the precision of Phantom's dumps (h is stored in
+single precision: ~2e-7 relative), and the total energy agrees over the run.
+
+Times: Phantom's wall time (the process, from its dump of the initial particles to
+its last dump) over toystar's time loop (the run's summary compute_seconds), on the
+same threads (OMP_NUM_THREADS, toystar's threads), each configuration once first and
+then once a round, alternating; the figure is the median of the rounds' ratios.
+"""
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+from checkout_runs import json_child
+from phantom_build import BuildError, build, check_phantom_tree
+
+ROOT = Path(__file__).resolve().parent.parent
+DENSITY_TOLERANCE = 1e-6  # the dumps' single-precision h: 3 x 6e-8 relative in rho, with margin
+ENERGY_TOLERANCE = 1e-3  # relative to |E(0)|: measured ~1e-4 to t = 20 (different integrators)
+
+TOYSTAR_CHILD = r'''
+import json
+import toystar
+cfg = json.loads(%r)
+r = toystar.run(cfg["scene"], outdir=cfg["out"], overwrite=True, plot=False, threads=cfg["threads"])
+print("JSON" + json.dumps({"seconds": r.summary["compute_seconds"]}))
+'''
+
+
+def unavailable(phantom_src):
+    """Why the row cannot run (one line), or None."""
+    if not phantom_src:
+        return "no Phantom source tree given (--phantom-src DIR): no Phantom row"
+    if shutil.which("gfortran") is None:
+        return "gfortran is not on PATH (Debian: apt-get install gfortran): no Phantom row"
+    return None
+
+
+def scene_for(n, t_end, folder, snapshot_interval=0.0):
+    """Table 1 at N particles to t_end with toystar's adaptive h."""
+    from toystar.simulation.scene import load_scene
+
+    raw = load_scene(str(ROOT / "params.toml")).raw
+    return dict(raw, initial=dict(raw["initial"], N=n, file=str(folder / "particles.dat")),
+                time=dict(raw["time"], t_end=t_end),
+                effects=dict(raw["effects"], pressure=dict(raw["effects"]["pressure"], h="adaptive")),
+                output=dict(raw["output"], snapshot_interval=snapshot_interval, plot=False))
+
+
+class PhantomRun:
+    """Phantom's setup of one problem (phantomsetup, once), and its runs, each in a
+    fresh folder from the same initial dump and .in file."""
+
+    def __init__(self, bindir, work, particles, star, eta, nu, dt, t_end, lam, n):
+        self.bindir, self.work, self.lam = Path(bindir), Path(work), lam
+        self.setup = self.work / "setup"
+        self.setup.mkdir(parents=True)
+        (self.setup / "toystar_peer.setup").write_text(
+            f"{particles}\n{star['K']!r}\n{1.0 + 1.0 / star['n']!r}\n{eta / 2.0!r}\n{nu!r}\n{dt!r}\n{t_end!r}\n")
+        self._call([self.bindir / "phantomsetup", "toy", f"--maxp={n + 1}"], self.setup, {})
+        self.runs = 0
+
+    def _call(self, argv, cwd, env):
+        out = subprocess.run([str(a) for a in argv], cwd=cwd, capture_output=True, text=True,
+                             env=dict(os.environ, TOYSTAR_LAMBDA=repr(self.lam), **env))
+        if out.returncode != 0 or "FATAL" in out.stdout:
+            raise SystemExit(f"phantom_peer.py: {Path(argv[0]).name} failed in {cwd}:\n"
+                             f"{(out.stdout + out.stderr)[-3000:]}")
+        return out
+
+    def run(self, threads):
+        """(wall seconds, the run's folder)."""
+        self.runs += 1
+        folder = self.work / f"run{self.runs}"
+        folder.mkdir()
+        for name in ("toy.in", "toy_00000.tmp"):
+            shutil.copy(self.setup / name, folder / name)
+        t0 = time.perf_counter()
+        self._call([self.bindir / "phantom", "toy.in"], folder, {"OMP_NUM_THREADS": str(threads)})
+        return time.perf_counter() - t0, folder
+
+    def particles(self, folder, dump):
+        """(time, x y z vx vy vz h rho per particle) of a dump, via toystar's reader."""
+        import numpy as np
+
+        self._call([self.bindir / "phantomanalysis", dump], folder, {})
+        path = folder / f"{dump}.toystar"
+        return float(path.read_text().split("\n", 1)[0]), np.loadtxt(path, skiprows=1)
+
+    @staticmethod
+    def energies(folder):
+        """{t: total energy} from the run's .ev file."""
+        import numpy as np
+
+        ev = folder / "toy01.ev"
+        names = ev.read_text().split("\n", 1)[0]
+        etot = [k for k, part in enumerate(names.split("[")[1:]) if part.split()[1].rstrip("]") == "etot"][0]
+        rows = np.loadtxt(ev, ndmin=2)
+        return {round(float(t), 9): float(e) for t, e in zip(rows[:, 0], rows[:, etot])}
+
+
+def toystar_energies(outdir):
+    from toystar.io.diagnostics_file import read_columns
+
+    cols = read_columns(Path(outdir) / "diagnostics.csv")
+    return {round(float(t), 9): float(e) for t, e in zip(cols["t"], cols["E_total"])}
+
+
+def same_problem(n, t_end, work, bindir, say):
+    """Toystar's run with snapshots at 0 and t_end, and Phantom's run from its particle
+    file: the agreement at t = 0 and over time; returns (figures, the PhantomRun)."""
+    import numpy as np
+
+    import toystar
+
+    scene = scene_for(n, t_end, work, snapshot_interval=t_end)
+    result = toystar.run(scene, outdir=work / "toystar-check", overwrite=True, plot=False)
+    first = sorted((work / "toystar-check").glob("snapshot_*.hdf5"))[0]
+    snap = toystar.load(first)
+    pressure, star = scene["effects"]["pressure"], scene["star"]
+    phantom = PhantomRun(bindir, work / "phantom", work / "particles.dat", star, pressure.get("eta", 2.2),
+                         scene["effects"]["damping"]["nu"], scene["time"]["dt"], t_end, result.summary["lambda"], n)
+    _, folder = phantom.run(1)
+    t0, p = phantom.particles(folder, "toy_00000")
+    if t0 != 0.0 or snap.time != 0.0:
+        raise SystemExit(f"phantom_peer.py: the first dumps are not at t = 0 (Phantom {t0}, toystar {snap.time})")
+    moved = float(np.max(np.abs(p[:, :3] - snap["Position"])))
+    if moved > 1e-12:
+        raise SystemExit(f"phantom_peer.py: Phantom's particles are not toystar's at t = 0 (moved {moved:.1e})")
+    density = float(np.max(np.abs(p[:, 7] / snap["Density"] - 1.0)))
+    ours, theirs = toystar_energies(work / "toystar-check"), phantom.energies(folder)
+    common = sorted(set(ours) & set(theirs))
+    e0 = abs(ours[common[0]])
+    energy = max(abs(theirs[t] - ours[t]) for t in common) / e0
+    figures = {"N": n, "t_end": t_end, "density_agreement_t0": density, "energy_agreement": energy,
+               "energy_times_compared": len(common), "energy_t_last": common[-1],
+               "phantom_steps": len(theirs) - 1, "toystar_steps": result.summary["steps"]}
+    say(f"  N = {n}: densities at t = 0 agree to {density:.2e} (relative), total energy to {energy:.1e} of "
+        f"|E(0)| over {len(common)} times to t = {common[-1]:g}; steps: Phantom {figures['phantom_steps']}, "
+        f"toystar {figures['toystar_steps']}")
+    if density > DENSITY_TOLERANCE or energy > ENERGY_TOLERANCE or common[-1] < t_end - 1e-9:
+        raise SystemExit(f"phantom_peer.py: not the same problem at N = {n}: densities {density:.1e} "
+                         f"(tolerance {DENSITY_TOLERANCE:g}), energy {energy:.1e} (tolerance {ENERGY_TOLERANCE:g})")
+    return figures, phantom
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--phantom-src", metavar="DIR", help="a Phantom source tree (it is copied, never changed)")
+    p.add_argument("--phantom-cache", metavar="DIR", help="the private folder of the cached builds "
+                   "(default $XDG_CACHE_HOME/toystar-phantom)")
+    p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--sizes", default="1000,10000", help="comma-separated N (default 1000,10000)")
+    p.add_argument("--t-end", default="20,2", help="t_end of each N, comma-separated (default 20,2)")
+    p.add_argument("--threads", default="1,2", help="comma-separated thread counts (default 1,2)")
+    p.add_argument("--check-only", action="store_true", help="only the same-problem checks, no timing")
+    a = p.parse_args(argv)
+    why = unavailable(a.phantom_src)
+    if why:
+        print(f"phantom_peer.py: {why}")
+        return None
+    bad = check_phantom_tree(a.phantom_src)
+    if bad:
+        raise SystemExit(f"phantom_peer.py: --phantom-src: {bad}")
+    sizes = [int(float(s)) for s in a.sizes.split(",")]
+    ends = [float(s) for s in a.t_end.split(",")]
+    threads = [int(s) for s in a.threads.split(",")]
+    if len(ends) != len(sizes):
+        p.error("--t-end: one value for each of --sizes")
+    try:
+        bindir = build(a.phantom_src, a.phantom_cache)
+    except BuildError as exc:
+        raise SystemExit(f"phantom_peer.py: {exc}") from None
+    say = print
+    env = {"MPLBACKEND": "Agg"}
+    results = {"phantom_src": str(Path(a.phantom_src).resolve()), "rounds": a.rounds, "rows": [], "checks": []}
+    say(f"Phantom from {a.phantom_src} (built in {bindir}); Table 1 with toystar's adaptive h; "
+        f"{a.rounds} rounds, alternating")
+    for n, t_end in zip(sizes, ends):
+        with tempfile.TemporaryDirectory(prefix="toystar-phantom-") as tmp:
+            work = Path(tmp)
+            figures, phantom = same_problem(n, t_end, work, bindir, say)
+            results["checks"].append(figures)
+            if a.check_only:
+                continue
+            scene = scene_for(n, t_end, work)
+
+            def toystar_run(k, scene=scene, out=str(work / "toystar")):
+                cfg = {"scene": scene, "out": out, "threads": k}
+                return json_child(TOYSTAR_CHILD % json.dumps(cfg), ROOT, env, who="phantom_peer.py")["seconds"]
+
+            for k in threads:  # once first: numba's cache loaded, the files read
+                toystar_run(k)
+                phantom.run(k)
+            times = {(code, k): [] for code in ("toystar", "phantom") for k in threads}
+            for _ in range(a.rounds):
+                for k in threads:
+                    times["toystar", k].append(toystar_run(k))
+                    times["phantom", k].append(phantom.run(k)[0])
+            for k in threads:
+                ratios = sorted(ph / ts for ph, ts in zip(times["phantom", k], times["toystar", k]))
+                row = {"N": n, "t_end": t_end, "threads": k,
+                       "toystar_loop_median_s": statistics.median(times["toystar", k]),
+                       "phantom_wall_median_s": statistics.median(times["phantom", k]),
+                       "ratio": statistics.median(ratios), "ratio_range": [ratios[0], ratios[-1]]}
+                results["rows"].append(row)
+                say(f"  N = {n:>6} to t = {t_end:g}, {k} thread{'s' if k > 1 else ' '}: Phantom "
+                    f"{row['phantom_wall_median_s']:.3f} s, toystar's loop {row['toystar_loop_median_s']:.3f} s: "
+                    f"Phantom/toystar {row['ratio']:.2f}x ({ratios[0]:.2f}-{ratios[-1]:.2f})")
+    return results
+
+
+if __name__ == "__main__":
+    main()
