@@ -17,6 +17,8 @@ Measures (each figure is explained in docs/performance.md):
   cache) and warm, the time the process spends importing, and the part of the warm
   process outside the time loop;
 * peak RSS per particle at N = 10^6, in a child process;
+* optionally the peer rows: PySPH (``--peer-python``) and Phantom (``--phantom-src``),
+  each on the same problem from the same particle file, alternating;
 * optionally (``--long``) a full N = 10^5 run to t = 20.
 
 Timings on a shared machine are noisy: every figure is the median (and best) of
@@ -48,6 +50,7 @@ from bench_measurements import (
     whole_process,
 )
 from bench_report import report, scaling_plot
+from phantom_peer import main as phantom_peer
 from pysph_peer import has_pysph
 from pysph_peer import main as pysph_peer
 
@@ -91,6 +94,14 @@ def run_bench(args):
         else:
             say(f"PySPH is not installed for {peer_python}: no peer row (--peer-python names one that has it)")
             results["peer"] = None
+        if args.quick:
+            results["phantom"] = None  # its first run builds Phantom for minutes
+        elif args.phantom_src:
+            say("Phantom on the same problem (benchmarks/phantom_peer.py) ...")
+            results["phantom"] = phantom_peer(["--phantom-src", args.phantom_src, "--rounds", str(args.repeats)])
+        else:
+            say("no Phantom source tree given: no Phantom row (--phantom-src DIR names one)")
+            results["phantom"] = None
         if not args.no_process:
             say("whole process, cold and warm ...")
             results["process"] = whole_process(work, 1 if args.quick else 3, cold=not args.quick)

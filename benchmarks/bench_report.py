@@ -118,6 +118,20 @@ def report(results):
                     f"({r['ratio_range'][0]:.2f}-{r['ratio_range'][1]:.2f}), interior rms {100 * r['rms']:.2f} %")
             else:
                 add(f"  {name:38s} {_fmt_s(r['median_seconds'])}, interior rms {100 * r['rms']:.2f} %")
+    if results.get("phantom"):
+        add("")
+        add("a peer on the same problem: Phantom, toystar's adaptive h from the same particle file, alternating "
+            "(benchmarks/phantom_peer.py), Phantom's wall time over toystar's time loop, median of the rounds:")
+        for c in results["phantom"]["checks"]:
+            solves = c.get("phantom_h_solves_toystar_density")
+            add(f"  N = {c['N']}: at t = 0 "
+                + (f"Phantom's h solves toystar's density equation to {solves:.1e}, " if solves is not None else "")
+                + f"densities agree to {c['density_agreement_t0']:.1e}; kinetic + potential energy to "
+                f"{c['mechanical_energy_agreement']:.1e} of |E(0)| to t = {c['t_end']:g}")
+        for r in results["phantom"]["rows"]:
+            add(f"  N = {r['N']:>7} to t = {r['t_end']:g}, {r['threads']} thread(s): Phantom "
+                f"{_fmt_s(r['phantom_wall_median_s'])}, toystar {_fmt_s(r['toystar_loop_median_s'])}: "
+                f"{r['ratio']:.2f}x ({r['ratio_range'][0]:.2f}-{r['ratio_range'][1]:.2f})")
     if "process" in results:
         q = results["process"]
         add("")

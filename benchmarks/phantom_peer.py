@@ -40,8 +40,12 @@ from checkout_runs import json_child
 from phantom_build import BuildError, build, check_phantom_tree
 
 ROOT = Path(__file__).resolve().parent.parent
-DENSITY_TOLERANCE = 1e-6  # the dumps' single-precision h: 3 x 6e-8 relative in rho, with margin
-ENERGY_TOLERANCE = 1e-3  # relative to |E(0)|: measured ~1e-4 to t = 20 (different integrators)
+TOLERANCES = {
+    "phantom_h_solves_toystar_density": 1e-6,  # the dumps' single-precision h: 3 x 6e-8 in rho
+    "density_agreement_t0": 1e-3,  # toystar's h stops at |dH/H| < 1e-4
+    "mechanical_energy_agreement": 1e-3,  # of |E(0)|; the two integrators differ at O(dt^2)
+    "total_energy_agreement": 1e-3,
+}
 
 TOYSTAR_CHILD = r'''
 import json
@@ -93,13 +97,18 @@ class PhantomRun:
                              f"{(out.stdout + out.stderr)[-3000:]}")
         return out
 
-    def run(self, threads):
-        """(wall seconds, the run's folder)."""
+    def run(self, threads, tolh=None):
+        """(wall seconds, the run's folder); tolh: Phantom's tolerance on h instead of
+        its default 1e-4 (toystar's too)."""
         self.runs += 1
         folder = self.work / f"run{self.runs}"
         folder.mkdir()
-        for name in ("toy.in", "toy_00000.tmp"):
-            shutil.copy(self.setup / name, folder / name)
+        shutil.copy(self.setup / "toy_00000.tmp", folder / "toy_00000.tmp")
+        lines = (self.setup / "toy.in").read_text().splitlines(keepends=True)
+        if tolh is not None:
+            (k,) = [k for k, line in enumerate(lines) if line.split("=")[0].strip() == "tolh"]
+            lines[k] = f"tolh = {tolh!r}\n"
+        (folder / "toy.in").write_text("".join(lines))
         t0 = time.perf_counter()
         self._call([self.bindir / "phantom", "toy.in"], folder, {"OMP_NUM_THREADS": str(threads)})
         return time.perf_counter() - t0, folder
@@ -113,22 +122,30 @@ class PhantomRun:
         return float(path.read_text().split("\n", 1)[0]), np.loadtxt(path, skiprows=1)
 
     @staticmethod
-    def energies(folder):
-        """{t: total energy} from the run's .ev file."""
+    def mechanical_energies(folder):
+        """{t: kinetic + potential energy} from the run's .ev file (a build without the
+        energy equation reports no thermal energy: its etot is ekin + epot)."""
         import numpy as np
 
         ev = folder / "toy01.ev"
-        names = ev.read_text().split("\n", 1)[0]
-        etot = [k for k, part in enumerate(names.split("[")[1:]) if part.split()[1].rstrip("]") == "etot"][0]
+        names = [part.split("]")[0].split()[-1] for part in ev.read_text().split("\n", 1)[0].split("[")[1:]]
         rows = np.loadtxt(ev, ndmin=2)
-        return {round(float(t), 9): float(e) for t, e in zip(rows[:, 0], rows[:, etot])}
+        e = rows[:, names.index("ekin")] + rows[:, names.index("epot")]
+        return {round(float(t), 9): float(v) for t, v in zip(rows[:, 0], e)}
 
 
 def toystar_energies(outdir):
+    """{t: (kinetic + potential, total)} from a run's diagnostics."""
     from toystar.io.diagnostics_file import read_columns
 
-    cols = read_columns(Path(outdir) / "diagnostics.csv")
-    return {round(float(t), 9): float(e) for t, e in zip(cols["t"], cols["E_total"])}
+    c = read_columns(Path(outdir) / "diagnostics.csv")
+    return {round(float(t), 9): (float(k + p), float(e))
+            for t, k, p, e in zip(c["t"], c["E_kinetic"], c["E_potential"], c["E_total"])}
+
+
+def internal_energy(rho, m, K, gamma):
+    """sum m K rho^(gamma-1) / (gamma-1), the polytrope's thermal energy."""
+    return float((m * K * rho ** (gamma - 1.0)).sum() / (gamma - 1.0))
 
 
 def same_problem(n, t_end, work, bindir, say):
@@ -137,35 +154,59 @@ def same_problem(n, t_end, work, bindir, say):
     import numpy as np
 
     import toystar
+    from toystar.io.particles import read_particles
+    from toystar.physics import CUBIC_SPLINE
+    from toystar.physics.reference import density_all_pairs
 
     scene = scene_for(n, t_end, work, snapshot_interval=t_end)
     result = toystar.run(scene, outdir=work / "toystar-check", overwrite=True, plot=False)
-    first = sorted((work / "toystar-check").glob("snapshot_*.hdf5"))[0]
-    snap = toystar.load(first)
+    snaps = [toystar.load(f) for f in sorted((work / "toystar-check").glob("snapshot_*.hdf5"))]
     pressure, star = scene["effects"]["pressure"], scene["star"]
-    phantom = PhantomRun(bindir, work / "phantom", work / "particles.dat", star, pressure.get("eta", 2.2),
+    eta, gamma = pressure.get("eta", 2.2), 1.0 + 1.0 / star["n"]
+    phantom = PhantomRun(bindir, work / "phantom", work / "particles.dat", star, eta,
                          scene["effects"]["damping"]["nu"], scene["time"]["dt"], t_end, result.summary["lambda"], n)
-    _, folder = phantom.run(1)
+    # h solved to round-off here, to see that the equation is toystar's; the timed runs
+    # stop at Phantom's default, as toystar's do
+    _, folder = phantom.run(1, tolh=1e-12)
     t0, p = phantom.particles(folder, "toy_00000")
-    if t0 != 0.0 or snap.time != 0.0:
-        raise SystemExit(f"phantom_peer.py: the first dumps are not at t = 0 (Phantom {t0}, toystar {snap.time})")
-    moved = float(np.max(np.abs(p[:, :3] - snap["Position"])))
+    t1, p1 = phantom.particles(folder, sorted(f.name for f in folder.glob("toy_0*") if "." not in f.name)[-1])
+    if (t0, snaps[0].time) != (0.0, 0.0) or abs(t1 - t_end) > 1e-9 or abs(snaps[-1].time - t_end) > 1e-9:
+        raise SystemExit(f"phantom_peer.py: the dumps are not at t = 0 and {t_end:g} (Phantom {t0}, {t1}; "
+                         f"toystar {snaps[0].time}, {snaps[-1].time})")
+    x, _, m = read_particles(work / "particles.dat")
+    moved = float(np.max(np.abs(p[:, :3] - x)))
     if moved > 1e-12:
-        raise SystemExit(f"phantom_peer.py: Phantom's particles are not toystar's at t = 0 (moved {moved:.1e})")
-    density = float(np.max(np.abs(p[:, 7] / snap["Density"] - 1.0)))
-    ours, theirs = toystar_energies(work / "toystar-check"), phantom.energies(folder)
+        raise SystemExit(f"phantom_peer.py: Phantom's particles are not the file's at t = 0 (moved {moved:.1e})")
+    figures = {"N": n, "t_end": t_end}
+    if n <= 20_000:  # an O(N^2) sum
+        # Phantom's h solves toystar's equation: toystar's density sum at H = 2h is m (eta/H)^3
+        H, rho_sum = 2.0 * p[:, 6], np.empty(n)
+        density_all_pairs(x, m, H, CUBIC_SPLINE, rho_sum)
+        figures["phantom_h_solves_toystar_density"] = float(np.max(np.abs(rho_sum / (m * (eta / H) ** 3) - 1.0)))
+    # and the densities themselves, to toystar's stopping test (|dH/H| < 1e-4: 3e-4 in rho)
+    order = np.argsort(snaps[0]["ParticleIDs"])  # toystar's ids number the file's lines
+    figures["density_agreement_t0"] = float(np.max(np.abs(p[:, 7] / snaps[0]["Density"][order] - 1.0)))
+    ours, theirs = toystar_energies(work / "toystar-check"), phantom.mechanical_energies(folder)
     common = sorted(set(ours) & set(theirs))
-    e0 = abs(ours[common[0]])
-    energy = max(abs(theirs[t] - ours[t]) for t in common) / e0
-    figures = {"N": n, "t_end": t_end, "density_agreement_t0": density, "energy_agreement": energy,
-               "energy_times_compared": len(common), "energy_t_last": common[-1],
-               "phantom_steps": len(theirs) - 1, "toystar_steps": result.summary["steps"]}
-    say(f"  N = {n}: densities at t = 0 agree to {density:.2e} (relative), total energy to {energy:.1e} of "
-        f"|E(0)| over {len(common)} times to t = {common[-1]:g}; steps: Phantom {figures['phantom_steps']}, "
-        f"toystar {figures['toystar_steps']}")
-    if density > DENSITY_TOLERANCE or energy > ENERGY_TOLERANCE or common[-1] < t_end - 1e-9:
-        raise SystemExit(f"phantom_peer.py: not the same problem at N = {n}: densities {density:.1e} "
-                         f"(tolerance {DENSITY_TOLERANCE:g}), energy {energy:.1e} (tolerance {ENERGY_TOLERANCE:g})")
+    e0 = abs(ours[0.0][1])
+    figures["mechanical_energy_agreement"] = max(abs(theirs[t] - ours[t][0]) for t in common) / e0
+    # the total energy at t = 0 and t_end, the thermal part from the dumps' densities
+    figures["total_energy_agreement"] = max(
+        abs(theirs[t] + internal_energy(d[:, 7], m, star["K"], gamma) - ours[t][1]) / e0
+        for t, d in ((0.0, p), (round(t_end, 9), p1)))
+    figures.update(energy_times_compared=len(common), phantom_steps=len(theirs) - 1,
+                   toystar_steps=result.summary["steps"])
+    solves = figures.get("phantom_h_solves_toystar_density")
+    say(f"  N = {n}: at t = 0 "
+        + (f"Phantom's h solves toystar's density equation to {solves:.1e}, " if solves is not None else "")
+        + f"the densities agree to {figures['density_agreement_t0']:.1e}; kinetic + potential energy agrees "
+        f"to {figures['mechanical_energy_agreement']:.1e} of |E(0)| over {len(common)} times to t = {t_end:g}, "
+        f"the total energy to {figures['total_energy_agreement']:.1e}; steps: Phantom "
+        f"{figures['phantom_steps']}, toystar {figures['toystar_steps']}")
+    bad = [f"{k} {figures[k]:.1e} (tolerance {tol:g})" for k, tol in TOLERANCES.items()
+           if figures.get(k, 0.0) > tol]
+    if bad or figures["phantom_steps"] != figures["toystar_steps"]:
+        raise SystemExit(f"phantom_peer.py: not the same problem at N = {n}: {', '.join(bad) or 'the steps differ'}")
     return figures, phantom
 
 

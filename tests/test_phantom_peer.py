@@ -1,7 +1,7 @@
 """The Phantom peer row (benchmarks/phantom_peer.py, phantom_build.py): optional,
 one line without a Phantom tree; the user's tree is never changed; the build cache
-must be private; with a tree (TOYSTAR_PHANTOM_SRC) and gfortran, the same problem
-at N = 100."""
+must be private; with a tree (TOYSTAR_PHANTOM_SRC, and TOYSTAR_PHANTOM_CACHE for a
+cache other than the default) and gfortran, the same problem at N = 100."""
 
 import os
 import shutil
@@ -69,12 +69,16 @@ def test_the_changes_apply_to_a_copy_and_leave_the_tree_alone(tmp_path):
 @needs_tree
 @needs_gfortran
 def test_phantom_and_toystar_are_the_same_problem_at_n_100(capsys):
-    """Built once (minutes) into the cache, then seconds: densities at t = 0 and the
-    total energy to t = 0.1 agree (the script stops otherwise)."""
+    """Built once (minutes) into the cache, then seconds: Phantom's h solves toystar's
+    density equation to the dumps' single precision, the densities agree to toystar's
+    stopping test, the energies to t = 0.1 closely (measured 1.4e-7, 1.6e-4, 6e-6)."""
     from phantom_peer import main
 
-    out = main(["--phantom-src", PHANTOM_SRC, "--sizes", "100", "--t-end", "0.1", "--check-only"])
+    cache = os.environ.get("TOYSTAR_PHANTOM_CACHE")  # else the default cache
+    out = main(["--phantom-src", PHANTOM_SRC, "--sizes", "100", "--t-end", "0.1", "--check-only",
+                *(["--phantom-cache", cache] if cache else [])])
     (check,) = out["checks"]
-    assert check["density_agreement_t0"] < 1e-6
-    assert check["energy_agreement"] < 1e-3
+    assert check["phantom_h_solves_toystar_density"] < 1e-6
+    assert check["density_agreement_t0"] < 1e-3
+    assert check["mechanical_energy_agreement"] < 1e-4 and check["total_energy_agreement"] < 1e-4
     assert check["phantom_steps"] == check["toystar_steps"] == 10

@@ -235,6 +235,9 @@ def add_bench_arguments(p):
     p.add_argument("--json-only", action="store_true", help="print nothing; write only the JSON")
     p.add_argument("--peer-python", metavar="PYTHON",
                    help="a Python with PySPH for the peer row (default: this one, where PySPH is installed)")
+    p.add_argument("--phantom-src", metavar="DIR",
+                   help="a Phantom source tree for the Phantom row (built once with gfortran into a private "
+                        "cache, benchmarks/phantom_build.py; the tree itself is never changed)")
 
 
 def build_parser():
