@@ -178,6 +178,28 @@ def apply_changes(tree):
     shutil.copy(HERE / ANALYSIS_FILE, tree / "src" / "utils" / ANALYSIS_FILE)
 
 
+def scratch_copy(src, tree):
+    """A copy of the tree `src` at `tree` without its build products, writable (a
+    read-only tree, an unpacked archive or a shared copy, copies read-only), with an
+    empty bin/; returns `tree`."""
+    src, tree = Path(src), Path(tree)
+    shutil.copytree(src, tree, symlinks=True, ignore=lambda d, names: [
+        n for n in names if _skipped((Path(d) / n).relative_to(src))])
+    _make_writable(tree)
+    (tree / "bin").mkdir(exist_ok=True)
+    return tree
+
+
+def _make_writable(tree):
+    for root, dirs, files in os.walk(tree):
+        for name in [*dirs, *files]:
+            path = os.path.join(root, name)
+            mode = os.lstat(path).st_mode
+            if not stat.S_ISLNK(mode):
+                os.chmod(path, stat.S_IMODE(mode) | stat.S_IWUSR)
+    os.chmod(tree, stat.S_IMODE(os.lstat(tree).st_mode) | stat.S_IWUSR)
+
+
 def build(src, cache=None, say=print):
     """The folder of phantom, phantomsetup and phantomanalysis built from the tree
     `src` with toystar's changes: from the cache, or built into it (a few minutes)."""
@@ -192,10 +214,7 @@ def build(src, cache=None, say=print):
     say(f"building Phantom from {src} with toystar's changes (a few minutes; cached in {done}) ...")
     scratch = Path(tempfile.mkdtemp(prefix="build-", dir=cache))  # mode 0700
     try:
-        tree = scratch / "phantom"
-        shutil.copytree(src, tree, symlinks=True, ignore=lambda d, names: [
-            n for n in names if _skipped((Path(d) / n).relative_to(src))])
-        (tree / "bin").mkdir(exist_ok=True)
+        tree = scratch_copy(src, scratch / "phantom")
         apply_changes(tree)
         for target in ([], ["setup"], ["analysis"]):
             out = subprocess.run(MAKE + target, cwd=tree, capture_output=True, text=True)

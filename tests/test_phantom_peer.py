@@ -53,16 +53,24 @@ def test_the_build_cache_must_be_private_and_not_a_link(tmp_path):
 
 @needs_tree
 def test_the_changes_apply_to_a_copy_and_leave_the_tree_alone(tmp_path):
-    from phantom_build import apply_changes, tree_digest
+    """Also from a read-only tree: the copy is made writable, the tree is not touched."""
+    from phantom_build import apply_changes, scratch_copy, tree_digest
 
-    before = tree_digest(PHANTOM_SRC)
-    copy = tmp_path / "phantom"
-    shutil.copytree(PHANTOM_SRC, copy, symlinks=True)
+    src = shutil.copytree(PHANTOM_SRC, tmp_path / "src", symlinks=True)
+    for path in [src, *src.rglob("*")]:
+        if not path.is_symlink():
+            path.chmod(path.stat().st_mode & ~0o222)
+    before = tree_digest(src)
+    copy = scratch_copy(src, tmp_path / "phantom")
+    assert all(p.is_symlink() or p.stat().st_mode & 0o200 for p in copy.rglob("*"))
     apply_changes(copy)
     force = (copy / "src/main/externalforces.f90").read_text()
     assert "fextxi = -toystar_lambda*xi" in force and "if (r2 <= 0.25)" not in force
     assert (copy / "src/setup/setup_toystar_peer.f90").is_file()
-    assert tree_digest(copy) != before and tree_digest(PHANTOM_SRC) == before
+    assert tree_digest(copy) != before and tree_digest(src) == before
+    for path in [src, *src.rglob("*")]:  # so that tmp_path can be removed
+        if not path.is_symlink():
+            path.chmod(path.stat().st_mode | 0o200)
 
 
 @pytest.mark.slow
