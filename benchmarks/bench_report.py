@@ -127,7 +127,8 @@ def report(results):
             add(f"  N = {c['N']}: at t = 0 "
                 + (f"Phantom's h solves toystar's density equation to {solves:.1e}, " if solves is not None else "")
                 + f"densities agree to {c['density_agreement_t0']:.1e}; kinetic + potential energy to "
-                f"{c['mechanical_energy_agreement']:.1e} of |E(0)| to t = {c['t_end']:g}")
+                f"{c['mechanical_energy_agreement']:.1e} of |E(0)| to t = {c['t_end']:g}, the total to "
+                f"{c['total_energy_agreement']:.1e}")
         for r in results["phantom"]["rows"]:
             add(f"  N = {r['N']:>7} to t = {r['t_end']:g}, {r['threads']} thread(s): Phantom "
                 f"{_fmt_s(r['phantom_wall_median_s'])}, toystar {_fmt_s(r['toystar_loop_median_s'])}: "
