@@ -68,13 +68,13 @@ def unavailable(phantom_src):
     return None
 
 
-def scene_for(n, t_end, folder, snapshot_interval=0.0):
-    """Table 1 at N particles to t_end with toystar's adaptive h."""
+def scene_for(n, t_end, folder, snapshot_interval=0.0, dt=None):
+    """Table 1 at N particles to t_end with toystar's adaptive h (and another dt)."""
     from toystar.simulation.scene import load_scene
 
     raw = load_scene(str(ROOT / "params.toml")).raw
     return dict(raw, initial=dict(raw["initial"], N=n, file=str(folder / "particles.dat")),
-                time=dict(raw["time"], t_end=t_end),
+                time=dict(raw["time"], t_end=t_end, dt=dt or raw["time"]["dt"]),
                 effects=dict(raw["effects"], pressure=dict(raw["effects"]["pressure"], h="adaptive")),
                 output=dict(raw["output"], snapshot_interval=snapshot_interval, plot=False))
 
@@ -151,7 +151,7 @@ def internal_energy(rho, m, K, gamma):
     return float((m * K * rho ** (gamma - 1.0)).sum() / (gamma - 1.0))
 
 
-def same_problem(n, t_end, work, bindir, say):
+def same_problem(n, t_end, work, bindir, say, dt=None):
     """Toystar's run with snapshots at 0 and t_end, and Phantom's run from its particle
     file: the agreement at t = 0 and over time; returns (figures, the PhantomRun)."""
     import numpy as np
@@ -161,7 +161,7 @@ def same_problem(n, t_end, work, bindir, say):
     from toystar.physics import CUBIC_SPLINE
     from toystar.physics.reference import density_all_pairs
 
-    scene = scene_for(n, t_end, work, snapshot_interval=t_end)
+    scene = scene_for(n, t_end, work, snapshot_interval=t_end, dt=dt)
     result = toystar.run(scene, outdir=work / "toystar-check", overwrite=True, plot=False)
     snaps = [toystar.load(f) for f in sorted((work / "toystar-check").glob("snapshot_*.hdf5"))]
     pressure, star = scene["effects"]["pressure"], scene["star"]
@@ -180,7 +180,7 @@ def same_problem(n, t_end, work, bindir, say):
     moved = float(np.max(np.abs(p[:, :3] - x)))
     if moved > 1e-12:
         raise SystemExit(f"phantom_peer.py: Phantom's particles are not the file's at t = 0 (moved {moved:.1e})")
-    figures = {"N": n, "t_end": t_end}
+    figures = {"N": n, "t_end": t_end, "dt": scene["time"]["dt"]}
     if n <= 20_000:  # an O(N^2) sum
         # Phantom's h solves toystar's equation: toystar's density sum at H = 2h is m (eta/H)^3
         H, rho_sum = 2.0 * p[:, 6], np.empty(n)
@@ -222,6 +222,8 @@ def main(argv=None):
     p.add_argument("--sizes", default="1000,10000", help="comma-separated N (default 1000,10000)")
     p.add_argument("--t-end", default="20,2", help="t_end of each N, comma-separated (default 20,2)")
     p.add_argument("--threads", default="1,2", help="comma-separated thread counts (default 1,2)")
+    p.add_argument("--dt", type=float, help="the time step instead of Table 1's 0.01 (beyond toystar's "
+                   "stability estimate at N = 1e5 the two codes' energies part)")
     p.add_argument("--check-only", action="store_true", help="only the same-problem checks, no timing")
     a = p.parse_args(argv)
     why = unavailable(a.phantom_src)
@@ -248,11 +250,11 @@ def main(argv=None):
     for n, t_end in zip(sizes, ends):
         with tempfile.TemporaryDirectory(prefix="toystar-phantom-") as tmp:
             work = Path(tmp)
-            figures, phantom = same_problem(n, t_end, work, bindir, say)
+            figures, phantom = same_problem(n, t_end, work, bindir, say, a.dt)
             results["checks"].append(figures)
             if a.check_only:
                 continue
-            scene = scene_for(n, t_end, work)
+            scene = scene_for(n, t_end, work, dt=a.dt)
 
             def toystar_run(k, scene=scene, out=str(work / "toystar")):
                 cfg = {"scene": scene, "out": out, "threads": k}
@@ -268,7 +270,7 @@ def main(argv=None):
                     times["phantom", k].append(phantom.run(k)[0])
             for k in threads:
                 ratios = sorted(ph / ts for ph, ts in zip(times["phantom", k], times["toystar", k]))
-                row = {"N": n, "t_end": t_end, "threads": k,
+                row = {"N": n, "t_end": t_end, "dt": scene["time"]["dt"], "threads": k,
                        "toystar_loop_median_s": statistics.median(times["toystar", k]),
                        "phantom_wall_median_s": statistics.median(times["phantom", k]),
                        "ratio": statistics.median(ratios), "ratio_range": [ratios[0], ratios[-1]]}
