@@ -124,7 +124,7 @@ def run_bench(args):
 
 def main(argv=None):
     """``python benchmarks/bench.py [options]``: ``toystar bench`` without the CLI."""
-    from toystar.cli import add_bench_arguments
+    from toystar.tools.bench_verb import add_bench_arguments
     parser = argparse.ArgumentParser(prog="python benchmarks/bench.py",
                                      description="measure toystar's speed (the options of toystar bench)")
     add_bench_arguments(parser)

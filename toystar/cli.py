@@ -6,7 +6,6 @@ exit code 2; no traceback.
 
 import argparse
 import atexit
-import importlib.util
 import logging
 import os
 import sys
@@ -107,7 +106,6 @@ def _builtin_scene_path(name):
 
 def cmd_init(args):
     """Write a built-in scene as an editable file: the exercise's as params.toml, another as NAME.toml."""
-    from pathlib import Path
 
     from toystar.io.output_names import check_file_to_write
     from toystar.io.particles import atomic_write
@@ -144,7 +142,6 @@ def _threads(text):
 
 
 def cmd_plot(args):
-    from pathlib import Path
 
     from toystar.figures.plots import snapshot_radial_plot
     from toystar.simulation.run_folder import check_tool_output, redraw_run_figures, snapshot_deformation
@@ -211,47 +208,6 @@ def cmd_relax(args):
     if not args.quiet:
         print(f"wrote {path}: N = {summary['N']}, relaxed with nu = {args.nu:g} to t = {summary['t']:g}, at rest")
     return 0
-
-
-# the bench is developer tooling: it lives in the source repository's benchmarks/, beside
-# the package, and is not installed with it
-BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
-
-
-def cmd_bench(args):
-    """The bench of the checkout this package runs from (benchmarks/bench.py), loaded by
-    its path: the package imports nothing of it."""
-    script = BENCHMARKS / "bench.py"
-    if not script.is_file():
-        raise ToystarError("the bench is not installed with the package: it lives in the source repository's "
-                           "benchmarks/; in a checkout of it, run 'python benchmarks/bench.py --quick' (or "
-                           "'toystar bench --quick' with toystar installed from that checkout)")
-    if str(BENCHMARKS) not in sys.path:  # its modules import each other by name, as a script's do
-        sys.path.insert(0, str(BENCHMARKS))
-    spec = importlib.util.spec_from_file_location("bench", script)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    return bench.run_bench(args)
-
-
-def add_bench_arguments(p):
-    """The bench's options: toystar bench's, and benchmarks/bench.py's when run as a script."""
-    p.add_argument("--quick", action="store_true",
-                   help="a smoke test in seconds (N = 1e3 and 1e4, few steps): not the real figures")
-    p.add_argument("-o", "--out", default="bench.json", help="JSON file for every raw figure (default bench.json)")
-    p.add_argument("--plot", metavar="PNG", help="also draw the time per step against N (log-log)")
-    p.add_argument("--repeats", type=int, default=5, help="repeats of the production run (default 5)")
-    p.add_argument("--steps", type=int, default=5, help="timed steps at each N (default 5)")
-    p.add_argument("--sizes", help="comma-separated N (default 1e3,1e4,1e5,1e6)")
-    p.add_argument("--long", action="store_true", help="also a full N = 1e5 run to t = 20 (about a minute)")
-    p.add_argument("--no-process", action="store_true", help="skip the cold/warm `toystar run` timings")
-    p.add_argument("--no-memory", action="store_true", help="skip the peak-memory child at N = 1e6")
-    p.add_argument("--json-only", action="store_true", help="print nothing; write only the JSON")
-    p.add_argument("--peer-python", metavar="PYTHON",
-                   help="a Python with PySPH for the peer row (default: this one, where PySPH is installed)")
-    p.add_argument("--phantom-src", metavar="DIR",
-                   help="a Phantom source tree for the Phantom row (built once with gfortran into a private "
-                        "cache, benchmarks/phantom_build.py; the tree itself is never changed)")
 
 
 def build_parser():
@@ -359,6 +315,8 @@ def build_parser():
                    "existing file is refused before the relaxation runs)")
     p.add_argument("--time", type=float, default=10.0, help="how long to relax (default 10)")
     p.add_argument("--nu", type=float, default=2.0, help="the damping a = -nu v while relaxing (default 2)")
+    from toystar.tools.bench_verb import add_bench_arguments, cmd_bench
+
     add_bench_arguments(add("bench", "measure speed: production run, O(N^2) reference, scaling to "
                                      "N = 1e6, whole-process time, memory", cmd_bench))
     return parser
