@@ -56,6 +56,7 @@ from toystar.tools.relax import relax  # noqa: E402
 # scheme -> the --set texts that select it in a scene (one line a scheme)
 SCHEMES = {
     "standard": (),
+    "iad": ('effects.pressure.scheme="iad"',),
 }
 IDENTITY = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
 # case -> (built-in scene, [initial] keys replaced: None removes the key)

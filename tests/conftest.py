@@ -43,7 +43,7 @@ FILE_KINDS = {
              "test_threads_by_load.py"],
     "physics": ["test_regression.py", "test_run.py", "test_breathing.py", "test_stability.py", "test_scenes.py",
                 "test_self_gravity.py", "test_viscosity.py", "test_adaptive_h.py", "test_initial_profiles.py",
-                "test_effect_contract.py", "test_viscosity_switch.py"],
+                "test_effect_contract.py", "test_viscosity_switch.py", "test_iad.py"],
     "cli": ["test_bad_input.py", "test_faults.py", "test_fuzz.py", "test_output_tools.py", "test_resume.py",
             "test_viscous_resume.py", "test_study.py", "test_study_faults.py", "test_input_faults.py",
             "test_api.py", "test_speed_paths.py", "test_newcomer.py", "test_mk_ini.py", "test_docs.py",

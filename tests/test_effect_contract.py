@@ -113,7 +113,7 @@ def test_a_scene_that_names_the_default_scheme_runs_as_one_that_names_none(tmp_p
 
 def test_an_unknown_scheme_is_a_one_line_error_naming_the_key(tmp_path):
     path = tmp_path / "bad.toml"
-    path.write_text(scene_text({"pressure": {"h": "0.3", "scheme": '"iad"'}, "linear_gravity": {}}))
+    path.write_text(scene_text({"pressure": {"h": "0.3", "scheme": '"crk"'}, "linear_gravity": {}}))
     with pytest.raises(ConfigError) as caught:
         load_scene(str(path))
-    assert str(caught.value) == f"{path}: [effects.pressure] scheme must be one of 'gradh', got 'iad'"
+    assert str(caught.value) == f"{path}: [effects.pressure] scheme must be one of 'gradh', 'iad', got 'crk'"

@@ -4,15 +4,16 @@ the smoothing-length solve and the ordered passes of a step (schemes/base.py); t
 effects contribute pair terms to it.
 
 A scene names its scheme in the table that holds the SPH settings,
-``[effects.pressure] scheme = "gradh"`` (the default, and the only one so far:
-schemes/gradh_sph.py). Reading a scene imports no numba: a scheme module imports its
+``[effects.pressure] scheme = "gradh"`` (the default: schemes/gradh_sph.py) or
+``"iad"`` (linearly exact gradients: schemes/iad.py). Reading a scene imports no numba: a scheme module imports its
 compiled parts when it is built.
 """
 
 from toystar.schema import Param, one_of
 from toystar.schemes.gradh_sph import GradhSPH
+from toystar.schemes.iad import IADSPH
 
-REGISTRY = {cls.name: cls for cls in (GradhSPH,)}
+REGISTRY = {cls.name: cls for cls in (GradhSPH, IADSPH)}
 DEFAULT = GradhSPH.name
 
 

@@ -165,6 +165,11 @@ class GradhSPH(Scheme):
         adaptive solve sums them)."""
         return (self._sph.DENSITY,) if stage == "density" and not self.adaptive else ()
 
+    def _scheme_terms(self):
+        """The scheme's own terms of every stage beyond eq. (1) (the container holds
+        what they read): none here."""
+        return ()
+
     def prepare(self, state):
         """Every particle's support radius is h (a resumed run brings its own); adaptive,
         the first guess is eta (m_i / mean density of [star])^(1/3), which the first
@@ -187,7 +192,7 @@ class GradhSPH(Scheme):
                 for _, ts in stage:
                     for t in ts:
                         forms += [f for f in self._forms.get(id(t), (t,)) if f not in forms]
-            terms = (self._sph.DENSITY,) + tuple(forms)
+            terms = (self._sph.DENSITY,) + self._scheme_terms() + tuple(forms)
             constants = {"kernel": self.kernel, "K": self.K, "gamma": self.gamma}
             for stage in self._joined.values():
                 for effect, _ in stage:
@@ -218,7 +223,8 @@ class GradhSPH(Scheme):
             t1 += self._rebuild_seconds
         self._run_stage("density", state, nl, P)  # 3.
         t2 = perf_counter()
-        self._run_stage("force", state, nl, P)  # 4.
+        for stage in self.STAGES[1:]:  # 4. (and a subclass's own stages before it: schemes/iad.py)
+            self._run_stage(stage, state, nl, P)
         self._loops.scatter_sorted(nl.perm, P, self.rho, self.p, self.c, a)  # 5.
         t3 = perf_counter()
         self.seconds["neighbour lists"] += t1 - t0
