@@ -608,3 +608,37 @@ def test_a_run_from_a_cold_cache_equals_one_from_a_warm_cache_bit_for_bit(tmp_pa
         assert sorted(cold) == sorted(warm) and "PartType0/Acceleration" in cold
         for key in cold:
             assert np.array_equal(cold[key], warm[key]), (name, key)
+
+
+PRECOMPILE_THE_LIST_BUILD = """import numpy as np
+from toystar.neighbours.verlet_build import build_verlet_list
+build_verlet_list(np.random.default_rng(0).random((1000, 3)), 0.25)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 34 (10), open: a loop's machine code depends on what the "
+                                       "process compiled before it (docs/failure-modes.md)")
+def test_a_run_does_not_depend_on_what_the_cache_held_before_it(tmp_path):
+    """Issue 34 (10): the Cullen-Dehnen collision run first in a fresh cache, and in
+    another fresh cache after a process that only built a neighbour list (which compiles
+    and caches the list build's loops, so the run loads them instead of compiling them),
+    give the same snapshots, dataset for dataset. Measured: they differ (17 datasets,
+    Acceleration by 4.4e-16, alpha by 2.2e-16, from t = 0.05 on): the run's density pass
+    (toystar_pair_pass_*.rows, all its terms inlined) is compiled to other machine code
+    when the list build's functions were loaded instead of compiled in the same process."""
+    (tmp_path / "s.toml").write_text(COLLISION.format(h="0.2", switch="cullen-dehnen")
+                                     .replace("t_end = 0.2", "t_end = 0.1"))
+    (tmp_path / "pre.py").write_text(PRECOMPILE_THE_LIST_BUILD)
+    for out, steps in (("first", ()), ("after", (["pre.py"],))):
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / out / "numba"),
+               "TOYSTAR_CACHE_DIR": str(tmp_path / out / "toystar")}
+        for args in (*steps, ["-m", "toystar", "run", "-q", "s.toml", "-o", f"{out}/run"]):
+            subprocess.run([sys.executable, *args], cwd=tmp_path, env=env, check=True, timeout=600)
+    snapshots = sorted(p.name for p in (tmp_path / "first" / "run").glob("*.hdf5"))
+    assert len(snapshots) == 4
+    for name in snapshots:
+        first, after = datasets(tmp_path / "first" / "run" / name), datasets(tmp_path / "after" / "run" / name)
+        assert sorted(first) == sorted(after)
+        for key in first:
+            assert np.array_equal(first[key], after[key]), (name, key)
