@@ -4,6 +4,7 @@ any command; a cache file cut short is compiled anew with one line; a failed wri
 leaves no partial file; and a run from a cold cache equals one from a warm cache, bit for
 bit."""
 
+import ast
 import errno
 import importlib._bootstrap_external as bootstrap
 import json
@@ -22,6 +23,7 @@ import h5py
 import numpy as np
 import pytest
 
+import toystar
 from toystar import caches
 from toystar.cli import main
 from toystar.compile import pair_passes
@@ -617,16 +619,14 @@ build_verlet_list(np.random.default_rng(0).random((1000, 3)), 0.25)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 34 (10), open: a loop's machine code depends on what the "
-                                       "process compiled before it (docs/failure-modes.md)")
 def test_a_run_does_not_depend_on_what_the_cache_held_before_it(tmp_path):
     """Issue 34 (10): the Cullen-Dehnen collision run first in a fresh cache, and in
     another fresh cache after a process that only built a neighbour list (which compiles
     and caches the list build's loops, so the run loads them instead of compiling them),
-    give the same snapshots, dataset for dataset. Measured: they differ (17 datasets,
-    Acceleration by 4.4e-16, alpha by 2.2e-16, from t = 0.05 on): the run's density pass
-    (toystar_pair_pass_*.rows, all its terms inlined) is compiled to other machine code
-    when the list build's functions were loaded instead of compiled in the same process."""
+    give the same snapshots, dataset for dataset. (They differed in 17 datasets,
+    Acceleration by 4.4e-16: the shear limiter's x ** 2 in the density pass ran numba's
+    shared power helper, compiled without fastmath where the list build's x ** 2 had
+    been compiled first in the process, with it where the list build came from the cache.)"""
     (tmp_path / "s.toml").write_text(COLLISION.format(h="0.2", switch="cullen-dehnen")
                                      .replace("t_end = 0.2", "t_end = 0.1"))
     (tmp_path / "pre.py").write_text(PRECOMPILE_THE_LIST_BUILD)
@@ -642,3 +642,28 @@ def test_a_run_does_not_depend_on_what_the_cache_held_before_it(tmp_path):
         assert sorted(first) == sorted(after)
         for key in first:
             assert np.array_equal(first[key], after[key]), (name, key)
+
+
+def _integer_powers_in_fastmath_functions():
+    """(file:line, function) of every x ** n (n an integer) in a function of the package
+    compiled with fastmath."""
+    found = []
+    for path in sorted((Path(toystar.__file__).parent).rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.FunctionDef) or not any(
+                    isinstance(d, ast.Call) and any(k.arg == "fastmath" for k in d.keywords)
+                    for d in node.decorator_list):
+                continue
+            for sub in ast.walk(node):
+                if (isinstance(sub, ast.BinOp) and isinstance(sub.op, ast.Pow) and isinstance(sub.right, ast.Constant)
+                        and isinstance(sub.right.value, int)):
+                    found.append(f"{path.name}:{sub.lineno} {node.name}")
+    return found
+
+
+def test_no_function_compiled_with_fastmath_raises_to_an_integer_power():
+    """Issue 34 (10): numba compiles x ** n into a helper shared by every function of
+    the process, under the fastmath flags of the first that needed it, so a loop's
+    round-off depended on what was compiled (not loaded from the cache) before it: the
+    fastmath code writes products (toystar/compile/__init__.py)."""
+    assert _integer_powers_in_fastmath_functions() == []

@@ -21,5 +21,9 @@ numba at its top, so a scene can be read without it.
 # fastmath flags of the compiled SPH loops: reassociation lets LLVM add a particle's
 # terms in SIMD lanes (results change at round-off), contraction fuses multiply-adds.
 # Never 'nnan', 'ninf' or 'fast': they would let the compiler assume NaN/Inf away, and
-# the watchdog must see them.
+# the watchdog must see them. Code compiled with them writes integer powers as
+# products, never x ** n: numba compiles x ** n into a helper shared by every function
+# of the process, under the flags of the first that needed it, so the machine code of
+# a loop (and its round-off) would depend on what the process, and so the cache,
+# compiled before it (issue 34 (10); tests/test_hostile_caches.py checks both).
 SIMD_FASTMATH = {"reassoc", "contract", "nsz"}

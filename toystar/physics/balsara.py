@@ -41,7 +41,8 @@ def balsara_switch(i, P):
     P.curl_y[i] *= inv_rho
     P.curl_z[i] *= inv_rho
     div = abs(P.div_v[i])
-    curl = sqrt(P.curl_x[i] ** 2 + P.curl_y[i] ** 2 + P.curl_z[i] ** 2)
+    # products, not ** 2: x ** n is a helper shared by the process (toystar/compile/__init__.py)
+    curl = sqrt(P.curl_x[i] * P.curl_x[i] + P.curl_y[i] * P.curl_y[i] + P.curl_z[i] * P.curl_z[i])
     P.balsara[i] = div / (div + curl + 1e-4 * P.c[i] * P.inv_h[i])
 
 

@@ -87,10 +87,17 @@ def shear_limiter(i, P):
     vzx, vzy, vzz = _row_times(P.e_zx[i], P.e_zy[i], P.e_zz[i], cxx, cxy, cxz, cyy, cyz, czz, inv)
     div = vxx + vyy + vzz
     third = div / 3.0
-    # tr(S S^T) of S = (V + V^T)/2 - div/3: the diagonal, and twice each off-diagonal pair
-    shear2 = (vxx - third) ** 2 + (vyy - third) ** 2 + (vzz - third) ** 2 \
-        + 0.5 * ((vxy + vyx) ** 2 + (vxz + vzx) ** 2 + (vyz + vzy) ** 2)
-    converging = 2.0 * (1.0 - P.cd_r[i] / P.rho[i]) ** 4 * div
+    # tr(S S^T) of S = (V + V^T)/2 - div/3: the diagonal, and twice each off-diagonal pair.
+    # Products, never x ** n, in code compiled with SIMD_FASTMATH: numba compiles x ** n
+    # into a helper that every function of the process shares, with the fastmath flags
+    # of the first that needed it, so the result depended on what the process (and the
+    # cache) compiled before (issue 34 (10); toystar/compile/__init__.py)
+    sxx, syy, szz = vxx - third, vyy - third, vzz - third
+    sxy, sxz, syz = vxy + vyx, vxz + vzx, vyz + vzy
+    shear2 = sxx * sxx + syy * syy + szz * szz + 0.5 * (sxy * sxy + sxz * sxz + syz * syz)
+    ratio = 1.0 - P.cd_r[i] / P.rho[i]
+    ratio2 = ratio * ratio
+    converging = 2.0 * ratio2 * ratio2 * div
     P.div_v[i] = div
     P.shear_limiter[i] = converging * converging / max(converging * converging + shear2, R_TINY)
 
