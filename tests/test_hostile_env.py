@@ -3,6 +3,7 @@ changes what toystar does is checked as an option is, one line naming it, exit c
 nothing written, on every command and the API; a /proc/stat that does not hold numbers
 is an unknown load, not a traceback."""
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -41,6 +42,8 @@ BAD = [("NUMBA_NUM_THREADS", "0"), ("NUMBA_NUM_THREADS", "-1"), ("NUMBA_NUM_THRE
        ("NUMBA_NUM_THREADS", ""), ("NUMBA_NUM_THREADS", "1.5"), ("NUMBA_THREADING_LAYER", "bogus"),
        ("OMP_WAIT_POLICY", "sometimes"), ("GOMP_SPINCOUNT", "lots"), ("GOMP_SPINCOUNT", "-5"),
        ("TOYSTAR_CACHE_DIR", None), ("NUMBA_CACHE_DIR", None)]
+if importlib.util.find_spec("tbb") is None:  # numba's tbb layer without TBB: numba's traceback at the first loop
+    BAD.append(("NUMBA_THREADING_LAYER", "tbb"))
 
 
 def set_bad(monkeypatch, tmp_path, name, value):

@@ -6,6 +6,7 @@ before each command (toystar/cli.py), the API before a run (toystar/api.py).
 
 An empty value is an unset one, but for NUMBA_NUM_THREADS (numba warns on it)."""
 
+import importlib.util
 import os
 import re
 
@@ -26,9 +27,14 @@ def _threads(value):
 
 
 def _layer(value):
-    if value.strip().lower() in THREADING_LAYERS:  # (numba lowers it)
-        return None
-    return f"must be one of {', '.join(THREADING_LAYERS)} (numba's threading layers)"
+    layer = value.strip().lower()  # (numba lowers it)
+    if layer not in THREADING_LAYERS:
+        return f"must be one of {', '.join(THREADING_LAYERS)} (numba's threading layers)"
+    # numba's tbb layer loads Intel's TBB from the tbb package, and raises at the first
+    # parallel loop without it; looked up, not imported, so numba is not started here
+    if layer == "tbb" and importlib.util.find_spec("tbb") is None:
+        return "names numba's tbb layer, which needs the tbb package (pip install tbb): not installed"
+    return None
 
 
 def _wait_policy(value):
