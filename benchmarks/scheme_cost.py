@@ -7,41 +7,22 @@ leapfrog step of each over the repeats, the spread (best to worst) and the ratio
 """
 
 import sys
-import tempfile
-import time
-import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT)]
+sys.path[:0] = [str(ROOT), str(ROOT / "benchmarks")]
+
+from stepping import timed_steps  # noqa: E402
 
 from toystar.schemes import REGISTRY  # noqa: E402
-from toystar.simulation.initial import make_initial_state  # noqa: E402
-from toystar.simulation.run import Run  # noqa: E402
-from toystar.simulation.scene import dump_toml, load_scene, parse_scene  # noqa: E402
+from toystar.simulation.scene import load_scene  # noqa: E402
 
 
 def stepper(scheme, N):
     raw = load_scene("quadrupole").raw
     raw = dict(raw, initial=dict(raw["initial"], N=N), output=dict(raw["output"], snapshot_interval=0.0, plot=False),
                effects=dict(raw["effects"], pressure=dict(raw["effects"]["pressure"], scheme=scheme)))
-    parsed = parse_scene(tomllib.loads(dump_toml(raw)), "<cost>")
-    state = make_initial_state(parsed)
-    run = Run(parsed, "", tempfile.gettempdir())
-    run.system.prepare(state)
-    run.system.accelerate(state)
-    run.system.after_step(state, 0.0)
-    dt = parsed.time["dt"]
-
-    def steps(n):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            run.integrator(state, run.system, dt)
-            state.step += 1
-            run.system.after_step(state, dt)
-        return (time.perf_counter() - t0) / n
-    steps(5)  # compiled and warm
-    return steps
+    return timed_steps(raw, warm=5)
 
 
 def main(N=4000, steps=20, repeats=5):

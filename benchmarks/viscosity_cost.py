@@ -8,19 +8,13 @@ worst) and the ratios to the run without viscosity and to the viscosity without 
 """
 
 import sys
-import tempfile
-import time
-import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
+sys.path[:0] = [str(ROOT), str(ROOT / "tests"), str(ROOT / "benchmarks")]
 
 from scenes import scene  # noqa: E402
-
-from toystar.simulation.initial import make_initial_state  # noqa: E402
-from toystar.simulation.run import Run  # noqa: E402
-from toystar.simulation.scene import dump_toml, parse_scene  # noqa: E402
+from stepping import timed_steps  # noqa: E402
 
 VARIANTS = ("without", "none", "balsara", "cullen-dehnen")  # without viscosity, then its switch values
 
@@ -29,23 +23,7 @@ def stepper(variant):
     raw = scene()
     if variant != "without":
         raw["effects"]["viscosity"] = {"alpha": 1.0, "beta": 2.0, "switch": variant}
-    parsed = parse_scene(tomllib.loads(dump_toml(raw)), "<cost>")
-    state = make_initial_state(parsed)
-    run = Run(parsed, "", tempfile.gettempdir())
-    run.system.prepare(state)
-    run.system.accelerate(state)
-    run.system.after_step(state, 0.0)
-    dt = parsed.time["dt"]
-
-    def steps(n):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            run.integrator(state, run.system, dt)
-            state.step += 1
-            run.system.after_step(state, dt)
-        return (time.perf_counter() - t0) / n
-    steps(20)  # compiled and warm
-    return steps
+    return timed_steps(raw, warm=20)
 
 
 def main(steps=200, repeats=7):
