@@ -41,3 +41,26 @@ def scene(**changes):
 from pathlib import Path  # noqa: E402
 
 ROOT_PARAMS = Path(__file__).resolve().parent.parent / "params.toml"
+
+
+def assert_resume_from_snapshot_is_bit_for_bit(full, folder, part, last):
+    """Copy the finished run `folder` (its Run `full`) to `part`, cut as a kill right after
+    snapshot file `last` leaves it (later snapshots and the final outputs gone), resume
+    it, and assert the resumed state equals the uninterrupted one bit for bit."""
+    import shutil
+
+    import numpy as np
+
+    from toystar.simulation.driver import resume_run
+
+    shutil.copytree(folder, part)
+    for p in sorted(part.glob("snapshot_*.hdf5")):
+        if p.name > last:
+            p.unlink()
+    for name in ("final.hdf5", "final.dat", "summary.json"):
+        (part / name).unlink()
+    resumed = resume_run(part)
+    assert resumed.state.step == full.state.step
+    for name in ("x", "v", "a", "h"):
+        assert np.array_equal(getattr(resumed.state, name), getattr(full.state, name)), name
+    assert np.array_equal(resumed.state.fields["density"], full.state.fields["density"])

@@ -3,15 +3,14 @@ for a linear field on a disordered particle set, a pair force that conserves lin
 momentum, the fallback on an ill-conditioned neighbourhood, an affine star followed
 closer than by the standard scheme, and a resume bit for bit."""
 
-import shutil
 import tomllib
 
 import numpy as np
 import pytest
-from scenes import scene
+from scenes import assert_resume_from_snapshot_is_bit_for_bit, scene
 
 from toystar.physics.kernels import KERNELS, kernel_dwdr, kernel_w
-from toystar.simulation.driver import resume_run, run_scene
+from toystar.simulation.driver import run_scene
 from toystar.simulation.initial import make_initial_state
 from toystar.simulation.run import Run
 from toystar.simulation.scene import dump_toml, load_scene, parse_scene
@@ -139,15 +138,5 @@ def test_resumed_iad_run_continues_bit_for_bit(tmp_path):
     s = scene(initial={"N": 400, "seed": 3}, time={"t_end": 1.0}, output={"snapshot_interval": 0.25})
     s["effects"]["pressure"].update(skin="auto", h="adaptive", scheme="iad")
     full = run_scene(s, outdir=tmp_path / "full")
-    part = tmp_path / "part"
-    shutil.copytree(tmp_path / "full", part)
-    snaps = sorted(part.glob("snapshot_*.hdf5"))
-    for p in snaps[2:]:
-        p.unlink()
-    for name in ("final.hdf5", "final.dat", "summary.json"):
-        (part / name).unlink()
-    resumed = resume_run(part)
-    assert resumed.state.step == full.state.step
-    for name in ("x", "v", "a", "h"):
-        assert np.array_equal(getattr(resumed.state, name), getattr(full.state, name)), name
-    assert np.array_equal(resumed.state.fields["density"], full.state.fields["density"])
+    second = sorted(p.name for p in (tmp_path / "full").glob("snapshot_*.hdf5"))[1]
+    assert_resume_from_snapshot_is_bit_for_bit(full, tmp_path / "full", tmp_path / "part", second)

@@ -15,11 +15,11 @@ from pathlib import Path
 import numba
 import numpy as np
 import pytest
-from scenes import scene
+from scenes import assert_resume_from_snapshot_is_bit_for_bit, scene
 
 from toystar.cli import main
 from toystar.io.snapshots import load_snapshot
-from toystar.simulation.driver import resume_run, run_scene
+from toystar.simulation.driver import run_scene
 from toystar.simulation.initial import make_initial_state
 from toystar.simulation.run import Run
 from toystar.simulation.scene import dump_toml, parse_scene
@@ -84,18 +84,7 @@ def test_resumed_run_continues_bit_for_bit(tmp_path, skin, h):
     between = [p for p in snaps if not np.array_equal(
         load_snapshot(p).restart["neighbour_reference_positions"], load_snapshot(p)["Coordinates"])]
     assert between, "no snapshot falls between two rebuilds"
-    part = tmp_path / "part"
-    shutil.copytree(tmp_path / "full", part)
-    for p in sorted(part.glob("snapshot_*.hdf5")):  # the run as a kill after that snapshot leaves it
-        if p.name > between[0].name:
-            p.unlink()
-    for name in ("final.hdf5", "final.dat", "summary.json"):
-        (part / name).unlink()
-    resumed = resume_run(part)
-    assert resumed.state.step == full.state.step
-    for name in ("x", "v", "a", "h"):
-        assert np.array_equal(getattr(resumed.state, name), getattr(full.state, name)), name
-    assert np.array_equal(resumed.state.fields["density"], full.state.fields["density"])
+    assert_resume_from_snapshot_is_bit_for_bit(full, tmp_path / "full", tmp_path / "part", between[0].name)
 
 
 def test_bench_quick_runs_and_writes_its_figures(tmp_path, capsys):
